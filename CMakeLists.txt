@@ -1,0 +1,109 @@
+cmake_minimum_required(VERSION 3.25)
+project(cotrans VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(COTRANS_WERROR "Treat warnings as errors" OFF)
+option(COTRANS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(COTRANS_NATIVE "Optimise for the build machine (-march=native)" OFF)
+option(COTRANS_BUILD_TESTS "Build the unit tests" ON)
+option(COTRANS_BUILD_BENCH "Build the Google Benchmark suite" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MATIO IMPORTED_TARGET matio)
+
+add_library(cotrans_warnings INTERFACE)
+target_compile_options(cotrans_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(COTRANS_WERROR)
+  target_compile_options(cotrans_warnings INTERFACE -Werror)
+endif()
+if(COTRANS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(COTRANS_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+# Git commit for provenance in summary.json.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+  OUTPUT_VARIABLE COTRANS_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT COTRANS_GIT_COMMIT)
+  set(COTRANS_GIT_COMMIT "unknown")
+endif()
+configure_file(cmake/version.h.in ${CMAKE_BINARY_DIR}/generated/cotrans/version.h @ONLY)
+
+# The library: every src/**/*.cc that is not a test.
+file(GLOB_RECURSE COTRANS_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc)
+list(FILTER COTRANS_SOURCES EXCLUDE REGEX "_test\\.cc$")
+add_library(cotrans_lib ${COTRANS_SOURCES})
+set_target_properties(cotrans_lib PROPERTIES OUTPUT_NAME cotrans)
+target_include_directories(cotrans_lib PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>
+  PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(cotrans_lib PUBLIC Eigen3::Eigen Boost::headers
+  PRIVATE cotrans_warnings yaml-cpp fmt::fmt nlohmann_json::nlohmann_json)
+if(MATIO_FOUND)
+  target_link_libraries(cotrans_lib PRIVATE PkgConfig::MATIO)
+  target_compile_definitions(cotrans_lib PRIVATE COTRANS_HAVE_MATIO=1)
+endif()
+target_compile_definitions(cotrans_lib PUBLIC
+  COTRANS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  COTRANS_INSTALL_DATADIR="${CMAKE_INSTALL_PREFIX}/share/cotrans")
+
+# The command-line tool.
+file(GLOB COTRANS_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/cotrans/*.cc)
+add_executable(cotrans ${COTRANS_APP_SOURCES})
+target_include_directories(cotrans PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(cotrans PRIVATE cotrans_lib cotrans_warnings CLI11::CLI11 fmt::fmt
+  nlohmann_json::nlohmann_json yaml-cpp)
+
+install(TARGETS cotrans cotrans_lib)
+install(DIRECTORY scenarios/ DESTINATION share/cotrans/scenarios)
+install(DIRECTORY scripts/ DESTINATION share/cotrans/scripts USE_SOURCE_PERMISSIONS
+  FILES_MATCHING PATTERN "*.py")
+
+if(COTRANS_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  # One test executable per *_test.cc, beside the code it tests.
+  file(GLOB_RECURSE COTRANS_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*_test.cc
+       ${CMAKE_SOURCE_DIR}/apps/*_test.cc)
+  foreach(test_src ${COTRANS_TESTS})
+    get_filename_component(test_name ${test_src} NAME_WE)
+    add_executable(${test_name} ${test_src})
+    target_include_directories(${test_name} PRIVATE ${CMAKE_SOURCE_DIR}/src)
+    target_link_libraries(${test_name} PRIVATE cotrans_lib cotrans_warnings GTest::gtest_main
+      GTest::gmock fmt::fmt nlohmann_json::nlohmann_json yaml-cpp)
+    target_compile_definitions(${test_name} PRIVATE
+      COTRANS_CLI="$<TARGET_FILE:cotrans>")
+    add_dependencies(${test_name} cotrans)
+    # Tests in a file ending in _long_test.cc run long closed loops: label "long", skipped under sanitizers.
+    if(test_name MATCHES "_long_test$")
+      gtest_discover_tests(${test_name} PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
+    else()
+      gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60)
+    endif()
+  endforeach()
+endif()
+
+if(COTRANS_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  endif()
+endif()
