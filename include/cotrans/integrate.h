@@ -2,6 +2,25 @@
 // Time integration of the hybrid plant: fixed-step RK4 and adaptive Dormand-Prince 5(4)
 // (Boost.Odeint), both landing on every slack -> taut cable event and applying the
 // inelastic impulse there, and switching taut -> slack at the hysteresis threshold.
+//
+// Hybrid events (rigid cables), each cable its own guard:
+//  - slack -> taut: a slack cable's length excess g_i = L_i - l_i crosses 0 from below. The
+//    step is cut back to the crossing (RK4: the step is re-taken with the shortened h found
+//    by a bracketing root finder on g_i(h); dopri5: the root of g_i on the dense output), so
+//    |g_i| <= event_tol there; then resolve_cable_impulses applies one joint inelastic
+//    impulse to every cable at full length, and every slack cable with g_i >= -event_tol is
+//    made taut. Several crossings in one step: the earliest is landed on (the root of the
+//    largest g_i over the slack cables).
+//  - taut -> slack: after every step, a taut cable with g_i < -slack_threshold (the model's
+//    CableSettings) becomes slack. One threshold, so the band [-slack_threshold, 0] is the
+//    hysteresis: no chattering at the switching surface.
+//  - Every step advances time by at least min_dt (except the final step onto t_end), so a
+//    cable at the switching surface cannot stall time (no Zeno).
+// Elastic cables have no events: the tension switches off inside the derivative; State::taut
+// then only reports g_i > 0 (transitions counted in the stats, no impulse).
+//
+// Allocation: everything is sized in the constructor; advance() and evaluate() do not touch
+// the heap (a test counts operator new around them).
 #include <functional>
 #include <string>
 
@@ -17,22 +36,31 @@ struct IntegratorSettings {
   double rtol = 1e-8;   ///< dopri5 relative tolerance
   double atol = 1e-9;   ///< dopri5 absolute tolerance
   double min_dt = 1e-12;  ///< smallest step taken at an event (time always advances) [s]
+  double event_tol = 1e-12;  ///< |g_i| at a landed slack -> taut event [m]
+  /// Most steps (accepted + rejected) one advance() call may take; 0 = no limit. Exceeding
+  /// it fails the call (a stall guard for tests and batch runs).
+  long max_steps = 0;
 };
 
-/// Counters of what happened while integrating.
+/// Empty if the settings are usable, else a message naming the field.
+std::string validate(const IntegratorSettings& settings);
+
+/// Counters of what happened while integrating (cumulative over advance() calls).
 struct IntegrationStats {
   long steps = 0;              ///< accepted steps
   long rejected = 0;           ///< rejected dopri5 steps
   long derivative_calls = 0;
   long slack_events = 0;       ///< taut -> slack transitions
   long taut_events = 0;        ///< slack -> taut transitions (impulses)
+  long event_iterations = 0;   ///< root-finder evaluations spent landing on events
+  double last_event_time = -1.0;  ///< time of the last slack -> taut landing [s], -1: none
 };
 
 /// Called after every accepted step with the state at its end and the last plant output
 /// (tensions at the end of the step). Used by the constraint monitor.
 using StepObserver = std::function<void(const State&, const PlantOutput&)>;
 
-/// Owns the integrator scratch, sized once from the model.
+/// Owns the integrator scratch, sized once from the model (the model is copied).
 class Integrator {
  public:
   Integrator(const Model& model, const IntegratorSettings& settings);
@@ -40,12 +68,17 @@ class Integrator {
   Integrator(const Integrator&) = delete;
   Integrator& operator=(const Integrator&) = delete;
 
-  /// Advances `state` from state.t to exactly t_end with `input` held constant.
-  /// Returns false (with a message in error()) on a numerical failure (non-finite state).
+  /// Advances `state` from state.t to exactly t_end with `input` held constant (ZOH).
+  /// Returns false (with a message in error() naming the time and the signal) on a numerical
+  /// failure: a non-finite input or state, a failed tension/impulse LCP, a dopri5 step below
+  /// min_dt, or t_end < state.t. On failure `state` holds the last good step.
+  /// `input` must be sized for the model's N (PlantInput(N)).
   bool advance(State& state, const PlantInput& input, double t_end,
                const StepObserver& observer = {});
 
-  /// Plant output (tensions, applied thrust) at the current state, for logging.
+  /// Plant output (tensions, applied thrust) at the current state, for logging. The reference
+  /// stays valid until the next call to evaluate() or advance(). When advance() is then
+  /// called with the same state and input, this evaluation is reused as its first stage.
   const PlantOutput& evaluate(const State& state, const PlantInput& input);
 
   const IntegrationStats& stats() const { return stats_; }
