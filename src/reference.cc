@@ -1,0 +1,706 @@
+// References of time, the formations (Section V's look-ahead rule and issue 4's balanced
+// rule) and the bounds Omega(t).
+//
+// Paper: Section V (e_di look-ahead rule, p_di = p_dL + R(Theta_dL) r_i - l_i e_di, Omega),
+// eq. (3) for R(Theta), eqs. (14), (35) for the balanced rule's allocation, eq. (2) and (66)
+// for the moment its attitude reference needs. Every signal is carried as a truncated
+// Taylor series in t,
+// a[k] = f^(k)(t) / k!, composed with the recurrences of cotrans::taylor, so each derivative
+// is exact up to rounding. Departures from the paper are listed in reference.h and in
+// docs/paper-notes.md ("References and formation").
+#include "cotrans/reference.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "cotrans/control/allocation.h"
+
+namespace cotrans {
+namespace {
+
+constexpr int kW = kFormationOrder + 1;  // Taylor coefficients carried
+using Series = std::array<double, kW>;
+
+Series constant(double v) {
+  Series a{};
+  a[0] = v;
+  return a;
+}
+
+// Row `row` of a derivative jet from Taylor coefficients: jet(row, k) = k! a[k].
+template <class Jet>
+void store(const Series& a, int n, Jet& jet, int row) {
+  double f = 1.0;
+  for (int k = 0; k <= n; ++k) {
+    if (k > 1) f *= k;
+    jet(row, k) = a[k] * f;
+  }
+}
+
+Series add(const Series& a, const Series& b, int n, double sb = 1.0) {
+  Series c{};
+  for (int k = 0; k <= n; ++k) c[k] = a[k] + sb * b[k];
+  return c;
+}
+
+Series scale(const Series& a, double s, int n) {
+  Series c{};
+  for (int k = 0; k <= n; ++k) c[k] = s * a[k];
+  return c;
+}
+
+Series mul(const Series& a, const Series& b, int n) {
+  Series c{};
+  taylor::mul(a.data(), b.data(), n, c.data());
+  return c;
+}
+
+// Series of the time derivative: c[k] = (k + 1) a[k + 1], k = 0..n - 1 (order drops by one).
+Series derivative_series(const Series& a, int n) {
+  Series c{};
+  for (int k = 0; k + 1 <= n; ++k) c[k] = (k + 1) * a[k + 1];
+  return c;
+}
+
+// Smooth step of the hover fallback: h(x) = 1 for x <= 0, 0 for x >= 1, and
+// h(x) = 1 - f(x) / (f(x) + f(1 - x)) with f(x) = exp(-1/x) in between: C-infinity, every
+// derivative 0 at both ends. Where f(x) (or f(1 - x)) is below the smallest double
+// (x < 1e-3 gives f < e^-1000), its series is exactly 0 and is not formed (the series of
+// -1/x would overflow for x -> 0).
+Series hover_blend(const Series& x, int n) {
+  constexpr double kCut = 1e-3;
+  if (x[0] >= 1.0 - kCut) return Series{};
+  if (x[0] <= kCut) return constant(1.0);
+  const Series one = constant(1.0);
+  Series inv_x{}, f{}, inv_1mx{}, g{};
+  taylor::div(one.data(), x.data(), n, inv_x.data());  // 1/x, x0 > 0
+  const Series u = scale(inv_x, -1.0, n);
+  taylor::exp(u.data(), n, f.data());
+  const Series one_minus_x = add(one, x, n, -1.0);
+  taylor::div(one.data(), one_minus_x.data(), n, inv_1mx.data());  // 1/(1 - x), 1 - x0 > 0
+  const Series v = scale(inv_1mx, -1.0, n);
+  taylor::exp(v.data(), n, g.data());
+  const Series den = add(f, g, n);  // >= e^-2 everywhere on (0, 1)
+  Series S{};
+  taylor::div(f.data(), den.data(), n, S.data());
+  Series h = scale(S, -1.0, n);
+  h[0] += 1.0;
+  return h;
+}
+
+// Section V's look-ahead rule, world frame, with the hover fallback:
+//   d = p_dL(t) - p_dL(t + varpi),  s^2 = ||d||^2 + delta^2 h(||d|| / delta),
+//   e_1 = phi d_x / s,  e_2 = phi d_y / s,  e_3 = sqrt(1 - e_1^2 - e_2^2).
+// For ||d|| >= delta, h = 0 and s = ||d||: exactly Section V's e_di (its e_di3 =
+// sqrt(1 - phi^2 + phi^2 d_z^2 / ||d||^2) equals sqrt(1 - e_1^2 - e_2^2) there).
+// At d = 0, s = delta and e = (0, 0, 1). h(||d|| / delta) is smooth in t although ||d|| is
+// not at d = 0, because h is identically 1 for ||d|| < 1e-3 delta.
+// s >= ||d|| keeps e_1^2 + e_2^2 <= phi^2 < 1, so e_3 >= sqrt(1 - phi^2) > 0.
+void lookahead_direction(const Series* p_now, const Series* p_ahead, double phi, double delta,
+                         int n, Series* e) {
+  Series d[3];
+  for (int a = 0; a < 3; ++a) d[a] = add(p_now[a], p_ahead[a], n, -1.0);
+  Series q{};
+  for (int a = 0; a < 3; ++a) q = add(q, mul(d[a], d[a], n), n);  // ||d||^2
+  const double delta2 = delta * delta;
+  Series h = constant(1.0);  // ||d|| < 1e-3 delta: the blend is flat at 1
+  if (q[0] > 1e-6 * delta2) {
+    Series norm_d{};
+    taylor::sqrt(q.data(), n, norm_d.data());  // q0 > 0
+    h = hover_blend(scale(norm_d, 1.0 / delta, n), n);
+  }
+  const Series s2 = add(q, scale(h, delta2, n), n);  // > 0: delta^2 at d = 0
+  Series inv_s{};
+  taylor::pow_real(s2.data(), -0.5, n, inv_s.data());
+  e[0] = scale(mul(d[0], inv_s, n), phi, n);  // Section V, e_di1
+  e[1] = scale(mul(d[1], inv_s, n), phi, n);  // Section V, e_di2
+  Series w = add(mul(e[0], e[0], n), mul(e[1], e[1], n), n);
+  w = scale(w, -1.0, n);
+  w[0] += 1.0;
+  taylor::sqrt(w.data(), n, e[2].data());  // Section V, e_di3 (unit-norm form), w0 > 0
+}
+
+// R(Theta) of eq. (3) as nine series, from the series of phi, theta, psi.
+void rotation_series(const Series* Theta, int n, Series R[3][3]) {
+  Series sf{}, cf{}, st{}, ct{}, sp{}, cp{};
+  taylor::sincos(Theta[0].data(), n, sf.data(), cf.data());
+  taylor::sincos(Theta[1].data(), n, st.data(), ct.data());
+  taylor::sincos(Theta[2].data(), n, sp.data(), cp.data());
+  const Series stcp = mul(st, cp, n), stsp = mul(st, sp, n);
+  R[0][0] = mul(ct, cp, n);                                    // c theta c psi
+  R[0][1] = add(mul(sf, stcp, n), mul(cf, sp, n), n, -1.0);    // s phi s theta c psi - c phi s psi
+  R[0][2] = add(mul(cf, stcp, n), mul(sf, sp, n), n);          // c phi s theta c psi + s phi s psi
+  R[1][0] = mul(ct, sp, n);                                    // c theta s psi
+  R[1][1] = add(mul(sf, stsp, n), mul(cf, cp, n), n);          // s phi s theta s psi + c phi c psi
+  R[1][2] = add(mul(cf, stsp, n), mul(sf, cp, n), n, -1.0);    // c phi s theta s psi - s phi c psi
+  R[2][0] = scale(st, -1.0, n);                                // -s theta
+  R[2][1] = mul(sf, ct, n);                                    // s phi c theta
+  R[2][2] = mul(cf, ct, n);                                    // c phi c theta
+}
+
+bool eval_series(const Expression& e, double t, int n, Series& out, ReferenceFault::Signal sig,
+                 int index, ReferenceFault* fault) {
+  const Expression::EvalStatus status = e.eval_taylor(t, n, out.data());
+  if (status.ok()) return true;
+  if (fault) {
+    fault->signal = sig;
+    fault->index = index;
+    fault->t = t;
+    fault->status = status;
+  }
+  return false;
+}
+
+std::string check_bound(const BoundSpec& b, const std::string& key) {
+  if (!std::isfinite(b.start) || !(b.start > 0.0)) {
+    return key + ".start: must be > 0 (got " + std::to_string(b.start) + ")";
+  }
+  if (!std::isfinite(b.end) || !(b.end > 0.0)) {
+    return key + ".end: must be > 0 (got " + std::to_string(b.end) + ")";
+  }
+  if (!std::isfinite(b.rate) || b.rate < 0.0) {
+    return key + ".rate: must be >= 0 (got " + std::to_string(b.rate) + ")";
+  }
+  return {};
+}
+
+// The balanced rule's reference wrench [R_dL^T F_ref; M_ref] (payload frame) as Taylor
+// series to order n (column k = coefficient k):
+//   F_ref = m_L (g e_z - p''_dLf)                         (eq. (2), translation, world)
+//   M_ref = -(J_n w'_d + w_d x J_n w_d),  w_d = Psi(Theta_dL) Theta'_dL   (eqs. (2), (66))
+// p''_dLf's coefficient k is p_dLf^(k+2) / k!, read from the derivative jet pf; Theta holds
+// Theta_dL's series to order n + 2 (w'_d to order n needs Theta_dL's (n + 2)-th derivative).
+void reference_wrench(const FormationJet3& pf, const Series* Theta, const Series R[3][3],
+                      double m_L, double g, const Mat3& J_n, bool with_moment, int n,
+                      Eigen::Matrix<double, 6, kW>& W) {
+  W.setZero();
+  Series F[3];
+  for (int a = 0; a < 3; ++a) {
+    double inv_fact = 1.0;
+    for (int k = 0; k <= n; ++k) {
+      if (k > 1) inv_fact /= k;
+      F[a][k] = -m_L * pf(a, k + 2) * inv_fact;  // -m_L p''_dLf
+    }
+  }
+  F[2][0] += m_L * g;  // + m_L g e_z
+  for (int a = 0; a < 3; ++a) {
+    Series FL{};
+    for (int c = 0; c < 3; ++c) FL = add(FL, mul(R[c][a], F[c], n), n);  // R_dL^T F_ref
+    for (int k = 0; k <= n; ++k) W(a, k) = FL[k];
+  }
+  if (!with_moment) return;
+  const int n1 = n + 1;  // w_d to order n + 1, so that w'_d reaches order n
+  Series dT[3];
+  for (int a = 0; a < 3; ++a) dT[a] = derivative_series(Theta[a], n1 + 1);  // Theta'_dL
+  Series sf{}, cf{}, st{}, ct{};
+  taylor::sincos(Theta[0].data(), n1, sf.data(), cf.data());
+  taylor::sincos(Theta[1].data(), n1, st.data(), ct.data());
+  // Eq. (66): w = Psi(Theta) Theta', Psi = [1 0 -s_theta; 0 c_phi s_phi c_theta;
+  //                                          0 -s_phi c_phi c_theta].
+  Series w[3];
+  w[0] = add(dT[0], mul(st, dT[2], n1), n1, -1.0);
+  w[1] = add(mul(cf, dT[1], n1), mul(mul(sf, ct, n1), dT[2], n1), n1);
+  w[2] = add(mul(mul(cf, ct, n1), dT[2], n1), mul(sf, dT[1], n1), n1, -1.0);
+  Series dw[3], Jw[3], Jdw[3];
+  for (int a = 0; a < 3; ++a) dw[a] = derivative_series(w[a], n1);
+  for (int a = 0; a < 3; ++a) {
+    Jw[a] = Series{};
+    Jdw[a] = Series{};
+    for (int c = 0; c < 3; ++c) {
+      Jw[a] = add(Jw[a], scale(w[c], J_n(a, c), n), n);
+      Jdw[a] = add(Jdw[a], scale(dw[c], J_n(a, c), n), n);
+    }
+  }
+  for (int a = 0; a < 3; ++a) {
+    const int b = (a + 1) % 3, c = (a + 2) % 3;
+    const Series cross = add(mul(w[b], Jw[c], n), mul(w[c], Jw[b], n), n, -1.0);  // w x J w
+    const Series M = scale(add(Jdw[a], cross, n), -1.0, n);  // Eq. (2): J w' + w x J w = -M
+    for (int k = 0; k <= n; ++k) W(3 + a, k) = M[k];
+  }
+}
+
+double binomial(int m, int k) {
+  double c = 1.0;
+  for (int j = 1; j <= k; ++j) c = c * (m - k + j) / j;
+  return c;
+}
+
+}  // namespace
+
+// Omega(t) = (start - end) exp(-rate t) + end (Section V), derivative k:
+// (start - end) (-rate)^k exp(-rate t).
+RefJet1 bound_jet(const BoundSpec& spec, double t) {
+  RefJet1 j;
+  double c = (spec.start - spec.end) * std::exp(-spec.rate * t);
+  for (int k = 0; k <= kRefOrder; ++k) {
+    j(0, k) = c;
+    c *= -spec.rate;
+  }
+  j(0, 0) += spec.end;
+  return j;
+}
+
+ReferenceSample::ReferenceSample(int num_uavs)
+    : p_dL(RefJet3::Zero()),
+      Theta_dL(RefJet3::Zero()),
+      psi_di(static_cast<size_t>(num_uavs), RefJet1::Zero()),
+      p_di(static_cast<size_t>(num_uavs), RefJet3::Zero()),
+      e_di(static_cast<size_t>(num_uavs), RefJet3::Zero()),
+      T_ref(static_cast<size_t>(num_uavs), RefJet1::Zero()),
+      Omega_dHL(RefJet1::Zero()),
+      Omega_dHi(RefJet1::Zero()),
+      Omega_Hij(RefJet1::Zero()),
+      Omega_Wij(RefJet1::Zero()),
+      p_dL_formation(FormationJet3::Zero()),
+      Theta_dL_formation(FormationJet3::Zero()) {}
+
+FormationGeometry formation_geometry(const Model& model) {
+  FormationGeometry g;
+  for (const QuadrotorModel& q : model.quadrotors) {
+    g.r_i.push_back(q.attachment);
+    g.l_i.push_back(q.cable_length);
+  }
+  g.m_L = model.payload.mass;
+  g.g = model.gravity;
+  return g;
+}
+
+// ---------------------------------------------------------------------------------------
+// ReferenceFilter
+// ---------------------------------------------------------------------------------------
+
+ReferenceFilter::ReferenceFilter(std::vector<Expression> p_dL, double lambda, int m)
+    : p_dL_(std::move(p_dL)), lambda_(lambda), m_(std::clamp(m, 1, kMaxFilterOrder)) {
+  // (s + lambda)^m = sum_k C(m,k) lambda^(m-k) s^k.
+  for (int k = 0; k < m_; ++k) a_[static_cast<size_t>(k)] = binomial(m_, k) * std::pow(lambda_, m_ - k);
+  b_ = std::pow(lambda_, m_);
+}
+
+bool ReferenceFilter::derivative(double t, const double* x, double* xdot,
+                                 ReferenceFault* fault) const {
+  for (int a = 0; a < 3; ++a) {
+    Series u{};
+    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, 0, u,
+                     ReferenceFault::Signal::kPayloadPosition, a, fault)) {
+      return false;
+    }
+    const double* xa = x + m_ * a;
+    double* da = xdot + m_ * a;
+    for (int k = 0; k + 1 < m_; ++k) da[k] = xa[k + 1];
+    double y_m = b_ * u[0];
+    for (int k = 0; k < m_; ++k) y_m -= a_[static_cast<size_t>(k)] * xa[k];
+    da[m_ - 1] = y_m;
+  }
+  return true;
+}
+
+bool ReferenceFilter::output(double t, const double* x, FormationJet3& y,
+                             ReferenceFault* fault) const {
+  const int nu = kFormationOrder - m_;  // input derivatives needed (none if negative)
+  for (int a = 0; a < 3; ++a) {
+    Series u{};
+    if (nu >= 0) {
+      if (!eval_series(p_dL_[static_cast<size_t>(a)], t, nu, u,
+                       ReferenceFault::Signal::kPayloadPosition, a, fault)) {
+        return false;
+      }
+      taylor::to_derivatives(u.data(), nu, u.data());
+    }
+    const double* xa = x + m_ * a;
+    for (int j = 0; j <= kFormationOrder; ++j) {
+      if (j < m_) {
+        y(a, j) = xa[j];
+        continue;
+      }
+      // Differentiate the filter ODE j - m times.
+      double v = b_ * u[static_cast<size_t>(j - m_)];
+      for (int k = 0; k < m_; ++k) v -= a_[static_cast<size_t>(k)] * y(a, k + j - m_);
+      y(a, j) = v;
+    }
+  }
+  return true;
+}
+
+ReferenceFilter::Start ReferenceFilter::initial_state(double t0, double* x,
+                                                      ReferenceFault* fault) const {
+  const int ns = state_size();
+  // Warm start: begin on the reference's derivatives at t0 - T and integrate to t0.
+  const double T = 40.0 / lambda_;
+  long steps = static_cast<long>(std::ceil(T / std::min(1e-3, T / 2000.0)));
+  steps = std::min(steps, 400000L);
+  const double h = T / static_cast<double>(steps);
+  bool ok = true;
+  {
+    const double ts = t0 - T;
+    for (int a = 0; a < 3 && ok; ++a) {
+      Series d{};
+      ok = eval_series(p_dL_[static_cast<size_t>(a)], ts, m_ - 1, d,
+                       ReferenceFault::Signal::kPayloadPosition, a, nullptr);
+      taylor::to_derivatives(d.data(), m_ - 1, d.data());
+      for (int k = 0; k < m_; ++k) x[m_ * a + k] = d[static_cast<size_t>(k)];
+    }
+    std::array<double, 3 * kMaxFilterOrder> k1{}, k2{}, k3{}, k4{}, tmp{};
+    for (long s = 0; s < steps && ok; ++s) {
+      const double t = ts + static_cast<double>(s) * h;
+      ok = derivative(t, x, k1.data(), nullptr);
+      for (int i = 0; i < ns && ok; ++i) tmp[static_cast<size_t>(i)] = x[i] + 0.5 * h * k1[static_cast<size_t>(i)];
+      ok = ok && derivative(t + 0.5 * h, tmp.data(), k2.data(), nullptr);
+      for (int i = 0; i < ns && ok; ++i) tmp[static_cast<size_t>(i)] = x[i] + 0.5 * h * k2[static_cast<size_t>(i)];
+      ok = ok && derivative(t + 0.5 * h, tmp.data(), k3.data(), nullptr);
+      for (int i = 0; i < ns && ok; ++i) tmp[static_cast<size_t>(i)] = x[i] + h * k3[static_cast<size_t>(i)];
+      ok = ok && derivative(t + h, tmp.data(), k4.data(), nullptr);
+      for (int i = 0; i < ns && ok; ++i) {
+        const size_t u = static_cast<size_t>(i);
+        x[i] += h / 6.0 * (k1[u] + 2.0 * k2[u] + 2.0 * k3[u] + k4[u]);
+      }
+    }
+  }
+  if (ok) return Start::kSteadyState;
+  // Fallback: on the reference at t0 in value and velocity.
+  std::fill(x, x + ns, 0.0);
+  for (int a = 0; a < 3; ++a) {
+    Series d{};
+    const int n = std::min(1, m_ - 1);
+    if (!eval_series(p_dL_[static_cast<size_t>(a)], t0, n, d,
+                     ReferenceFault::Signal::kPayloadPosition, a, fault)) {
+      return Start::kFailed;
+    }
+    taylor::to_derivatives(d.data(), n, d.data());
+    for (int k = 0; k <= n; ++k) x[m_ * a + k] = d[static_cast<size_t>(k)];
+  }
+  return Start::kMatched;
+}
+
+// ---------------------------------------------------------------------------------------
+// ReferenceGenerator
+// ---------------------------------------------------------------------------------------
+
+// Balanced rule, built once: the allocation (35) with P of (14) (constant: the r_i are
+// payload-frame constants), and the internal force t_int in null(P).
+std::string ReferenceGenerator::prepare_balanced() {
+  const FormationGeometry& geo = geometry_;
+  const FormationSpec& f = spec_.formation;
+  const int N = geo.num_uavs();
+  if (!std::isfinite(geo.m_L) || !(geo.m_L > 0.0)) {
+    return fmt::format("payload.mass: the balanced formation needs m_L > 0 (got {})", geo.m_L);
+  }
+  if (!std::isfinite(geo.g) || geo.g < 0.0) {
+    return fmt::format("gravity: the balanced formation needs g >= 0 (got {})", geo.g);
+  }
+  if (!std::isfinite(f.spread) || f.spread < 0.0) {
+    return fmt::format("reference.formation.spread: must be >= 0 (got {})", f.spread);
+  }
+  const Mat3& J = f.nominal_inertia;
+  if (!J.allFinite() || (J - J.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1.0 + J.norm())) {
+    return "reference.formation.nominal_inertia: must be a finite symmetric matrix [kg m^2]";
+  }
+  Eigen::Matrix3Xd r(3, N);
+  for (int i = 0; i < N; ++i) r.col(i) = geo.r_i[static_cast<size_t>(i)];
+  const Allocation alloc(r);  // Eq. (14)
+  if (alloc.rank < 6) {
+    return fmt::format(
+        "reference.formation.rule: the balanced formation needs rank(P) = 6 (Assumption 4); "
+        "the {} attachment points give rank {} (they lie on one line, or N < 3)",
+        N, alloc.rank);
+  }
+  const Eigen::MatrixXd pinv = min_norm_pseudo_inverse(alloc);  // Eq. (35), P^T (P P^T)^-1
+  pinv_i_.resize(static_cast<size_t>(N));
+  for (int i = 0; i < N; ++i) pinv_i_[static_cast<size_t>(i)] = pinv.middleRows<3>(3 * i);
+
+  // Internal force: every cable pushed along the inward horizontal direction of its
+  // attachment point (the UAV then sits outward), projected onto null(P).
+  const Vec3 centroid = r.rowwise().mean();
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(3 * N);
+  for (int i = 0; i < N; ++i) {
+    Vec3 h = r.col(i) - centroid;
+    h.z() = 0.0;
+    if (h.norm() > 1e-9) u.segment<3>(3 * i) = -h.normalized();
+  }
+  const Eigen::VectorXd Pi_u = u - pinv * (alloc.P * u);  // (I - P^T (P P^T)^-1 P) u
+  t_int_ = Eigen::VectorXd::Zero(3 * N);
+  if (f.spread > 0.0) {
+    const double norm = Pi_u.norm();
+    if (!(norm > 1e-6 * std::sqrt(static_cast<double>(N)))) {
+      return "reference.formation.spread: the attachment points leave no outward internal "
+             "force in the null space of P; set spread: 0";
+    }
+    // RMS per cable = spread m_L g / N.
+    t_int_ = (f.spread * geo.m_L * geo.g / N * std::sqrt(static_cast<double>(N)) / norm) * Pi_u;
+  }
+  return {};
+}
+
+std::optional<ReferenceGenerator> ReferenceGenerator::create(const ReferenceSpec& spec,
+                                                             const FormationGeometry& geometry,
+                                                             const ConstraintSpec& constraints,
+                                                             std::string* error) {
+  auto fail = [&](const std::string& msg) {
+    if (error) *error = msg;
+    return std::optional<ReferenceGenerator>();
+  };
+  const int N = geometry.num_uavs();
+  if (N < 1) return fail("formation: the team has no vehicles");
+  if (static_cast<int>(geometry.l_i.size()) != N) {
+    return fail("formation: " + std::to_string(geometry.l_i.size()) + " cable lengths for " +
+                std::to_string(N) + " attachment points");
+  }
+  for (int i = 0; i < N; ++i) {
+    const double l = geometry.l_i[static_cast<size_t>(i)];
+    if (!std::isfinite(l) || !(l > 0.0)) {
+      return fail("quadrotors[" + std::to_string(i) + "].cable_length: must be > 0 (got " +
+                  std::to_string(l) + ")");
+    }
+    if (!geometry.r_i[static_cast<size_t>(i)].allFinite()) {
+      return fail("quadrotors[" + std::to_string(i) + "].attachment: must be finite");
+    }
+  }
+
+  ReferenceGenerator g;
+  g.spec_ = spec;
+  g.geometry_ = geometry;
+  g.constraints_ = constraints;
+  auto parse_list = [&](const auto& texts, const char* key, std::vector<Expression>& out) {
+    for (size_t k = 0; k < texts.size(); ++k) {
+      std::string msg;
+      auto e = Expression::parse(texts[k], &msg);
+      if (!e) {
+        if (error) *error = std::string(key) + "[" + std::to_string(k) + "]: " + msg;
+        return false;
+      }
+      out.push_back(std::move(*e));
+    }
+    return true;
+  };
+  if (!parse_list(spec.payload_position, "reference.payload_position", g.p_dL_) ||
+      !parse_list(spec.payload_euler, "reference.payload_euler", g.Theta_dL_)) {
+    return std::nullopt;
+  }
+  const size_t ny = spec.uav_yaw.size();
+  if (ny != 1 && ny != static_cast<size_t>(N)) {
+    return fail("reference.uav_yaw: give one expression for all vehicles or one per vehicle (" +
+                std::to_string(N) + "), got " + std::to_string(ny));
+  }
+  if (!parse_list(spec.uav_yaw, "reference.uav_yaw", g.psi_di_)) return std::nullopt;
+
+  const FormationSpec& f = spec.formation;
+  if (!std::isfinite(f.phi) || f.phi < 0.0 || f.phi >= 1.0) {
+    return fail("reference.formation.phi: must be in [0, 1) so that e_di3 > 0 (got " +
+                std::to_string(f.phi) + ")");
+  }
+  if (!std::isfinite(f.lookahead) || !(f.lookahead > 0.0)) {
+    return fail("reference.formation.lookahead: must be > 0 s (got " +
+                std::to_string(f.lookahead) + ")");
+  }
+  if (!std::isfinite(f.hover_distance) || !(f.hover_distance > 0.0)) {
+    return fail("reference.formation.hover_distance: must be > 0 m (got " +
+                std::to_string(f.hover_distance) + ")");
+  }
+  if (!std::isfinite(f.filter_bandwidth) || f.filter_bandwidth < 0.0) {
+    return fail("reference.formation.filter_bandwidth: must be >= 0 rad/s (got " +
+                std::to_string(f.filter_bandwidth) + ")");
+  }
+  if (f.filter_bandwidth > 0.0) {
+    if (f.filter_order < 1 || f.filter_order > kMaxFilterOrder) {
+      return fail("reference.formation.filter_order: must be in 1.." +
+                  std::to_string(kMaxFilterOrder) + " (got " + std::to_string(f.filter_order) +
+                  ")");
+    }
+    if (f.rule == FormationRule::kLookahead) {
+      return fail("reference.formation.filter_bandwidth: the lookahead rule takes no filter "
+                  "(it uses p_dL(t + lookahead) directly); set it to 0");
+    }
+    g.filter_.emplace(g.p_dL_, f.filter_bandwidth, f.filter_order);
+  }
+  if (f.rule == FormationRule::kBalanced) {
+    const std::string msg = g.prepare_balanced();
+    if (!msg.empty()) return fail(msg);
+  }
+
+  const std::pair<const BoundSpec*, const char*> bounds[] = {
+      {&constraints.payload, "constraints.payload"},
+      {&constraints.uav, "constraints.uav"},
+      {&constraints.separation_upper, "constraints.separation_upper"},
+      {&constraints.separation_lower, "constraints.separation_lower"},
+  };
+  for (const auto& [b, key] : bounds) {
+    const std::string msg = check_bound(*b, key);
+    if (!msg.empty()) return fail(msg);
+  }
+  return g;
+}
+
+bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* fault,
+                                const double* filter_state) const {
+  using Signal = ReferenceFault::Signal;
+  const int N = num_uavs();
+  if (static_cast<int>(out.p_di.size()) != N || static_cast<int>(out.e_di.size()) != N ||
+      static_cast<int>(out.psi_di.size()) != N || static_cast<int>(out.T_ref.size()) != N) {
+    if (fault) {
+      *fault = ReferenceFault{};
+      fault->signal = Signal::kSampleSize;
+      fault->index = static_cast<int>(out.p_di.size());
+      fault->t = t;
+    }
+    return false;
+  }
+  out.t = t;
+  constexpr int nf = kFormationOrder;
+  constexpr int nr = kRefOrder;
+
+  // p_dL, Theta_dL to kFormationOrder.
+  Series p[3], Theta[3];
+  for (int a = 0; a < 3; ++a) {
+    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, nf, p[a], Signal::kPayloadPosition, a,
+                     fault) ||
+        !eval_series(Theta_dL_[static_cast<size_t>(a)], t, nf, Theta[a], Signal::kPayloadEuler,
+                     a, fault)) {
+      return false;
+    }
+    store(p[a], nr, out.p_dL, a);
+    store(Theta[a], nr, out.Theta_dL, a);
+    store(Theta[a], nf, out.Theta_dL_formation, a);
+    if (!filter_) store(p[a], nf, out.p_dL_formation, a);
+  }
+  if (filter_) {
+    if (!filter_state) {
+      if (fault) {
+        *fault = ReferenceFault{};
+        fault->signal = Signal::kFilterState;
+        fault->t = t;
+      }
+      return false;
+    }
+    if (!filter_->output(t, filter_state, out.p_dL_formation, fault)) return false;
+  }
+
+  // psi_di.
+  for (size_t k = 0; k < psi_di_.size(); ++k) {
+    Series y{};
+    if (!eval_series(psi_di_[k], t, nr, y, Signal::kUavYaw, static_cast<int>(k), fault)) {
+      return false;
+    }
+    store(y, nr, out.psi_di[k], 0);
+  }
+  if (psi_di_.size() == 1) {
+    for (int i = 1; i < N; ++i) out.psi_di[static_cast<size_t>(i)] = out.psi_di[0];
+  }
+
+  Series R[3][3];
+  rotation_series(Theta, nr, R);  // R(Theta_dL), eq. (3)
+  const FormationSpec& f = spec_.formation;
+  const bool balanced = f.rule == FormationRule::kBalanced;
+  Series e[3];
+  Eigen::Matrix<double, 6, kW> W;  // balanced: the reference wrench, payload frame
+  if (balanced) {
+    const bool with_moment = f.nominal_inertia.cwiseAbs().maxCoeff() > 0.0;
+    reference_wrench(out.p_dL_formation, Theta, R, geometry_.m_L, geometry_.g,
+                     f.nominal_inertia, with_moment, nr, W);
+  } else {
+    // Section V's look-ahead e_di (the same for every vehicle: one phi and one varpi).
+    Series p_ahead[3];
+    for (int a = 0; a < 3; ++a) {
+      if (!eval_series(p_dL_[static_cast<size_t>(a)], t + f.lookahead, nr, p_ahead[a],
+                       Signal::kPayloadPosition, a, fault)) {
+        return false;
+      }
+    }
+    lookahead_direction(p, p_ahead, f.phi, f.hover_distance, nr, e);
+  }
+
+  // p_di = p_dL + R(Theta_dL) r_i - l_i e_di (Section V; R by eq. (3)).
+  const double tension_floor = 1e-9 * (1.0 + geometry_.m_L * geometry_.g);
+  for (int i = 0; i < N; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    const Vec3& r = geometry_.r_i[ui];
+    const double l = geometry_.l_i[ui];
+    if (balanced) {
+      // Eq. (35) (plus t_int): t_i = [P^T (P P^T)^-1]_i [R_dL^T F_ref; M_ref] + t_int,i,
+      // coefficient by coefficient (the map is linear and constant).
+      Eigen::Matrix<double, 3, kW> T_i = pinv_i_[ui] * W;
+      T_i.col(0) += t_int_.segment<3>(3 * i);
+      Series t_i[3];
+      for (int a = 0; a < 3; ++a) {
+        for (int k = 0; k < kW; ++k) t_i[a][k] = T_i(a, k);
+      }
+      Series q{};
+      for (int a = 0; a < 3; ++a) q = add(q, mul(t_i[a], t_i[a], nr), nr);  // ||t_i||^2
+      Series T_di{}, inv_T{};
+      const bool has_tension = q[0] > tension_floor * tension_floor;
+      if (has_tension) {
+        taylor::sqrt(q.data(), nr, T_di.data());           // T_di = ||t_i||
+        taylor::pow_real(q.data(), -0.5, nr, inv_T.data());  // 1 / ||t_i||
+        for (int a = 0; a < 3; ++a) {
+          Series tw{};
+          for (int c = 0; c < 3; ++c) tw = add(tw, mul(R[a][c], t_i[c], nr), nr);  // R_dL t_i
+          e[a] = mul(tw, inv_T, nr);  // e_di = R_dL t_i / ||t_i||, world
+        }
+      }
+      // Guard: the cable must pull, hanging below its UAV (e_di z > 0, z down).
+      if (!has_tension || !(e[2][0] > 0.0)) {
+        if (fault) {
+          *fault = ReferenceFault{};
+          fault->signal = Signal::kFormationCable;
+          fault->index = i;
+          fault->t = t;
+          fault->cable_e_z = has_tension ? e[2][0] : 0.0;
+          fault->cable_tension = std::sqrt(std::max(q[0], 0.0));
+        }
+        return false;
+      }
+      store(T_di, nr, out.T_ref[ui], 0);
+    } else {
+      out.T_ref[ui].setZero();
+    }
+    for (int a = 0; a < 3; ++a) {
+      Series pi = p[a];
+      for (int c = 0; c < 3; ++c) pi = add(pi, scale(R[a][c], r[c], nr), nr);  // + R r_i
+      pi = add(pi, e[a], nr, -l);                                              // - l_i e_di
+      store(pi, nr, out.p_di[ui], a);
+      store(e[a], nr, out.e_di[ui], a);
+    }
+  }
+
+  out.Omega_dHL = bound_jet(constraints_.payload, t);
+  out.Omega_dHi = bound_jet(constraints_.uav, t);
+  out.Omega_Hij = bound_jet(constraints_.separation_upper, t);
+  out.Omega_Wij = bound_jet(constraints_.separation_lower, t);
+  return true;
+}
+
+std::string ReferenceGenerator::describe(const ReferenceFault& fault) const {
+  using Signal = ReferenceFault::Signal;
+  const std::string at = ", at t = " + std::to_string(fault.t) + " s";
+  const auto expr = [&](const char* key, const std::vector<Expression>& list) {
+    const size_t k = static_cast<size_t>(fault.index);
+    const std::string what =
+        k < list.size() ? list[k].describe(fault.status) : std::string(fault_name(fault.status.fault));
+    return std::string(key) + "[" + std::to_string(fault.index) + "]: " + what + at;
+  };
+  switch (fault.signal) {
+    case Signal::kNone: return "no fault";
+    case Signal::kPayloadPosition: return expr("reference.payload_position", p_dL_);
+    case Signal::kPayloadEuler: return expr("reference.payload_euler", Theta_dL_);
+    case Signal::kUavYaw: return expr("reference.uav_yaw", psi_di_);
+    case Signal::kSampleSize:
+      return "the reference sample is sized for " + std::to_string(fault.index) +
+             " vehicles, the team has " + std::to_string(num_uavs());
+    case Signal::kFilterState:
+      return "reference.formation.filter_bandwidth is set but no filter state was passed" + at;
+    case Signal::kFormationCable:
+      return fmt::format(
+          "reference.formation: the balanced allocation asks cable {} (quadrotors[{}]) for "
+          "T_d{} = {:.4g} N along a direction whose z component is {:.4g} (it must hang below "
+          "its UAV, z > 0){}: taut cables cannot give the reference wrench m_L (g e_z - "
+          "p''_dL) (the path accelerates downwards faster than g, or sideways too hard for "
+          "the attachment geometry); make its accelerations gentler or smooth them with "
+          "reference.formation.filter_bandwidth",
+          fault.index + 1, fault.index, fault.index + 1, fault.cable_tension, fault.cable_e_z,
+          at);
+  }
+  return "unknown reference fault";
+}
+
+}  // namespace cotrans
