@@ -1,0 +1,97 @@
+#pragma once
+// Scenario: everything one simulation needs, as plain structs with defaults.
+//
+// A scenario is the model (physics), the initial condition, the integrator and simulation
+// settings, the references and constraint bounds, the controller parameters, and drawing-only
+// data (payload shape, obstacles). The file format that maps onto it one to one is described
+// in docs/scenario.md; the YAML loader lives in src/io/scenario_yaml.h. This header knows no
+// files: scenarios built in code (tests, the formation generator) are checked by the same
+// finalize_scenario() as loaded ones.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "cotrans/control/controller.h"
+#include "cotrans/integrate.h"
+#include "cotrans/model.h"
+#include "cotrans/reference.h"
+#include "cotrans/state.h"
+
+namespace cotrans {
+
+enum class ControlMode {
+  kZoh,         ///< controller sampled at control_rate, inputs held between samples
+  kContinuous,  ///< controller evaluated inside every plant derivative (the theory's setting)
+};
+
+struct SimulationSettings {
+  double control_rate = 1000.0;  ///< controller sample rate in zoh mode [Hz]
+  ControlMode mode = ControlMode::kZoh;
+  double output_rate = 100.0;    ///< trajectory rows per simulated second [Hz]
+};
+
+/// Shape of the payload for drawing only (never used by the physics), payload body frame L,
+/// centred on the payload's centre of mass.
+struct PayloadShape {
+  enum class Kind { kNone, kBox, kPrism };
+  Kind kind = Kind::kNone;                ///< kNone: drawn as the hull of the attachment points
+  Vec3 box_sides = Vec3::Zero();          ///< box: side lengths along x_L, y_L, z_L [m]
+  std::vector<Eigen::Vector2d> vertices;  ///< prism: polygon in the x_L-y_L plane [m]
+  double height = 0.0;                    ///< prism: extent along z_L [m]
+};
+
+/// A vertical cylinder, for drawing only (world frame W; z points down).
+struct Obstacle {
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();  ///< (x, y) of the axis [m]
+  double radius = 0.5;                               ///< [m]
+  double z_min = 0.0;                                ///< lower z of the axis range [m]
+  double z_max = 1.0;                                ///< upper z of the axis range [m]
+};
+
+struct Scenario {
+  std::string name = "scenario";  ///< the file stem for a loaded file
+  std::string source;             ///< path of the file it was loaded from, empty if built in code
+  Model model;
+  InitialCondition initial;       ///< per-vehicle vectors sized N by the loader
+  double duration = 40.0;         ///< simulated time of `cotrans run` [s]
+  IntegratorSettings integrator;
+  SimulationSettings simulation;
+  ReferenceSpec reference;
+  ConstraintSpec constraints;
+  ControllerParams controller;
+  PayloadShape payload_shape;
+  std::vector<Obstacle> obstacles;
+  std::vector<std::string> warnings;  ///< filled by finalize_scenario (and the loader)
+};
+
+/// One problem with a scenario, named by its key path in the file format.
+struct ScenarioError {
+  std::string key;      ///< key path, e.g. "quadrotors[2].mass" (list indices from 0)
+  std::string message;  ///< what is wrong, e.g. "must be > 0 (got -1)"
+  std::string fix;      ///< what to do about it
+};
+
+/// Brings a scenario into its checked form and validates every value:
+///  - normalises each cable_direction whose length is within 1e-3 of 1 (further off: error);
+///  - sizes the per-vehicle initial-condition vectors (uav_euler, uav_velocity,
+///    uav_angular_velocity) to N, filling zeros;
+///  - checks masses, inertias (symmetric, positive definite), N >= 3, thrust limits, cable
+///    lengths, Assumption 5 (|phi|, |theta| < pi/2 initially), the integrator and simulation
+///    settings, the constraint bounds, the formation, the reference expressions (parsed, then
+///    the whole ReferenceSpec by ReferenceGenerator::create against the geometry), the
+///    controller parameters (per-vehicle vectors left empty take default_params(variant, N);
+///    then resolve_controller_params, which sets NaN rho_hat_mi0 to m_i) and the drawing data;
+///  - appends warnings to s.warnings, e.g. an inertia whose principal moments break the
+///    triangle inequality J1 + J2 >= J3 (positive definite, but no real rigid body has it).
+/// Returns the first error found, or nothing when the scenario is valid.
+std::optional<ScenarioError> finalize_scenario(Scenario& s);
+
+/// Principal moments (ascending) of a symmetric inertia matrix.
+Vec3 principal_moments(const Mat3& J);
+
+/// True when the principal moments satisfy J1 + J2 >= J3 (with a relative slack of 1e-9).
+bool satisfies_triangle_inequality(const Mat3& J);
+
+}  // namespace cotrans

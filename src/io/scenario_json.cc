@@ -1,0 +1,143 @@
+#include "io/scenario_json.h"
+
+#include <string>
+#include <vector>
+
+namespace cotrans::io {
+
+namespace {
+
+using json = nlohmann::ordered_json;
+
+json vec(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
+json vec2(const Eigen::Vector2d& v) { return json::array({v[0], v[1]}); }
+
+json inertia(const Mat3& J) {
+  Mat3 off = J;
+  off.diagonal().setZero();
+  if (off.isZero(0.0)) return vec(J.diagonal());
+  json rows = json::array();
+  for (int r = 0; r < 3; ++r) rows.push_back(vec(J.row(r).transpose()));
+  return rows;
+}
+
+json bound(const BoundSpec& b) { return json{{"start", b.start}, {"end", b.end}, {"rate", b.rate}}; }
+
+}  // namespace
+
+json scenario_to_json(const Scenario& s) {
+  const Model& m = s.model;
+  const InitialCondition& ic = s.initial;
+  const int N = m.num_uavs();
+  json j;
+  j["gravity"] = m.gravity;
+  j["duration"] = s.duration;
+
+  json payload;
+  payload["mass"] = m.payload.mass;
+  payload["inertia"] = inertia(m.payload.inertia);
+  payload["position"] = vec(ic.payload_position);
+  payload["euler"] = vec(ic.payload_euler);
+  payload["velocity"] = vec(ic.payload_velocity);
+  payload["angular_velocity"] = vec(ic.payload_angular_velocity);
+  const PayloadShape& shape = s.payload_shape;
+  if (shape.kind == PayloadShape::Kind::kBox) {
+    payload["shape"] = json{{"box", vec(shape.box_sides)}};
+  } else if (shape.kind == PayloadShape::Kind::kPrism) {
+    json vertices = json::array();
+    for (const auto& v : shape.vertices) vertices.push_back(vec2(v));
+    payload["shape"] = json{{"prism", json{{"vertices", vertices}, {"height", shape.height}}}};
+  }
+  j["payload"] = payload;
+
+  auto at = [](const std::vector<Vec3>& v, int i) {
+    return i < static_cast<int>(v.size()) ? v[i] : Vec3::Zero().eval();
+  };
+  json quads = json::array();
+  for (int i = 0; i < N; ++i) {
+    const QuadrotorModel& q = m.quadrotors[i];
+    json e;
+    e["mass"] = q.mass;
+    e["inertia"] = inertia(q.inertia);
+    e["max_thrust"] = q.max_thrust;
+    e["cable_length"] = q.cable_length;
+    e["attachment"] = vec(q.attachment);
+    e["cable_direction"] = vec(at(ic.cable_direction, i));
+    e["euler"] = vec(at(ic.uav_euler, i));
+    e["velocity"] = vec(at(ic.uav_velocity, i));
+    e["angular_velocity"] = vec(at(ic.uav_angular_velocity, i));
+    if (q.rotor)
+      e["rotor"] = json{{"arm_length", q.rotor->arm_length},
+                        {"thrust_factor", q.rotor->thrust_factor},
+                        {"drag_factor", q.rotor->drag_factor},
+                        {"max_speed", q.rotor->max_speed}};
+    quads.push_back(e);
+  }
+  j["quadrotors"] = quads;
+
+  const CableSettings& c = m.cables;
+  j["cables"] = json{{"model", c.kind == CableKind::kRigid ? "rigid" : "elastic"},
+                     {"stiffness", c.stiffness},
+                     {"damping", c.damping},
+                     {"baumgarte_rate", c.baumgarte_rate},
+                     {"slack_threshold", c.slack_threshold}};
+
+  const IntegratorSettings& g = s.integrator;
+  j["simulation"] = json{{"integrator", g.kind == IntegratorKind::kRk4 ? "rk4" : "dopri5"},
+                         {"dt", g.dt},
+                         {"rtol", g.rtol},
+                         {"atol", g.atol},
+                         {"control_rate", s.simulation.control_rate},
+                         {"mode", s.simulation.mode == ControlMode::kZoh ? "zoh" : "continuous"},
+                         {"output_rate", s.simulation.output_rate}};
+
+  const ReferenceSpec& r = s.reference;
+  json ref;
+  ref["payload_position"] = r.payload_position;
+  ref["payload_euler"] = r.payload_euler;
+  if (r.uav_yaw.size() == 1) ref["uav_yaw"] = r.uav_yaw[0];
+  else ref["uav_yaw"] = r.uav_yaw;
+  const FormationSpec& f = r.formation;
+  ref["formation"] = json{{"rule", f.rule == FormationRule::kLookahead ? "lookahead" : "balanced"},
+                          {"phi", f.phi},
+                          {"lookahead", f.lookahead},
+                          {"spread", f.spread},
+                          {"nominal_inertia", inertia(f.nominal_inertia)},
+                          {"hover_distance", f.hover_distance},
+                          {"filter_bandwidth", f.filter_bandwidth},
+                          {"filter_order", f.filter_order}};
+  j["reference"] = ref;
+
+  const ConstraintSpec& k = s.constraints;
+  j["constraints"] = json{{"payload", bound(k.payload)},
+                          {"uav", bound(k.uav)},
+                          {"separation_upper", bound(k.separation_upper)},
+                          {"separation_lower", bound(k.separation_lower)}};
+
+  json ctl;
+  ctl["variant"] = s.controller.variant == ControllerVariant::kPrinted ? "printed" : "corrected";
+  for_each_controller_param(s.controller, [&](std::string_view key, const std::vector<double>& v) {
+    if (v.size() == 1) ctl[std::string(key)] = v[0];
+    else ctl[std::string(key)] = v;
+  });
+  j["controller"] = ctl;
+
+  json obstacles = json::array();
+  for (const Obstacle& o : s.obstacles)
+    obstacles.push_back(json{{"center", vec2(o.center)},
+                             {"radius", o.radius},
+                             {"z", json::array({o.z_min, o.z_max})}});
+  j["obstacles"] = obstacles;
+  return j;
+}
+
+json scenario_provenance_json(const Scenario& s) {
+  json j;
+  j["name"] = s.name;
+  j["source"] = s.source;
+  j["warnings"] = s.warnings;
+  j["scenario"] = scenario_to_json(s);
+  return j;
+}
+
+}  // namespace cotrans::io

@@ -1,0 +1,362 @@
+// Scenario defaults and validation of values (no files, no YAML: see src/io/scenario_yaml.cc).
+#include "cotrans/scenario.h"
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+
+#include "cotrans/expression.h"
+
+namespace cotrans {
+
+namespace {
+
+// Largest departure of |cable_direction| from 1 that is normalised silently.
+constexpr double kUnitTolerance = 1e-3;
+
+ScenarioError err(std::string key, std::string message, std::string fix) {
+  return ScenarioError{std::move(key), std::move(message), std::move(fix)};
+}
+
+std::string num(double v) { return fmt::format("{}", v); }
+
+bool positive(double v) { return std::isfinite(v) && v > 0.0; }
+
+std::optional<ScenarioError> check_positive(double v, const std::string& key,
+                                            const std::string& what) {
+  if (!positive(v))
+    return err(key, fmt::format("must be a finite number > 0 (got {})", num(v)),
+               fmt::format("give {}", what));
+  return std::nullopt;
+}
+
+std::string vehicle(int i) { return fmt::format("quadrotors[{}]", i); }
+
+// Symmetric, positive definite; the triangle inequality is a warning only.
+std::optional<ScenarioError> check_inertia(const Mat3& J, const std::string& key,
+                                           std::vector<std::string>& warnings) {
+  if (!J.allFinite())
+    return err(key, "has a non-finite entry", "give finite moments of inertia in kg m^2");
+  const double scale = 1.0 + J.cwiseAbs().maxCoeff();
+  if ((J - J.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale)
+    return err(key, "is not symmetric",
+               "give a symmetric 3x3 matrix (J[i][j] == J[j][i]) or the diagonal [Jxx, Jyy, Jzz]");
+  const Vec3 m = principal_moments(J);
+  if (!(m[0] > 0.0))
+    return err(key,
+               fmt::format("is not positive definite (principal moments {}, {}, {})", num(m[0]),
+                           num(m[1]), num(m[2])),
+               "every principal moment of inertia must be > 0; check signs and units (kg m^2)");
+  if (!satisfies_triangle_inequality(J))
+    warnings.push_back(fmt::format(
+        "{}: principal moments ({}, {}, {}) break the triangle inequality J1 + J2 >= J3 "
+        "({} + {} = {} < {}); no real rigid body has this inertia; it is simulated as given",
+        key, num(m[0]), num(m[1]), num(m[2]), num(m[0]), num(m[1]), fmt::format("{:.6g}", m[0] + m[1]),
+        num(m[2])));
+  return std::nullopt;
+}
+
+// Assumption 5: -pi/2 < phi, theta < pi/2; psi is free but finite.
+std::optional<ScenarioError> check_attitude(const Vec3& euler, const std::string& key) {
+  if (!euler.allFinite()) return err(key, "has a non-finite angle", "give finite angles in rad");
+  constexpr double half_pi = std::numbers::pi / 2.0;
+  for (int k = 0; k < 2; ++k) {
+    if (!(std::abs(euler[k]) < half_pi))
+      return err(fmt::format("{}[{}]", key, k),
+                 fmt::format("{} = {} rad is outside (-pi/2, pi/2) (Assumption 5)",
+                             k == 0 ? "phi" : "theta", num(euler[k])),
+                 "roll and pitch must lie strictly between -1.5708 and 1.5708 rad "
+                 "(angles are in radians, ZYX order [phi, theta, psi])");
+  }
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_bound(const BoundSpec& b, const std::string& key) {
+  if (auto e = check_positive(b.start, key + ".start", "the bound at t = 0, in m")) return e;
+  if (auto e = check_positive(b.end, key + ".end", "the bound as t -> infinity, in m")) return e;
+  if (!(std::isfinite(b.rate) && b.rate >= 0.0))
+    return err(key + ".rate", fmt::format("must be a finite number >= 0 (got {})", num(b.rate)),
+               "give the decay rate of the bound in 1/s");
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_expression(const std::string& text, const std::string& key) {
+  std::string error;
+  if (!Expression::parse(text, &error))
+    return err(key, fmt::format("expression \"{}\" does not parse: {}", text, error),
+               "write a function of t with + - * / ^, sin cos tan exp log sqrt tanh, pi "
+               "and numbers, e.g. \"0.2*t - 0.35\"");
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_model(Scenario& s) {
+  Model& m = s.model;
+  const int N = m.num_uavs();
+  if (!(std::isfinite(m.gravity) && m.gravity >= 0.0))
+    return err("gravity", fmt::format("must be a finite number >= 0 (got {})", num(m.gravity)),
+               "give g in m/s^2 along +z (z points down), e.g. 9.81");
+  if (N < 3)
+    return err("quadrotors",
+               fmt::format("lists {} vehicle{}; at least 3 are needed (N >= 3: rank(P) = 6, "
+                           "Assumption 4 and Remark 2)",
+                           N, N == 1 ? "" : "s"),
+               "add entries to the quadrotors list");
+  if (auto e = check_positive(m.payload.mass, "payload.mass", "the payload mass in kg")) return e;
+  if (auto e = check_inertia(m.payload.inertia, "payload.inertia", s.warnings)) return e;
+  int rotor_count = 0;
+  for (int i = 0; i < N; ++i) {
+    QuadrotorModel& q = m.quadrotors[i];
+    const std::string v = vehicle(i);
+    if (auto e = check_positive(q.mass, v + ".mass", "the vehicle mass in kg")) return e;
+    if (auto e = check_inertia(q.inertia, v + ".inertia", s.warnings)) return e;
+    if (auto e = check_positive(q.max_thrust, v + ".max_thrust", "the thrust limit F_M in N"))
+      return e;
+    if (auto e = check_positive(q.cable_length, v + ".cable_length", "the cable length in m"))
+      return e;
+    if (!q.attachment.allFinite())
+      return err(v + ".attachment", "has a non-finite entry",
+                 "give r_i in the payload body frame, in m");
+    if (q.rotor) {
+      ++rotor_count;
+      const RotorModel& r = *q.rotor;
+      if (auto e = check_positive(r.arm_length, v + ".rotor.arm_length", "the arm length in m"))
+        return e;
+      if (auto e = check_positive(r.thrust_factor, v + ".rotor.thrust_factor",
+                                  "the thrust factor in N s^2 (F = thrust_factor * omega^2)"))
+        return e;
+      if (auto e = check_positive(r.drag_factor, v + ".rotor.drag_factor",
+                                  "the yaw drag factor in N m s^2"))
+        return e;
+      if (auto e = check_positive(r.max_speed, v + ".rotor.max_speed",
+                                  "the rotor speed limit in rad/s"))
+        return e;
+    }
+  }
+  if (rotor_count != 0 && rotor_count != N)
+    return err("quadrotors",
+               fmt::format("{} of {} vehicles have a rotor block; rotor-level actuation is on "
+                           "for all vehicles or none",
+                           rotor_count, N),
+               "give rotor: {...} in quadrotor_defaults or in every entry, or in none");
+  const CableSettings& c = m.cables;
+  if (auto e = check_positive(c.baumgarte_rate, "cables.baumgarte_rate",
+                              "the constraint stabilisation rate in 1/s"))
+    return e;
+  if (auto e = check_positive(c.slack_threshold, "cables.slack_threshold",
+                              "the slack hysteresis in m, e.g. 1e-6"))
+    return e;
+  if (auto e = check_positive(c.stiffness, "cables.stiffness", "the cable stiffness in N/m"))
+    return e;
+  if (!(std::isfinite(c.damping) && c.damping >= 0.0))
+    return err("cables.damping", fmt::format("must be a finite number >= 0 (got {})", num(c.damping)),
+               "give the cable damping in N s/m");
+  // Anything the model's own check knows beyond the above.
+  if (const std::string e = validate(m); !e.empty())
+    return err("quadrotors", e, "see docs/scenario.md");
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_initial(Scenario& s) {
+  InitialCondition& ic = s.initial;
+  const int N = s.model.num_uavs();
+  if (!ic.payload_position.allFinite())
+    return err("payload.position", "has a non-finite entry", "give p_L(0) in m, world frame");
+  if (auto e = check_attitude(ic.payload_euler, "payload.euler")) return e;
+  if (!ic.payload_velocity.allFinite())
+    return err("payload.velocity", "has a non-finite entry", "give m/s, world frame");
+  if (!ic.payload_angular_velocity.allFinite())
+    return err("payload.angular_velocity", "has a non-finite entry", "give rad/s, body frame");
+  if (static_cast<int>(ic.cable_direction.size()) != N)
+    return err("quadrotors",
+               fmt::format("{} cable directions for {} vehicles", ic.cable_direction.size(), N),
+               "give cable_direction for every vehicle");
+  ic.uav_euler.resize(N, Vec3::Zero());
+  ic.uav_velocity.resize(N, Vec3::Zero());
+  ic.uav_angular_velocity.resize(N, Vec3::Zero());
+  for (int i = 0; i < N; ++i) {
+    const std::string v = vehicle(i);
+    Vec3& e_i = ic.cable_direction[i];
+    const double n = e_i.norm();
+    if (!e_i.allFinite() || !(std::abs(n - 1.0) <= kUnitTolerance))
+      return err(v + ".cable_direction",
+                 fmt::format("has length {}; it must be a unit vector (within {} of 1)", num(n),
+                             num(kUnitTolerance)),
+                 "give e_i(0), the world-frame unit vector from the UAV towards its attachment "
+                 "point, e.g. [0, 0, 1] for a UAV straight above it");
+    // Idempotent: a vector already unit to rounding (e.g. a resolved dump) is kept bit for bit.
+    if (std::abs(n - 1.0) > 4.0 * std::numeric_limits<double>::epsilon()) e_i /= n;
+    if (auto e = check_attitude(ic.uav_euler[i], v + ".euler")) return e;
+    if (!ic.uav_velocity[i].allFinite())
+      return err(v + ".velocity", "has a non-finite entry", "give m/s, world frame");
+    if (!ic.uav_angular_velocity[i].allFinite())
+      return err(v + ".angular_velocity", "has a non-finite entry", "give rad/s, body frame");
+  }
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_settings(const Scenario& s) {
+  if (auto e = check_positive(s.duration, "duration", "the simulated time in s")) return e;
+  const IntegratorSettings& g = s.integrator;
+  if (auto e = check_positive(g.dt, "simulation.dt", "the integration step in s, e.g. 1e-3"))
+    return e;
+  if (auto e = check_positive(g.rtol, "simulation.rtol", "the dopri5 relative tolerance"))
+    return e;
+  if (auto e = check_positive(g.atol, "simulation.atol", "the dopri5 absolute tolerance"))
+    return e;
+  if (const std::string e = validate(g); !e.empty())
+    return err("simulation", e, "see the simulation keys in docs/scenario.md");
+  if (auto e = check_positive(s.simulation.control_rate, "simulation.control_rate",
+                              "the controller rate in Hz, e.g. 1000"))
+    return e;
+  if (auto e = check_positive(s.simulation.output_rate, "simulation.output_rate",
+                              "the output rate in Hz, e.g. 100"))
+    return e;
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_reference(const Scenario& s) {
+  const ReferenceSpec& r = s.reference;
+  const int N = s.model.num_uavs();
+  for (int k = 0; k < 3; ++k) {
+    if (auto e = check_expression(r.payload_position[k],
+                                  fmt::format("reference.payload_position[{}]", k)))
+      return e;
+    if (auto e = check_expression(r.payload_euler[k], fmt::format("reference.payload_euler[{}]", k)))
+      return e;
+  }
+  const int n_yaw = static_cast<int>(r.uav_yaw.size());
+  if (n_yaw != 1 && n_yaw != N)
+    return err("reference.uav_yaw",
+               fmt::format("has {} entries for {} vehicles", n_yaw, N),
+               "give one expression for all vehicles or a list with one per vehicle");
+  for (int i = 0; i < n_yaw; ++i)
+    if (auto e = check_expression(r.uav_yaw[i], n_yaw == 1 ? std::string("reference.uav_yaw")
+                                                           : fmt::format("reference.uav_yaw[{}]", i)))
+      return e;
+  const FormationSpec& f = r.formation;
+  if (!(std::isfinite(f.phi) && f.phi >= 0.0 && f.phi <= 1.0))
+    return err("reference.formation.phi", fmt::format("must lie in [0, 1] (got {})", num(f.phi)),
+               "phi is the horizontal share of the unit vector e_di (Section V uses 0.35)");
+  if (auto e = check_positive(f.lookahead, "reference.formation.lookahead",
+                              "the look-ahead time in s (Section V uses 2)"))
+    return e;
+  if (!(std::isfinite(f.spread) && f.spread >= 0.0))
+    return err("reference.formation.spread",
+               fmt::format("must be a finite number >= 0 (got {})", num(f.spread)),
+               "give the internal force as a fraction of m_L g / N");
+  const ConstraintSpec& c = s.constraints;
+  if (auto e = check_bound(c.payload, "constraints.payload")) return e;
+  if (auto e = check_bound(c.uav, "constraints.uav")) return e;
+  if (auto e = check_bound(c.separation_upper, "constraints.separation_upper")) return e;
+  if (auto e = check_bound(c.separation_lower, "constraints.separation_lower")) return e;
+  // Everything else the reference generator checks against the geometry (filter settings,
+  // rule combinations, rank(P) for the balanced rule, ...). Its messages start with the key.
+  std::string error;
+  if (!ReferenceGenerator::create(r, formation_geometry(s.model), c, &error)) {
+    std::string key = "reference";
+    std::string message = error;
+    const std::size_t colon = error.find(": ");
+    if (colon != std::string::npos && error.compare(0, 10, "reference.") == 0 &&
+        error.find(' ') > colon) {
+      key = error.substr(0, colon);
+      message = error.substr(colon + 2);
+    }
+    return err(key, message, "see the reference keys in docs/scenario.md");
+  }
+  return std::nullopt;
+}
+
+// Per-vehicle parameters left empty take the variant's defaults; then the controller's own
+// resolution (NaN rho_hat_mi0 -> m_i, single values replicated, positivity) runs.
+std::optional<ScenarioError> check_controller(Scenario& s) {
+  const int N = s.model.num_uavs();
+  const ControllerParams defaults = default_params(s.controller.variant, N);
+  std::vector<std::string> empty_keys;
+  for_each_controller_param(s.controller, [&](std::string_view key, const std::vector<double>& v) {
+    if (v.empty()) empty_keys.emplace_back(key);
+  });
+  for (const std::string& key : empty_keys)
+    for_each_controller_param(defaults, [&](std::string_view k, const std::vector<double>& v) {
+      if (k == key) set_controller_param(s.controller, k, v, N, nullptr);
+    });
+  std::string error;
+  if (!resolve_controller_params(s.controller, known_parameters(s.model), &error)) {
+    // The message starts with the parameter's key ("K_2i: expects ...", "K_1L must be ...").
+    std::string key = "controller";
+    const std::size_t cut = error.find_first_of(" :");
+    if (cut != std::string::npos) {
+      const std::string name = error.substr(0, cut);
+      bool known = false;
+      for_each_controller_param(s.controller, [&](std::string_view k, const std::vector<double>&) {
+        known = known || k == name;
+      });
+      if (known) key += "." + name;
+    }
+    return err(key, error,
+               "give a finite number (> 0 for gains), or one per vehicle for per-vehicle "
+               "parameters; see docs/scenario.md");
+  }
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_drawing(const Scenario& s) {
+  const PayloadShape& p = s.payload_shape;
+  if (p.kind == PayloadShape::Kind::kBox) {
+    for (int k = 0; k < 3; ++k)
+      if (auto e = check_positive(p.box_sides[k], fmt::format("payload.shape.box[{}]", k),
+                                  "the box side length in m"))
+        return e;
+  } else if (p.kind == PayloadShape::Kind::kPrism) {
+    if (p.vertices.size() < 3)
+      return err("payload.shape.prism.vertices",
+                 fmt::format("has {} vertices; a polygon needs at least 3", p.vertices.size()),
+                 "list the polygon's corners [[x, y], ...] in the payload frame, in m");
+    for (std::size_t j = 0; j < p.vertices.size(); ++j)
+      if (!p.vertices[j].allFinite())
+        return err(fmt::format("payload.shape.prism.vertices[{}]", j), "has a non-finite entry",
+                   "give finite coordinates in m");
+    if (auto e = check_positive(p.height, "payload.shape.prism.height", "the prism height in m"))
+      return e;
+  }
+  for (std::size_t j = 0; j < s.obstacles.size(); ++j) {
+    const Obstacle& o = s.obstacles[j];
+    const std::string k = fmt::format("obstacles[{}]", j);
+    if (!o.center.allFinite())
+      return err(k + ".center", "has a non-finite entry", "give [x, y] in m, world frame");
+    if (auto e = check_positive(o.radius, k + ".radius", "the cylinder radius in m")) return e;
+    if (!(std::isfinite(o.z_min) && std::isfinite(o.z_max) && o.z_min < o.z_max))
+      return err(k + ".z", fmt::format("must be [zmin, zmax] with zmin < zmax (got [{}, {}])",
+                                       num(o.z_min), num(o.z_max)),
+                 "give the axis range in m, world frame (z points down)");
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+Vec3 principal_moments(const Mat3& J) {
+  Eigen::SelfAdjointEigenSolver<Mat3> es(0.5 * (J + J.transpose()), Eigen::EigenvaluesOnly);
+  return es.eigenvalues();  // ascending
+}
+
+bool satisfies_triangle_inequality(const Mat3& J) {
+  const Vec3 m = principal_moments(J);
+  // Ascending order: the binding inequality is m0 + m1 >= m2.
+  return m[0] + m[1] >= m[2] * (1.0 - 1e-9);
+}
+
+std::optional<ScenarioError> finalize_scenario(Scenario& s) {
+  if (auto e = check_model(s)) return e;
+  if (auto e = check_initial(s)) return e;
+  if (auto e = check_settings(s)) return e;
+  if (auto e = check_reference(s)) return e;
+  if (auto e = check_controller(s)) return e;
+  if (auto e = check_drawing(s)) return e;
+  return std::nullopt;
+}
+
+}  // namespace cotrans
