@@ -1,0 +1,242 @@
+#pragma once
+// The cooperative-transport controller of Section IV of the paper
+// (shared/paper/adaptive-cooperative-transport.md): universal-barrier-function
+// backstepping, cable tensions as virtual controls, the allocation (35), and the adaptive
+// laws (22), (29)-(31), (43)-(44), (60)-(61).
+//
+//   (params, known model, reference at t, measurement, adaptive estimates)
+//       => (thrusts F_i, torques tau_i, rotor speeds, estimate derivatives, diagnostics)
+//
+// A pure step: no heap allocation (the workspace and the output are sized once), no I/O.
+// It sees only what a team measures (positions, attitudes, velocities, cable directions);
+// the true inertias J_L, J_i and the tensions T_i stay inside the plant.
+//
+// Symbols keep the paper's names (K_1L, eta_eL, rho_hat_mi); Section V's K_vi, K_Theta_i,
+// K_omega_i, v_i are Section IV's K_2i, K_3i, K_4i, nu_i and are stored under those names.
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "cotrans/model.h"
+#include "cotrans/reference.h"
+#include "cotrans/rotation.h"
+#include "cotrans/state.h"
+
+namespace cotrans {
+
+enum class ControllerVariant {
+  kPrinted,    ///< Section IV exactly as printed (issue 3)
+  kCorrected,  ///< issue 4; NOT YET IMPLEMENTED: currently runs the printed law unchanged
+};
+
+/// Every gain of Section IV under its Section IV name. Per-vehicle gains are vectors of
+/// size N (set_controller_param replicates a single value to all vehicles).
+/// Defaults (default_params(kPrinted, N)) are Section V's values.
+struct ControllerParams {
+  ControllerVariant variant = ControllerVariant::kPrinted;
+
+  // --- payload, Steps 1-4 ---
+  double K_1L = 3.55;           ///< (18) position-kinematics gain
+  double K_2L = 3.55;           ///< (21) translational-dynamics gain
+  double K_3L = 2.35;           ///< (25) attitude-kinematics gain
+  double K_4L = 2.35;           ///< (28) attitude-dynamics gain
+  double eps_L = 0.1;           ///< varepsilon_L of (21), (22), (27), (28), (30), (31)
+  double n_delta1L = 0.25;      ///< (22)
+  double sigma_delta1L = 0.1;   ///< (22)
+  double n_rhoJL = 0.25;        ///< (29)
+  double sigma_rhoJL = 0.1;     ///< (29)
+  double n_zetaL = 0.25;        ///< (30)
+  double sigma_zetaL = 0.1;     ///< (30)
+  double n_delta2L = 0.25;      ///< (31)
+  double sigma_delta2L = 0.1;   ///< (31)
+
+  // --- per UAV, Steps 6-9 (size N each) ---
+  std::vector<double> K_ei;          ///< (38) own-tracking barrier gain
+  std::vector<double> K_eij;         ///< (38) separation barrier gain; K_eij[i] is used
+                                     ///<      for every pair (i, j) in vehicle i's bracket
+  std::vector<double> K_2i;          ///< (42) = Section V's K_vi
+  std::vector<double> K_3i;          ///< (56) = Section V's K_Theta_i
+  std::vector<double> K_4i;          ///< (59) = Section V's K_omega_i
+  std::vector<double> nu_i;          ///< (56) = Section V's v_i (not Remark 8's thrust factor)
+  std::vector<double> eps_i;         ///< varepsilon_i of (41)-(43), (58), (59), (61)
+  std::vector<double> n_deltai;      ///< (43)
+  std::vector<double> sigma_deltai;  ///< (43)
+  std::vector<double> n_rhomi;       ///< (44)
+  std::vector<double> sigma_rhomi;   ///< (44)
+  std::vector<double> n_rhoJi;       ///< (60)
+  std::vector<double> sigma_rhoJi;   ///< (60)
+  std::vector<double> n_zetai;       ///< (61)
+  std::vector<double> sigma_zetai;   ///< (61)
+
+  // --- initial adaptive estimates (not given by the paper; see docs/paper-notes.md) ---
+  double delta_hat_1L0 = 0.0;  ///< bound estimate: unknown, start at 0 (the sigma-leak's rest)
+  double rho_hat_JL0 = 1.0;    ///< estimate of 1/J_L: unknown, neutral scale 1
+  double zeta_hat_L0 = 0.0;    ///< bound estimate of ||J_L||^2: start at 0
+  double delta_hat_2L0 = 0.0;  ///< bound estimate: start at 0
+  std::vector<double> delta_hat_i0;  ///< bound estimates: 0
+  /// rho_mi = 1/underline(b)_mi >= m_i since b_mi <= 1/m_i: start at m_i.
+  /// NaN means "m_i of the known model" (resolve_controller_params fills it in).
+  std::vector<double> rho_hat_mi0;
+  std::vector<double> rho_hat_Ji0;   ///< estimate of 1/J_i: unknown, neutral scale 1
+  std::vector<double> zeta_hat_i0;   ///< bound estimate: 0
+
+  // --- Remark 4 deadlock handling (not in the paper) ---
+  /// ||E_i|| below which (38)'s 1/(E_i^T E_i) is replaced by 1/deadlock_threshold^2
+  /// (a saturated inverse, continuous at the threshold) [units of E_i, ~m].
+  double deadlock_threshold = 1e-6;
+  /// The bracket of (38) counts as "not ~0" above this magnitude; ||E_i|| below the
+  /// threshold with such a bracket is reported as a deadlock [m^2/s].
+  double deadlock_bracket_tol = 1e-9;
+};
+
+/// Section V's values (both variants for now); per-vehicle vectors sized num_uavs.
+ControllerParams default_params(ControllerVariant variant, int num_uavs);
+
+/// Sets one numeric parameter by its Section IV key ("K_1L", "K_2i", "rho_hat_mi0", ...).
+/// Payload keys take exactly one value; per-vehicle keys one value (all vehicles) or
+/// num_uavs values. Unknown key or wrong count -> false and a message in *error.
+/// (`variant` is not a numeric key: the io layer sets ControllerParams::variant.)
+bool set_controller_param(ControllerParams& params, std::string_view key,
+                          const std::vector<double>& values, int num_uavs,
+                          std::string* error);
+
+/// Visits every numeric parameter with its key, in a fixed documented order
+/// (payload gains, per-vehicle gains, initial estimates, deadlock settings).
+void for_each_controller_param(
+    const ControllerParams& params,
+    const std::function<void(std::string_view, const std::vector<double>&)>& visit);
+
+/// What the team KNOWS (Assumption 3): masses, geometry, thrust limits, rotor constants.
+/// Never the true inertias J_L, J_i.
+struct ControllerModel {
+  int num_uavs = 0;
+  double g = 9.81;              ///< gravity along +z [m/s^2]
+  double m_L = 0.0;             ///< payload mass [kg]
+  Eigen::VectorXd m_i;          ///< UAV masses (N) [kg]
+  Eigen::VectorXd l_i;          ///< cable lengths (N) [m]
+  Eigen::VectorXd F_Mi;         ///< thrust limits (N) [N]
+  Eigen::Matrix3Xd r_i;         ///< attachment points, payload frame (3 x N) [m]
+  bool rotor_level = false;     ///< Remark 8 actuation: output rotor speeds
+  Eigen::VectorXd rotor_arm;    ///< Remark 8's l_i (N) [m]
+  Eigen::VectorXd rotor_thrust_factor;  ///< Remark 8's v_i (N) [N s^2]
+  Eigen::VectorXd rotor_drag_factor;    ///< Remark 8's drag factor (N) [N m s^2]
+};
+ControllerModel known_parameters(const Model& model);
+
+/// Fills the "from the model" defaults (NaN rho_hat_mi0 -> m_i) and replicates size-1
+/// per-vehicle vectors to size N. Returns false with a message if a vector has a wrong
+/// size or a gain is not finite / not positive where the paper requires > 0.
+bool resolve_controller_params(ControllerParams& params, const ControllerModel& model,
+                               std::string* error);
+
+/// What the team measures. Angular velocities are body-frame; n_i are world-frame unit
+/// vectors from UAV i towards its attachment point (the paper's R(Theta_L) e_i).
+struct Measurement {
+  double t = 0.0;
+  Vec3 p_L = Vec3::Zero(), v_L = Vec3::Zero();          ///< world [m], [m/s]
+  Vec3 Theta_L = Vec3::Zero();                          ///< ZYX Euler (phi, theta, psi)
+  Vec3 w_L = Vec3::Zero();                              ///< body [rad/s]
+  Eigen::Matrix3Xd p_i, v_i, Theta_i, w_i;              ///< (3 x N) each
+  Eigen::Matrix3Xd n_i;                                 ///< (3 x N) world, unit
+  explicit Measurement(int num_uavs = 0);
+};
+/// Measurement from the plant state (Euler angles from the quaternions). No allocation.
+void measure(const Model& model, const State& state, Measurement& out);
+
+/// Adaptive estimates, one vector of size 4 + 4 N:
+///   [0] delta_hat_1L (22)  [1] rho_hat_JL (29)  [2] zeta_hat_L (30)  [3] delta_hat_2L (31)
+///   then for UAV i (0-based) at 4 + 4 i + k:
+///   k = 0 delta_hat_i (43), 1 rho_hat_mi (44), 2 rho_hat_Ji (60), 3 zeta_hat_i (61).
+namespace est {
+inline constexpr int kDelta1L = 0, kRhoJL = 1, kZetaL = 2, kDelta2L = 3;
+inline constexpr int kPayloadCount = 4, kPerUav = 4;
+inline constexpr int kDeltai = 0, kRhomi = 1, kRhoJi = 2, kZetai = 3;
+inline constexpr int size(int num_uavs) { return kPayloadCount + kPerUav * num_uavs; }
+inline constexpr int uav(int i, int k) { return kPayloadCount + kPerUav * i + k; }
+}  // namespace est
+/// Names for logging, in layout order: delta_hat_1L, rho_hat_JL, zeta_hat_L, delta_hat_2L,
+/// then per vehicle (1-based) delta_hat_1, rho_hat_m1, rho_hat_J1, zeta_hat_1, ...
+std::vector<std::string> estimate_names(int num_uavs);
+/// Initial estimates from params (NaN rho_hat_mi0 -> m_i).
+Eigen::VectorXd initial_estimates(const ControllerParams& params, const ControllerModel& model);
+
+/// Index of pair (i, j), i < j, in the pair-ordered vectors: (0,1), (0,2), ..., (N-2,N-1).
+inline constexpr int pair_index(int i, int j, int num_uavs) {
+  return i * num_uavs - i * (i + 1) / 2 + (j - i - 1);
+}
+inline constexpr int num_pairs(int num_uavs) { return num_uavs * (num_uavs - 1) / 2; }
+
+/// Everything a step produces. Sized once by the constructor.
+struct ControllerOutput {
+  // --- commands ---
+  Eigen::VectorXd F;             ///< F_i = ||u_i|| (85), commanded, unsaturated (N) [N]
+  Eigen::Matrix3Xd tau;          ///< tau_i (58), body frame (3 x N) [N m]
+  Eigen::Matrix4Xd rotor_speed;  ///< Remark 8 inverse when rotor-level (4 x N) [rad/s]
+  int rotor_clamped = 0;         ///< rotors whose speed^2 came out negative (set to 0)
+  Eigen::VectorXd estimate_dot;  ///< d/dt of the estimates, est:: layout (4 + 4 N)
+
+  // --- status ---
+  bool ok = true;                ///< false: outside a barrier or non-finite result
+  const char* failure = "";      ///< static message when !ok
+
+  // --- diagnostics: constraints ---
+  double d_eL = 0.0, eta_eL = 0.0;   ///< (7), (15)
+  Eigen::VectorXd d_ei, eta_ei;      ///< (8), (15) (N)
+  Eigen::VectorXd d_eij, eta_eij;    ///< d_ij - vartheta_ij (13), (15), pairs i<j
+  Eigen::VectorXd theta_ij;          ///< vartheta_ij (9), desired distances, pairs i<j
+  Eigen::VectorXd E_norm;            ///< ||E_i|| of (37) (N)
+  std::vector<char> deadlock;        ///< Remark 4 deadlock detected for vehicle i (N)
+  int deadlock_count = 0;            ///< vehicles in deadlock at this step
+
+  // --- diagnostics: payload loop ---
+  Vec3 alpha_pL = Vec3::Zero();      ///< (18)
+  Vec3 alpha_dot_pL = Vec3::Zero();  ///< exact time derivative of (18)
+  Vec3 z_2L = Vec3::Zero();          ///< v_L - alpha_pL
+  Vec3 F_dL = Vec3::Zero();          ///< (21), world frame [N]
+  Vec3 z_3L = Vec3::Zero();          ///< Theta_L - Theta_dL (yaw wrapped)
+  Vec3 z_4L = Vec3::Zero();          ///< Theta_dot_L - alpha_ThetaL
+  Vec3 M_dL = Vec3::Zero();          ///< (27), payload frame [N m]
+  double Xi_L = 0.0;                 ///< (77)
+  Eigen::Matrix3Xd T_d;              ///< T_di e_di of (35), payload frame (3 x N) [N]
+  Eigen::VectorXd T_d_norm;          ///< ||T_di e_di|| (N) [N]
+
+  // --- diagnostics: UAV loops ---
+  Eigen::Matrix3Xd alpha_pi;         ///< (38) (3 x N)
+  Eigen::Matrix3Xd alpha_dot_pi;     ///< exact time derivative of (38) (3 x N)
+  Eigen::Matrix3Xd z_2i;             ///< v_i - alpha_pi (3 x N)
+  Eigen::Matrix3Xd u_i;              ///< (41) (3 x N)
+  Eigen::Matrix3Xd Theta_di;         ///< (phi_di (86), theta_di (87), psi_di) (3 x N)
+  Eigen::Matrix3Xd z_3i;             ///< Theta_i - Theta_di (yaw wrapped) (3 x N)
+  Eigen::Matrix3Xd z_4i;             ///< Theta_dot_i - alpha_Thetai (3 x N)
+  Eigen::VectorXd Xi_i;              ///< (89) (N)
+
+  explicit ControllerOutput(int num_uavs = 0);
+  int num_uavs() const { return static_cast<int>(F.size()); }
+};
+
+/// Scratch sized once from the known model (holds the factorised allocation of (35)).
+struct ControllerWorkspace {
+  explicit ControllerWorkspace(const ControllerModel& model);
+  int num_uavs = 0;
+  int rank_P = 0;                      ///< rank of P (14); Assumption 4 needs 6
+  Eigen::MatrixXd P;                   ///< (14), 6 x 3N
+  Eigen::MatrixXd P_pinv;              ///< P^T (P P^T)^{-1} of (35), 3N x 6
+  Eigen::VectorXd t;                   ///< stacked T_di e_di (3N)
+  // Pair scratch (implementation-defined): per pair value/derivative of contributions.
+  Eigen::Matrix3Xd E, E_dot;           ///< E_i and its time derivative (3 x N)
+  Eigen::VectorXd bracket, bracket_dot;  ///< bracket of (38) and its derivative (N)
+};
+
+/// One controller evaluation; dispatches on params.variant.
+/// params must be resolved (per-vehicle vectors of size N; see resolve_controller_params).
+/// [in] estimates: est:: layout. [out] out: commands, estimate_dot, diagnostics.
+/// No heap allocation, no I/O.
+void controller_step(const ControllerParams& params, const ControllerModel& model,
+                     const ReferenceSample& ref, const Measurement& meas,
+                     const Eigen::VectorXd& estimates, ControllerWorkspace& ws,
+                     ControllerOutput& out);
+
+}  // namespace cotrans

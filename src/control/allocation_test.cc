@@ -1,0 +1,88 @@
+// Tests of P (14), Assumption 4's rank, and the minimum-norm allocation (35).
+#include "cotrans/control/allocation.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "cotrans/rotation.h"
+
+namespace cotrans {
+namespace {
+
+Eigen::Matrix3Xd section_v_attachments() {
+  Eigen::Matrix3Xd r(3, 4);
+  r << 0.25, -0.5, -0.5, 0.5,
+       -0.2, -0.4, 0.4, 0.4,
+       -0.45, -0.15, 0.15, 0.0;
+  return r;
+}
+
+TEST(Allocation, MatrixIsStackedIdentitiesAndSkews) {
+  // GIVEN Section V's attachment points
+  const Eigen::Matrix3Xd r = section_v_attachments();
+  // WHEN P of (14) is built
+  const Matrix6Xd P = allocation_matrix(r);
+  // THEN each 6x3 block is [I; S(r_i)], so P t is the net force and moment of forces t_i
+  ASSERT_EQ(P.cols(), 12);
+  Eigen::VectorXd t = Eigen::VectorXd::LinSpaced(12, -1.0, 2.0);
+  Vec3 F = Vec3::Zero(), M = Vec3::Zero();
+  for (int i = 0; i < 4; ++i) {
+    F += t.segment<3>(3 * i);
+    M += r.col(i).cross(t.segment<3>(3 * i));
+  }
+  const Vector6d w = P * t;
+  EXPECT_LT((w.head<3>() - F).norm(), 1e-14);
+  EXPECT_LT((w.tail<3>() - M).norm(), 1e-14);
+}
+
+TEST(Allocation, RankIsSixForSectionVAndLessForCollinearPoints) {
+  // GIVEN Section V's points, and points all on one line through the centre of mass
+  const Matrix6Xd P = allocation_matrix(section_v_attachments());
+  Eigen::Matrix3Xd line(3, 4);
+  line << 0.1, 0.2, -0.3, 0.5,
+          0.0, 0.0, 0.0, 0.0,
+          0.0, 0.0, 0.0, 0.0;
+  // WHEN the rank is computed
+  // THEN Assumption 4 holds for Section V and fails for the line (no moment about it)
+  EXPECT_EQ(allocation_rank(P), 6);
+  EXPECT_EQ(Allocation(section_v_attachments()).rank, 6);
+  EXPECT_EQ(allocation_rank(allocation_matrix(line)), 5);
+}
+
+TEST(Allocation, MinimumNormSolutionSolvesAndIsShortest) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> G(0.0, 1.0);
+  for (int N : {3, 4, 7}) {
+    // GIVEN random attachment points and random wrenches
+    Eigen::Matrix3Xd r(3, N);
+    for (int k = 0; k < r.size(); ++k) r.data()[k] = 0.5 * G(rng);
+    const Allocation alloc(r);
+    ASSERT_EQ(alloc.rank, 6);
+    const Eigen::MatrixXd B = null_space_basis(alloc.P);
+    ASSERT_EQ(B.cols(), 3 * N - 6);
+    EXPECT_LT((alloc.P * B).norm(), 1e-12);  // null space of P
+    EXPECT_LT((B.transpose() * B - Eigen::MatrixXd::Identity(B.cols(), B.cols())).norm(), 1e-12);
+    const Eigen::MatrixXd Ppinv = min_norm_pseudo_inverse(alloc);
+    for (int trial = 0; trial < 20; ++trial) {
+      Vector6d w;
+      for (int k = 0; k < 6; ++k) w[k] = 10.0 * G(rng);
+      // WHEN (35) is evaluated
+      Eigen::VectorXd t(3 * N);
+      min_norm_allocation(alloc, w, t);
+      // THEN P t = w, the precomputed pseudo-inverse gives the same t,
+      EXPECT_LT((alloc.P * t - w).norm(), 1e-10 * (1 + w.norm()));
+      EXPECT_LT((Ppinv * w - t).norm(), 1e-10 * (1 + t.norm()));
+      // AND any other solution t + B c is longer (t is orthogonal to the null space)
+      EXPECT_LT((B.transpose() * t).norm(), 1e-10 * (1 + t.norm()));
+      Eigen::VectorXd c(B.cols());
+      for (int k = 0; k < c.size(); ++k) c[k] = G(rng);
+      const Eigen::VectorXd other = t + B * c;
+      EXPECT_LT((alloc.P * other - w).norm(), 1e-10 * (1 + w.norm()));
+      EXPECT_GT(other.norm(), t.norm());
+    }
+  }
+}
+
+}  // namespace
+}  // namespace cotrans

@@ -1,0 +1,359 @@
+// Controller parameters, the known model, measurement, estimate layout and the step
+// dispatcher (Section IV of the paper; the printed law itself is in printed.cc).
+#include "cotrans/control/controller.h"
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "cotrans/control/allocation.h"
+#include "cotrans/control/printed.h"
+
+namespace cotrans {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+using ScalarMember = double ControllerParams::*;
+using VectorMember = std::vector<double> ControllerParams::*;
+
+struct ScalarKey {
+  std::string_view key;
+  ScalarMember member;
+  bool positive;  ///< Section IV requires > 0
+};
+struct VectorKey {
+  std::string_view key;
+  VectorMember member;
+  bool positive;
+};
+
+// Order: payload gains, per-vehicle gains, initial estimates, deadlock settings.
+constexpr ScalarKey kScalarGains[] = {
+    {"K_1L", &ControllerParams::K_1L, true},
+    {"K_2L", &ControllerParams::K_2L, true},
+    {"K_3L", &ControllerParams::K_3L, true},
+    {"K_4L", &ControllerParams::K_4L, true},
+    {"eps_L", &ControllerParams::eps_L, true},
+    {"n_delta1L", &ControllerParams::n_delta1L, true},
+    {"sigma_delta1L", &ControllerParams::sigma_delta1L, true},
+    {"n_rhoJL", &ControllerParams::n_rhoJL, true},
+    {"sigma_rhoJL", &ControllerParams::sigma_rhoJL, true},
+    {"n_zetaL", &ControllerParams::n_zetaL, true},
+    {"sigma_zetaL", &ControllerParams::sigma_zetaL, true},
+    {"n_delta2L", &ControllerParams::n_delta2L, true},
+    {"sigma_delta2L", &ControllerParams::sigma_delta2L, true},
+};
+constexpr VectorKey kVectorGains[] = {
+    {"K_ei", &ControllerParams::K_ei, true},
+    {"K_eij", &ControllerParams::K_eij, true},
+    {"K_2i", &ControllerParams::K_2i, true},
+    {"K_3i", &ControllerParams::K_3i, true},
+    {"K_4i", &ControllerParams::K_4i, true},
+    {"nu_i", &ControllerParams::nu_i, true},
+    {"eps_i", &ControllerParams::eps_i, true},
+    {"n_deltai", &ControllerParams::n_deltai, true},
+    {"sigma_deltai", &ControllerParams::sigma_deltai, true},
+    {"n_rhomi", &ControllerParams::n_rhomi, true},
+    {"sigma_rhomi", &ControllerParams::sigma_rhomi, true},
+    {"n_rhoJi", &ControllerParams::n_rhoJi, true},
+    {"sigma_rhoJi", &ControllerParams::sigma_rhoJi, true},
+    {"n_zetai", &ControllerParams::n_zetai, true},
+    {"sigma_zetai", &ControllerParams::sigma_zetai, true},
+};
+constexpr ScalarKey kScalarEstimates[] = {
+    {"delta_hat_1L0", &ControllerParams::delta_hat_1L0, false},
+    {"rho_hat_JL0", &ControllerParams::rho_hat_JL0, false},
+    {"zeta_hat_L0", &ControllerParams::zeta_hat_L0, false},
+    {"delta_hat_2L0", &ControllerParams::delta_hat_2L0, false},
+};
+constexpr VectorKey kVectorEstimates[] = {
+    {"delta_hat_i0", &ControllerParams::delta_hat_i0, false},
+    {"rho_hat_mi0", &ControllerParams::rho_hat_mi0, false},
+    {"rho_hat_Ji0", &ControllerParams::rho_hat_Ji0, false},
+    {"zeta_hat_i0", &ControllerParams::zeta_hat_i0, false},
+};
+constexpr ScalarKey kScalarDeadlock[] = {
+    {"deadlock_threshold", &ControllerParams::deadlock_threshold, true},
+    {"deadlock_bracket_tol", &ControllerParams::deadlock_bracket_tol, true},
+};
+
+void set_error(std::string* error, std::string msg) {
+  if (error) *error = std::move(msg);
+}
+
+}  // namespace
+
+ControllerParams default_params(ControllerVariant variant, int num_uavs) {
+  // Section V's values. The corrected variant (issue 4) has no defaults of its own yet.
+  ControllerParams p;
+  p.variant = variant;
+  const auto n = static_cast<std::size_t>(num_uavs > 0 ? num_uavs : 0);
+  p.K_ei.assign(n, 3.15);
+  p.K_eij.assign(n, 0.45);
+  p.K_2i.assign(n, 3.15);   // Section V's K_vi
+  p.K_3i.assign(n, 0.75);   // Section V's K_Theta_i
+  p.K_4i.assign(n, 1.2);    // Section V's K_omega_i
+  p.nu_i.assign(n, 0.5);    // Section V's v_i
+  p.eps_i.assign(n, 0.1);
+  p.n_deltai.assign(n, 0.15);
+  p.sigma_deltai.assign(n, 0.05);
+  p.n_rhomi.assign(n, 0.1);
+  p.sigma_rhomi.assign(n, 0.01);
+  p.n_rhoJi.assign(n, 0.15);
+  p.sigma_rhoJi.assign(n, 0.05);
+  p.n_zetai.assign(n, 0.15);
+  p.sigma_zetai.assign(n, 0.05);
+  p.delta_hat_i0.assign(n, 0.0);
+  p.rho_hat_mi0.assign(n, kNaN);  // m_i, filled from the known model
+  p.rho_hat_Ji0.assign(n, 1.0);
+  p.zeta_hat_i0.assign(n, 0.0);
+  return p;
+}
+
+bool set_controller_param(ControllerParams& params, std::string_view key,
+                          const std::vector<double>& values, int num_uavs,
+                          std::string* error) {
+  auto scalar = [&](const ScalarKey& k) {
+    if (values.size() != 1) {
+      set_error(error, std::string(key) + ": expects one value, got " +
+                           std::to_string(values.size()));
+      return false;
+    }
+    params.*(k.member) = values[0];
+    return true;
+  };
+  auto vector = [&](const VectorKey& k) {
+    if (values.size() == 1) {
+      (params.*(k.member)).assign(static_cast<std::size_t>(num_uavs), values[0]);
+      return true;
+    }
+    if (static_cast<int>(values.size()) == num_uavs) {
+      params.*(k.member) = values;
+      return true;
+    }
+    set_error(error, std::string(key) + ": expects one value or " + std::to_string(num_uavs) +
+                         " (one per vehicle), got " + std::to_string(values.size()));
+    return false;
+  };
+  for (const auto& k : kScalarGains)
+    if (k.key == key) return scalar(k);
+  for (const auto& k : kScalarEstimates)
+    if (k.key == key) return scalar(k);
+  for (const auto& k : kScalarDeadlock)
+    if (k.key == key) return scalar(k);
+  for (const auto& k : kVectorGains)
+    if (k.key == key) return vector(k);
+  for (const auto& k : kVectorEstimates)
+    if (k.key == key) return vector(k);
+  set_error(error, "unknown controller parameter '" + std::string(key) + "'");
+  return false;
+}
+
+void for_each_controller_param(
+    const ControllerParams& params,
+    const std::function<void(std::string_view, const std::vector<double>&)>& visit) {
+  for (const auto& k : kScalarGains) visit(k.key, {params.*(k.member)});
+  for (const auto& k : kVectorGains) visit(k.key, params.*(k.member));
+  for (const auto& k : kScalarEstimates) visit(k.key, {params.*(k.member)});
+  for (const auto& k : kVectorEstimates) visit(k.key, params.*(k.member));
+  for (const auto& k : kScalarDeadlock) visit(k.key, {params.*(k.member)});
+}
+
+ControllerModel known_parameters(const Model& model) {
+  const int N = model.num_uavs();
+  ControllerModel c;
+  c.num_uavs = N;
+  c.g = model.gravity;
+  c.m_L = model.payload.mass;
+  c.m_i.resize(N);
+  c.l_i.resize(N);
+  c.F_Mi.resize(N);
+  c.r_i.resize(3, N);
+  c.rotor_level = model.rotor_level();
+  c.rotor_arm = Eigen::VectorXd::Zero(N);
+  c.rotor_thrust_factor = Eigen::VectorXd::Zero(N);
+  c.rotor_drag_factor = Eigen::VectorXd::Zero(N);
+  for (int i = 0; i < N; ++i) {
+    const QuadrotorModel& q = model.quadrotors[i];
+    c.m_i[i] = q.mass;
+    c.l_i[i] = q.cable_length;
+    c.F_Mi[i] = q.max_thrust;
+    c.r_i.col(i) = q.attachment;
+    if (q.rotor) {
+      c.rotor_arm[i] = q.rotor->arm_length;
+      c.rotor_thrust_factor[i] = q.rotor->thrust_factor;
+      c.rotor_drag_factor[i] = q.rotor->drag_factor;
+    }
+  }
+  return c;
+}
+
+bool resolve_controller_params(ControllerParams& params, const ControllerModel& model,
+                               std::string* error) {
+  const int N = model.num_uavs;
+  for (const auto& k : kScalarGains) {
+    const double v = params.*(k.member);
+    if (!std::isfinite(v) || (k.positive && !(v > 0.0))) {
+      set_error(error, std::string(k.key) + " must be finite and > 0");
+      return false;
+    }
+  }
+  for (const auto& k : kScalarDeadlock) {
+    const double v = params.*(k.member);
+    if (!std::isfinite(v) || !(v > 0.0)) {
+      set_error(error, std::string(k.key) + " must be finite and > 0");
+      return false;
+    }
+  }
+  for (const auto& k : kScalarEstimates) {
+    if (!std::isfinite(params.*(k.member))) {
+      set_error(error, std::string(k.key) + " must be finite");
+      return false;
+    }
+  }
+  auto fix_vector = [&](const VectorKey& k, bool allow_nan) {
+    auto& v = params.*(k.member);
+    if (v.size() == 1) v.assign(static_cast<std::size_t>(N), v[0]);
+    if (static_cast<int>(v.size()) != N) {
+      set_error(error, std::string(k.key) + ": expects one value or " + std::to_string(N) +
+                           ", has " + std::to_string(v.size()));
+      return false;
+    }
+    for (double x : v) {
+      if (allow_nan && std::isnan(x)) continue;
+      if (!std::isfinite(x) || (k.positive && !(x > 0.0))) {
+        set_error(error, std::string(k.key) + (k.positive ? " must be finite and > 0"
+                                                          : " must be finite"));
+        return false;
+      }
+    }
+    return true;
+  };
+  for (const auto& k : kVectorGains)
+    if (!fix_vector(k, false)) return false;
+  for (const auto& k : kVectorEstimates)
+    if (!fix_vector(k, k.member == &ControllerParams::rho_hat_mi0)) return false;
+  for (int i = 0; i < N; ++i)
+    if (std::isnan(params.rho_hat_mi0[i])) params.rho_hat_mi0[i] = model.m_i[i];
+  return true;
+}
+
+Measurement::Measurement(int num_uavs)
+    : p_i(Eigen::Matrix3Xd::Zero(3, num_uavs)),
+      v_i(Eigen::Matrix3Xd::Zero(3, num_uavs)),
+      Theta_i(Eigen::Matrix3Xd::Zero(3, num_uavs)),
+      w_i(Eigen::Matrix3Xd::Zero(3, num_uavs)),
+      n_i(Eigen::Matrix3Xd::Zero(3, num_uavs)) {}
+
+void measure(const Model& model, const State& state, Measurement& out) {
+  const int N = model.num_uavs();
+  out.t = state.t;
+  const BodyView L = body(state.x, 0);
+  const Mat3 R_WL = L.R();
+  out.p_L = L.p;
+  out.v_L = L.v;
+  out.Theta_L = euler_from_rotation(R_WL);
+  out.w_L = L.w;
+  for (int i = 0; i < N; ++i) {
+    const BodyView B = body(state.x, i + 1);
+    out.p_i.col(i) = B.p;
+    out.v_i.col(i) = B.v;
+    out.Theta_i.col(i) = euler_from_rotation(B.R());
+    out.w_i.col(i) = B.w;
+    const Vec3 a_i = L.p + R_WL * model.quadrotors[i].attachment;  // attachment point, world
+    const Vec3 c = a_i - B.p;
+    const double n = c.norm();
+    out.n_i.col(i) = n > 0.0 ? Vec3(c / n) : Vec3(Vec3::UnitZ());
+  }
+}
+
+std::vector<std::string> estimate_names(int num_uavs) {
+  std::vector<std::string> names = {"delta_hat_1L", "rho_hat_JL", "zeta_hat_L", "delta_hat_2L"};
+  for (int i = 1; i <= num_uavs; ++i) {
+    const std::string s = std::to_string(i);
+    names.push_back("delta_hat_" + s);
+    names.push_back("rho_hat_m" + s);
+    names.push_back("rho_hat_J" + s);
+    names.push_back("zeta_hat_" + s);
+  }
+  return names;
+}
+
+Eigen::VectorXd initial_estimates(const ControllerParams& p, const ControllerModel& model) {
+  const int N = model.num_uavs;
+  Eigen::VectorXd x(est::size(N));
+  x[est::kDelta1L] = p.delta_hat_1L0;
+  x[est::kRhoJL] = p.rho_hat_JL0;
+  x[est::kZetaL] = p.zeta_hat_L0;
+  x[est::kDelta2L] = p.delta_hat_2L0;
+  auto at = [](const std::vector<double>& v, int i, double fallback) {
+    if (v.empty()) return fallback;
+    const double x = v.size() == 1 ? v[0] : v.at(static_cast<std::size_t>(i));
+    return std::isnan(x) ? fallback : x;
+  };
+  for (int i = 0; i < N; ++i) {
+    x[est::uav(i, est::kDeltai)] = at(p.delta_hat_i0, i, 0.0);
+    x[est::uav(i, est::kRhomi)] = at(p.rho_hat_mi0, i, model.m_i[i]);
+    x[est::uav(i, est::kRhoJi)] = at(p.rho_hat_Ji0, i, 1.0);
+    x[est::uav(i, est::kZetai)] = at(p.zeta_hat_i0, i, 0.0);
+  }
+  return x;
+}
+
+ControllerOutput::ControllerOutput(int N)
+    : F(Eigen::VectorXd::Zero(N)),
+      tau(Eigen::Matrix3Xd::Zero(3, N)),
+      rotor_speed(Eigen::Matrix4Xd::Zero(4, N)),
+      estimate_dot(Eigen::VectorXd::Zero(est::size(N))),
+      d_ei(Eigen::VectorXd::Zero(N)),
+      eta_ei(Eigen::VectorXd::Zero(N)),
+      d_eij(Eigen::VectorXd::Zero(num_pairs(N))),
+      eta_eij(Eigen::VectorXd::Zero(num_pairs(N))),
+      theta_ij(Eigen::VectorXd::Zero(num_pairs(N))),
+      E_norm(Eigen::VectorXd::Zero(N)),
+      deadlock(static_cast<std::size_t>(N), 0),
+      T_d(Eigen::Matrix3Xd::Zero(3, N)),
+      T_d_norm(Eigen::VectorXd::Zero(N)),
+      alpha_pi(Eigen::Matrix3Xd::Zero(3, N)),
+      alpha_dot_pi(Eigen::Matrix3Xd::Zero(3, N)),
+      z_2i(Eigen::Matrix3Xd::Zero(3, N)),
+      u_i(Eigen::Matrix3Xd::Zero(3, N)),
+      Theta_di(Eigen::Matrix3Xd::Zero(3, N)),
+      z_3i(Eigen::Matrix3Xd::Zero(3, N)),
+      z_4i(Eigen::Matrix3Xd::Zero(3, N)),
+      Xi_i(Eigen::VectorXd::Zero(N)) {}
+
+ControllerWorkspace::ControllerWorkspace(const ControllerModel& model)
+    : num_uavs(model.num_uavs),
+      t(Eigen::VectorXd::Zero(3 * model.num_uavs)),
+      E(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
+      E_dot(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
+      bracket(Eigen::VectorXd::Zero(model.num_uavs)),
+      bracket_dot(Eigen::VectorXd::Zero(model.num_uavs)) {
+  const Allocation alloc(model.r_i);
+  P = alloc.P;
+  rank_P = alloc.rank;
+  // Eq. (35): P^T (P P^T)^{-1}, constant because r_i is; computed once here.
+  P_pinv = rank_P == 6 ? min_norm_pseudo_inverse(alloc)
+                       : Eigen::MatrixXd::Zero(3 * model.num_uavs, 6);
+}
+
+void controller_step(const ControllerParams& params, const ControllerModel& model,
+                     const ReferenceSample& ref, const Measurement& meas,
+                     const Eigen::VectorXd& estimates, ControllerWorkspace& ws,
+                     ControllerOutput& out) {
+  switch (params.variant) {
+    case ControllerVariant::kPrinted:
+      printed_step(params, model, ref, meas, estimates, ws, out);
+      return;
+    case ControllerVariant::kCorrected:
+      // Issue 4 is not implemented yet: the corrected variant runs the printed law
+      // unchanged until it is.
+      printed_step(params, model, ref, meas, estimates, ws, out);
+      return;
+  }
+}
+
+}  // namespace cotrans

@@ -1,0 +1,279 @@
+// Tests of the controller interface: parameters by key, defaults, the known model,
+// measurement, the estimate layout, the dispatch, and zero heap allocation per step.
+#include "cotrans/control/controller.h"
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <new>
+#include <random>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "control/controller_test_util.h"
+
+// --- heap-allocation counter (for the no-allocation test) ---------------------------------
+// Eigen's dynamic matrices allocate through malloc, not operator new, so without
+// AddressSanitizer the malloc family itself is wrapped (libstdc++'s operator new calls
+// malloc as well). Under ASan, which owns malloc, operator new is counted instead.
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+#if defined(__SANITIZE_ADDRESS__)
+// noinline: keeps GCC from pairing the inlined malloc with free (-Wmismatched-new-delete).
+__attribute__((noinline)) void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+__attribute__((noinline)) void* operator new[](std::size_t n) { return operator new(n); }
+__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
+__attribute__((noinline)) void operator delete[](void* p) noexcept { std::free(p); }
+__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+__attribute__((noinline)) void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#else
+extern "C" {
+void* __libc_malloc(std::size_t n);
+void* __libc_calloc(std::size_t count, std::size_t n);
+void* __libc_realloc(void* p, std::size_t n);
+void* malloc(std::size_t n) noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t count, std::size_t n) noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(count, n);
+}
+void* realloc(void* p, std::size_t n) noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, n);
+}
+}
+#endif
+
+namespace cotrans {
+namespace {
+
+TEST(ControllerParams, DefaultsAreSectionV) {
+  // GIVEN the printed variant's defaults for N = 4
+  const ControllerParams p = default_params(ControllerVariant::kPrinted, 4);
+  // THEN they are Section V's values, with K_vi, K_Theta_i, K_omega_i, v_i under
+  // Section IV's names K_2i, K_3i, K_4i, nu_i
+  EXPECT_EQ(p.K_1L, 3.55);
+  EXPECT_EQ(p.K_3L, 2.35);
+  EXPECT_EQ(p.n_delta1L, 0.25);
+  EXPECT_EQ(p.sigma_delta2L, 0.1);
+  ASSERT_EQ(p.K_2i.size(), 4u);
+  EXPECT_EQ(p.K_ei[3], 3.15);
+  EXPECT_EQ(p.K_eij[0], 0.45);
+  EXPECT_EQ(p.K_2i[1], 3.15);
+  EXPECT_EQ(p.K_3i[2], 0.75);
+  EXPECT_EQ(p.K_4i[0], 1.2);
+  EXPECT_EQ(p.nu_i[0], 0.5);
+  EXPECT_EQ(p.n_rhomi[0], 0.1);
+  EXPECT_EQ(p.sigma_rhomi[0], 0.01);
+  EXPECT_EQ(p.sigma_zetai[0], 0.05);
+}
+
+TEST(ControllerParams, SetByKeyReplicatesOrTakesOnePerVehicle) {
+  ControllerParams p = default_params(ControllerVariant::kPrinted, 3);
+  std::string err;
+  // WHEN a per-vehicle key gets one value, then N values
+  EXPECT_TRUE(set_controller_param(p, "K_2i", {2.0}, 3, &err)) << err;
+  EXPECT_EQ(p.K_2i, (std::vector<double>{2.0, 2.0, 2.0}));
+  EXPECT_TRUE(set_controller_param(p, "nu_i", {0.1, 0.2, 0.3}, 3, &err)) << err;
+  EXPECT_EQ(p.nu_i, (std::vector<double>{0.1, 0.2, 0.3}));
+  EXPECT_TRUE(set_controller_param(p, "K_1L", {5.0}, 3, &err));
+  EXPECT_EQ(p.K_1L, 5.0);
+  // THEN wrong counts and unknown keys are refused with a message naming the key
+  EXPECT_FALSE(set_controller_param(p, "nu_i", {0.1, 0.2}, 3, &err));
+  EXPECT_NE(err.find("nu_i"), std::string::npos);
+  EXPECT_FALSE(set_controller_param(p, "K_1L", {1.0, 2.0}, 3, &err));
+  EXPECT_NE(err.find("K_1L"), std::string::npos);
+  EXPECT_FALSE(set_controller_param(p, "K_vi", {1.0}, 3, &err));
+  EXPECT_NE(err.find("K_vi"), std::string::npos);
+}
+
+TEST(ControllerParams, ForEachVisitsEveryKeyAndRoundTrips) {
+  // GIVEN modified parameters
+  ControllerParams a = default_params(ControllerVariant::kPrinted, 4);
+  std::string err;
+  ASSERT_TRUE(set_controller_param(a, "K_4i", {1.0, 2.0, 3.0, 4.0}, 4, &err));
+  ASSERT_TRUE(set_controller_param(a, "rho_hat_JL0", {0.5}, 4, &err));
+  ASSERT_TRUE(set_controller_param(a, "deadlock_threshold", {1e-5}, 4, &err));
+  // WHEN every visited (key, values) is set on fresh defaults
+  ControllerParams b = default_params(ControllerVariant::kPrinted, 4);
+  std::set<std::string> keys;
+  for_each_controller_param(a, [&](std::string_view k, const std::vector<double>& v) {
+    keys.insert(std::string(k));
+    EXPECT_TRUE(set_controller_param(b, k, v, 4, &err)) << k << ": " << err;
+  });
+  // THEN no key repeats, all Section IV families are present, and b equals a
+  EXPECT_EQ(keys.size(), 13u + 15u + 4u + 4u + 2u);
+  for (const char* k : {"K_1L", "sigma_delta2L", "K_eij", "sigma_zetai", "rho_hat_mi0",
+                        "zeta_hat_L0", "deadlock_bracket_tol"})
+    EXPECT_TRUE(keys.count(k)) << k;
+  std::map<std::string, std::vector<double>> va, vb;
+  for_each_controller_param(a, [&](std::string_view k, const std::vector<double>& v) {
+    va[std::string(k)] = v;
+  });
+  for_each_controller_param(b, [&](std::string_view k, const std::vector<double>& v) {
+    vb[std::string(k)] = v;
+  });
+  // (NaN defaults compare unequal; compare element-wise treating NaN == NaN)
+  ASSERT_EQ(va.size(), vb.size());
+  for (const auto& [k, v] : va) {
+    ASSERT_EQ(v.size(), vb[k].size()) << k;
+    for (std::size_t n = 0; n < v.size(); ++n)
+      EXPECT_TRUE(v[n] == vb[k][n] || (std::isnan(v[n]) && std::isnan(vb[k][n]))) << k;
+  }
+}
+
+Model section_v_model() {
+  Model m;
+  m.payload.mass = 2.0;
+  m.payload.inertia = Vec3(0.095, 0.14, 0.2388).asDiagonal();
+  const Vec3 r[4] = {{0.25, -0.2, -0.45}, {-0.5, -0.4, -0.15}, {-0.5, 0.4, 0.15}, {0.5, 0.4, 0.0}};
+  for (int i = 0; i < 4; ++i) {
+    QuadrotorModel q;
+    q.mass = 1.0 + 0.1 * i;
+    q.inertia = Vec3(0.109, 0.103, 0.0625).asDiagonal();
+    q.attachment = r[i];
+    m.quadrotors.push_back(q);
+  }
+  return m;
+}
+
+TEST(ControllerModel, KnownParametersAndResolvedInitialEstimates) {
+  // GIVEN Section V's model with unequal masses
+  const Model m = section_v_model();
+  // WHEN the known model and the resolved defaults are formed
+  const ControllerModel c = known_parameters(m);
+  ControllerParams p = default_params(ControllerVariant::kPrinted, 4);
+  std::string err;
+  ASSERT_TRUE(resolve_controller_params(p, c, &err)) << err;
+  const Eigen::VectorXd x = initial_estimates(p, c);
+  // THEN masses, geometry and limits are copied, rho_hat_mi(0) = m_i, the others 0 or 1
+  EXPECT_EQ(c.num_uavs, 4);
+  EXPECT_EQ(c.m_L, 2.0);
+  EXPECT_EQ(c.m_i[2], 1.2);
+  EXPECT_EQ(c.r_i.col(1), Vec3(-0.5, -0.4, -0.15));
+  EXPECT_EQ(c.F_Mi[0], 75.0);
+  EXPECT_FALSE(c.rotor_level);
+  ASSERT_EQ(x.size(), est::size(4));
+  EXPECT_EQ(x[est::uav(3, est::kRhomi)], 1.3);
+  EXPECT_EQ(p.rho_hat_mi0[3], 1.3);
+  EXPECT_EQ(x[est::kRhoJL], 1.0);
+  EXPECT_EQ(x[est::uav(0, est::kRhoJi)], 1.0);
+  EXPECT_EQ(x[est::kDelta1L], 0.0);
+  EXPECT_EQ(x[est::uav(2, est::kZetai)], 0.0);
+  // AND names follow the layout
+  const auto names = estimate_names(4);
+  ASSERT_EQ(static_cast<int>(names.size()), est::size(4));
+  EXPECT_EQ(names[est::kZetaL], "zeta_hat_L");
+  EXPECT_EQ(names[est::uav(1, est::kRhomi)], "rho_hat_m2");
+  EXPECT_EQ(names[est::uav(3, est::kZetai)], "zeta_hat_4");
+  // AND a non-positive gain is refused
+  p.K_2L = -1.0;
+  EXPECT_FALSE(resolve_controller_params(p, c, &err));
+  EXPECT_NE(err.find("K_2L"), std::string::npos);
+}
+
+TEST(ControllerMeasure, ReadsPosesAndCableDirectionsFromTheState) {
+  // GIVEN Section V's initial condition
+  const Model m = section_v_model();
+  InitialCondition ic;
+  ic.payload_position = Vec3(0.6, 0.6, 4.5);
+  ic.payload_euler = Vec3(-0.2, -0.2, 0.3);
+  ic.payload_angular_velocity = Vec3(0.1, -0.2, 0.3);
+  ic.cable_direction = {{0.2208, -0.2208, 0.95}, {-0.1407, 0.1407, 0.98},
+                        {-0.1407, -0.1407, 0.98}, {-0.1719, -0.1719, 0.97}};
+  ic.uav_euler.assign(4, Vec3(0.0, 0.0, 0.3));
+  const State s = make_initial_state(m, ic);
+  // WHEN it is measured
+  Measurement meas(4);
+  measure(m, s, meas);
+  // THEN Euler angles, body rates and world-frame cable directions are the initial ones
+  EXPECT_LT((meas.p_L - ic.payload_position).norm(), 1e-14);
+  EXPECT_LT((meas.Theta_L - ic.payload_euler).norm(), 1e-12);
+  EXPECT_LT((meas.w_L - ic.payload_angular_velocity).norm(), 1e-14);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_LT((meas.n_i.col(i) - ic.cable_direction[i].normalized()).norm(), 1e-12) << i;
+    EXPECT_LT((meas.Theta_i.col(i) - Vec3(0, 0, 0.3)).norm(), 1e-12) << i;
+  }
+}
+
+TEST(ControllerIndices, PairIndexEnumeratesPairsInOrder) {
+  // GIVEN N = 5 WHEN pairs i < j are enumerated THEN pair_index counts 0, 1, 2, ...
+  int k = 0;
+  for (int i = 0; i < 5; ++i)
+    for (int j = i + 1; j < 5; ++j) EXPECT_EQ(pair_index(i, j, 5), k++);
+  EXPECT_EQ(k, num_pairs(5));
+}
+
+TEST(ControllerStep, CorrectedVariantCurrentlyRunsThePrintedLaw) {
+  // GIVEN a random state
+  std::mt19937 rng(21);
+  const testing::Scenario sc = testing::random_scenario(rng);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.3, ref, meas);
+  ControllerParams p = default_params(ControllerVariant::kPrinted, sc.N);
+  std::string err;
+  ASSERT_TRUE(resolve_controller_params(p, sc.model, &err));
+  const Eigen::VectorXd x = initial_estimates(p, sc.model);
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput a(sc.N), b(sc.N);
+  // WHEN both variants are stepped
+  controller_step(p, sc.model, ref, meas, x, ws, a);
+  p.variant = ControllerVariant::kCorrected;
+  controller_step(p, sc.model, ref, meas, x, ws, b);
+  // THEN (until issue 4 lands) they agree
+  EXPECT_TRUE(a.ok);
+  EXPECT_EQ(a.F, b.F);
+  EXPECT_EQ(a.tau, b.tau);
+  EXPECT_EQ(a.estimate_dot, b.estimate_dot);
+}
+
+TEST(ControllerStep, MakesNoHeapAllocation) {
+  // GIVEN a sized workspace and output, rotor-level actuation on, and a random state
+  std::mt19937 rng(22);
+  testing::Scenario sc = testing::random_scenario(rng);
+  sc.model.rotor_level = true;
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.3, ref, meas);
+  ControllerParams p = default_params(ControllerVariant::kPrinted, sc.N);
+  std::string err;
+  ASSERT_TRUE(resolve_controller_params(p, sc.model, &err));
+  const Eigen::VectorXd x = initial_estimates(p, sc.model);
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput out(sc.N);
+  controller_step(p, sc.model, ref, meas, x, ws, out);  // warm-up
+  // WHEN steps are taken
+  const long before = g_allocations.load();
+  for (int k = 0; k < 10; ++k) controller_step(p, sc.model, ref, meas, x, ws, out);
+  const long after = g_allocations.load();
+  // THEN nothing was allocated (and the counter does count: an Eigen vector allocates)
+  EXPECT_EQ(after - before, 0);
+  EXPECT_TRUE(out.ok) << out.failure;
+  EXPECT_GT(out.rotor_speed.norm(), 0.0);
+  const long c0 = g_allocations.load();
+  auto* v = new std::vector<double>(8);
+  delete v;
+  EXPECT_GE(g_allocations.load() - c0, 1);
+#if !defined(__SANITIZE_ADDRESS__)
+  const long c1 = g_allocations.load();
+  {
+    Eigen::VectorXd big(64);
+    big.setOnes();
+    EXPECT_EQ(big.sum(), 64.0);
+  }
+  EXPECT_GE(g_allocations.load() - c1, 1);
+#endif
+}
+
+}  // namespace
+}  // namespace cotrans
