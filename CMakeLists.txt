@@ -29,6 +29,11 @@ target_compile_options(cotrans_warnings INTERFACE -Wall -Wextra -Wpedantic)
 if(COTRANS_WERROR)
   target_compile_options(cotrans_warnings INTERFACE -Werror)
 endif()
+# GCC 12 at -O2/-O3 reports a false -Wrestrict inside libstdc++'s std::string
+# (GCC bug 105329), on code that only concatenates strings.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(cotrans_warnings INTERFACE -Wno-restrict)
+endif()
 if(COTRANS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -64,9 +69,20 @@ target_compile_definitions(cotrans_lib PUBLIC
   COTRANS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   COTRANS_INSTALL_DATADIR="${CMAKE_INSTALL_PREFIX}/share/cotrans")
 
+# The scenario `cotrans run` runs with no arguments, built into the binary.
+set(COTRANS_BUILTIN_SCENARIO_NAME paper)
+if(NOT EXISTS ${CMAKE_SOURCE_DIR}/scenarios/paper.yaml)
+  set(COTRANS_BUILTIN_SCENARIO_NAME paper-printed)
+endif()
+set(COTRANS_BUILTIN_SCENARIO_FILE ${CMAKE_SOURCE_DIR}/scenarios/${COTRANS_BUILTIN_SCENARIO_NAME}.yaml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${COTRANS_BUILTIN_SCENARIO_FILE})
+file(READ ${COTRANS_BUILTIN_SCENARIO_FILE} COTRANS_BUILTIN_SCENARIO_TEXT)
+configure_file(cmake/builtin_scenario.cc.in ${CMAKE_BINARY_DIR}/generated/builtin_scenario.cc @ONLY)
+
 # The command-line tool.
 file(GLOB COTRANS_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/cotrans/*.cc)
-add_executable(cotrans ${COTRANS_APP_SOURCES})
+list(FILTER COTRANS_APP_SOURCES EXCLUDE REGEX "_test\\.cc$")
+add_executable(cotrans ${COTRANS_APP_SOURCES} ${CMAKE_BINARY_DIR}/generated/builtin_scenario.cc)
 target_include_directories(cotrans PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(cotrans PRIVATE cotrans_lib cotrans_warnings CLI11::CLI11 fmt::fmt
   nlohmann_json::nlohmann_json yaml-cpp)
@@ -106,4 +122,9 @@ if(COTRANS_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
   if(benchmark_FOUND)
     add_subdirectory(bench)
   endif()
+endif()
+
+# The HTML report front end (npm + esbuild) and its browser test.
+if(EXISTS ${CMAKE_SOURCE_DIR}/report/CMakeLists.txt)
+  add_subdirectory(report)
 endif()

@@ -1,11 +1,78 @@
-// cotrans command-line tool (subcommands are added by their layers).
-#include <cstdio>
+// cotrans command-line tool: parses the command line and dispatches to the subcommands of
+// commands.h. Exit status 2 on a command-line error, as for any other bad input.
+#include <string>
 
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "commands.h"
 #include "cotrans/version.h"
 
 int main(int argc, char** argv) {
-  (void)argc;
-  (void)argv;
-  std::printf("cotrans %s\n", cotrans::kVersion);
-  return 0;
+  using namespace cotrans::cli;
+  CLI::App app{
+      "cotrans: N >= 3 quadrotors carrying one cable-suspended rigid payload, flown by the\n"
+      "adaptive universal-barrier-function controller (as printed in the paper, and corrected).\n"
+      "Exit status: 0 ok, 1 numerical failure, 2 bad input, 3 constraint crossed (run --strict).",
+      "cotrans"};
+  app.set_version_flag("--version",
+                       fmt::format("cotrans {} (commit {})", cotrans::kVersion, cotrans::kGitCommit));
+  app.require_subcommand(1);
+
+  RunOptions run;
+  CLI::App* run_cmd = app.add_subcommand("run", "Fly a scenario in closed loop and write the results");
+  run_cmd->add_option("scenario", run.scenario, "Scenario file (default: the built-in paper scenario)");
+  run_cmd->add_option("--out", run.out, "Output folder (default: out/<scenario name>)");
+  run_cmd->add_flag("--force", run.force, "Replace an existing output folder");
+  run_cmd->add_flag("--strict", run.strict, "Exit with status 3 when a constraint is crossed");
+  run_cmd->add_flag("--quiet", run.quiet, "Print nothing but errors");
+  run_cmd->add_flag("--summary-only", run.summary_only, "Write only summary.json");
+  run_cmd->add_flag("--no-figures", run.no_figures, "Skip the matplotlib figures");
+
+  CheckOptions check;
+  CLI::App* check_cmd =
+      app.add_subcommand("check", "Validate a scenario file without running it (exit 2 on error)");
+  check_cmd->add_option("scenario", check.scenario, "Scenario file")->required();
+  check_cmd->add_flag("--json", check.json,
+                      "Print the resolved scenario, every default filled in, as JSON");
+
+  ReplayOptions replay;
+  CLI::App* replay_cmd = app.add_subcommand(
+      "replay", "Apply recorded inputs (zero-order hold) open loop and write the states");
+  replay_cmd->add_option("scenario", replay.scenario, "Scenario file")->required();
+  replay_cmd->add_option("--inputs", replay.inputs, "Input CSV: t,F1,taux1,tauy1,tauz1,F2,... "
+                                                    "(rotor-level: t,w11,w12,w13,w14,w21,...)")
+      ->required();
+  replay_cmd->add_option("--out", replay.out, "Output CSV of states (written atomically)")->required();
+  replay_cmd->add_option("--integrator", replay.integrator, "rk4 or dopri5 (default: the scenario's)")
+      ->check(CLI::IsMember({"rk4", "dopri5"}));
+  replay_cmd->add_option("--dt", replay.dt, "RK4 step / dopri5 initial step [s]")
+      ->check(CLI::PositiveNumber);
+  replay_cmd->add_option("--rtol", replay.rtol, "dopri5 relative tolerance")->check(CLI::PositiveNumber);
+  replay_cmd->add_option("--atol", replay.atol, "dopri5 absolute tolerance")->check(CLI::PositiveNumber);
+  replay_cmd->add_flag("--quiet", replay.quiet, "Print nothing but errors");
+
+  InitOptions init;
+  CLI::App* init_cmd = app.add_subcommand(
+      "init", "Write a ready, commented scenario for a team of N quadrotors (stdout by default)");
+  init_cmd->add_option("N", init.num_uavs, "Number of quadrotors (>= 3)")->required()
+      ->check(CLI::Range(3, 1000));
+  init_cmd->add_option("--out", init.out, "Scenario file to write (default: stdout)");
+  init_cmd->add_flag("--force", init.force, "Replace an existing --out file");
+  init_cmd->add_option("--shape", init.shape, "Payload shape: box or prism (regular N-gon)")
+      ->check(CLI::IsMember({"box", "prism"}));
+  init_cmd->add_option("--spread", init.spread, "formation.spread (default 0.5)")
+      ->check(CLI::NonNegativeNumber);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitBadInput;
+  }
+  if (*run_cmd) return cmd_run(run);
+  if (*check_cmd) return cmd_check(check);
+  if (*replay_cmd) return cmd_replay(replay);
+  if (*init_cmd) return cmd_init(init);
+  return kExitBadInput;
 }

@@ -1,0 +1,57 @@
+#pragma once
+// The subcommands of the cotrans tool; main.cc parses the command line (CLI11) into these
+// option structs and calls the command. Each command prints its own messages and returns the
+// process exit status.
+#include <optional>
+#include <string>
+
+namespace cotrans::cli {
+
+/// Exit statuses shared by every subcommand.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitNumericalFailure = 1;  ///< time and signal reported; output valid so far
+inline constexpr int kExitBadInput = 2;          ///< nothing written
+inline constexpr int kExitConstraintStrict = 3;  ///< `run --strict`: a constraint was crossed
+
+/// `cotrans run [SCENARIO] [--out DIR] [--force] [--strict] [--quiet] [--summary-only]`
+struct RunOptions {
+  std::string scenario;       ///< empty: the built-in paper scenario
+  std::string out;            ///< empty: out/<scenario name>
+  bool force = false;         ///< replace an existing output folder
+  bool strict = false;        ///< exit 3 when a constraint is crossed
+  bool quiet = false;         ///< no progress or summary on the terminal
+  bool summary_only = false;  ///< write only summary.json
+  bool no_figures = false;    ///< skip the matplotlib figures (report, CSV and MAT still written)
+};
+int cmd_run(const RunOptions& options);  // apps/cotrans/run.cc
+
+/// `cotrans check SCENARIO [--json]`
+struct CheckOptions {
+  std::string scenario;
+  bool json = false;  ///< print the resolved scenario (every default filled in) as JSON
+};
+int cmd_check(const CheckOptions& options);  // apps/cotrans/check.cc
+
+/// `cotrans replay SCENARIO --inputs IN.csv --out STATES.csv [--integrator rk4|dopri5]
+///  [--dt S] [--rtol R] [--atol A] [--quiet]`
+struct ReplayOptions {
+  std::string scenario;
+  std::string inputs;
+  std::string out;
+  std::optional<std::string> integrator;  ///< overrides simulation.integrator
+  std::optional<double> dt, rtol, atol;   ///< override simulation.dt / rtol / atol
+  bool quiet = false;
+};
+int cmd_replay(const ReplayOptions& options);  // apps/cotrans/replay.cc
+
+/// `cotrans init N [--out FILE] [--force] [--shape box|prism] [--spread S]`
+struct InitOptions {
+  int num_uavs = 4;                 ///< N >= 3
+  std::string out;                  ///< empty: write the scenario to stdout
+  bool force = false;               ///< replace an existing --out file
+  std::string shape = "box";        ///< payload shape: box or prism (regular N-gon)
+  std::optional<double> spread;     ///< formation.spread (default: FormationSpec's)
+};
+int cmd_init(const InitOptions& options);  // apps/cotrans/init.cc
+
+}  // namespace cotrans::cli

@@ -1,0 +1,96 @@
+// `cotrans replay SCENARIO --inputs IN.csv --out STATES.csv`: open-loop replay of recorded
+// inputs (zero-order hold), for checking the physics. Everything is validated before any
+// output exists; the states go to a temporary file renamed into place at the end, also after
+// a numerical failure (the rows before it form a complete, valid CSV; exit status 1).
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "commands.h"
+#include "io/csv.h"
+#include "io/replay.h"
+#include "io/scenario_yaml.h"
+
+namespace cotrans::cli {
+
+int cmd_replay(const ReplayOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  Scenario s;
+  if (const auto e = io::load_scenario_file(options.scenario, s)) {
+    fmt::print(stderr, "{}\n", e->to_string());
+    return kExitBadInput;
+  }
+  for (const std::string& w : s.warnings) fmt::print(stderr, "{}: warning: {}\n", options.scenario, w);
+
+  IntegratorSettings settings = s.integrator;
+  if (options.integrator)
+    settings.kind = *options.integrator == "dopri5" ? IntegratorKind::kDopri5 : IntegratorKind::kRk4;
+  if (options.dt) settings.dt = *options.dt;
+  if (options.rtol) settings.rtol = *options.rtol;
+  if (options.atol) settings.atol = *options.atol;
+  if (const std::string e = validate(settings); !e.empty()) {
+    fmt::print(stderr, "{}: error: integrator settings (scenario and flags): {}\n", options.scenario, e);
+    return kExitBadInput;
+  }
+
+  io::CsvTable table;
+  if (const auto e = io::read_csv(options.inputs, table)) {
+    fmt::print(stderr, "{}\n", e->to_string());
+    return kExitBadInput;
+  }
+  io::ReplayInputLayout layout;
+  if (const auto e = io::check_replay_inputs(s.model, table, layout)) {
+    fmt::print(stderr, "{}\n", e->to_string());
+    return kExitBadInput;
+  }
+
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path out_path(options.out);
+  if (fs::is_directory(out_path, ec)) {
+    fmt::print(stderr, "{}: error: is a directory; --out takes the path of the CSV file to write\n",
+               options.out);
+    return kExitBadInput;
+  }
+  if (out_path.has_parent_path() && !fs::exists(out_path.parent_path(), ec)) {
+    fs::create_directories(out_path.parent_path(), ec);
+    if (ec) {
+      fmt::print(stderr, "{}: error: cannot create the folder: {}\n", out_path.parent_path().string(),
+                 ec.message());
+      return kExitBadInput;
+    }
+  }
+  io::CsvWriter writer(options.out, io::replay_columns(s.model.num_uavs()));
+  if (!writer.ok()) {
+    fmt::print(stderr, "{}: error: {}\n", options.out, writer.error());
+    return kExitBadInput;
+  }
+
+  const io::ReplayResult r =
+      io::run_replay(s, settings, table, layout, [&](const double* row) { writer.row(row); });
+  if (!writer.commit()) {
+    fmt::print(stderr, "{}: error: {}\n", options.out, writer.error());
+    return kExitNumericalFailure;
+  }
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  const double t_end = table.at(table.num_rows() - 1, layout.t);
+  if (!r.ok) {
+    fmt::print(stderr,
+               "{}: error: numerical failure after t = {} s: {}\n"
+               "  {} rows up to t = {} s written to {}\n",
+               options.scenario, r.failure_time, r.error, r.rows, r.failure_time, options.out);
+    return kExitNumericalFailure;
+  }
+  if (!options.quiet)
+    fmt::print("replay: {} rows, t = 0 .. {} s, {} {} steps ({} rejected), {} slack / {} taut "
+               "events, {:.3f} s wall -> {}\n",
+               r.rows, t_end, r.stats.steps,
+               settings.kind == IntegratorKind::kRk4 ? "rk4" : "dopri5", r.stats.rejected,
+               r.stats.slack_events, r.stats.taut_events, wall, options.out);
+  return kExitOk;
+}
+
+}  // namespace cotrans::cli

@@ -1,0 +1,187 @@
+// `cotrans run [SCENARIO] [--out DIR]`: the closed loop, its trajectory and its verdict.
+//
+// Output goes to a fresh temporary folder beside DIR that is renamed onto DIR at the end, so
+// DIR is never half-written; a run stopped by a crossed constraint or a numerical failure
+// still leaves complete, valid files up to that time.
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "commands.h"
+#include "cotrans/simulate.h"
+#include "io/atomic_file.h"
+#include "io/csv.h"
+#include "io/matfile.h"
+#include "io/plot.h"
+#include "io/progress.h"
+#include "io/report.h"
+#include "io/scenario_yaml.h"
+#include "io/summary_json.h"
+
+namespace cotrans::cli {
+
+const char* builtin_scenario_name();
+const char* builtin_scenario_yaml();
+
+namespace {
+namespace fs = std::filesystem;
+
+class CsvSink final : public TrajectorySink {
+ public:
+  explicit CsvSink(const std::string& path) : path_(path) {}
+  void begin(const std::vector<std::string>& columns) override {
+    writer_.emplace(path_, columns);
+  }
+  void row(const double* values, int) override { writer_->row(values); }
+  bool commit(std::string* error) {
+    if (!writer_) return true;
+    if (!writer_->commit()) {
+      *error = writer_->error();
+      return false;
+    }
+    return true;
+  }
+  bool ok() const { return !writer_ || writer_->ok(); }
+
+ private:
+  std::string path_;
+  std::optional<io::CsvWriter> writer_;
+};
+
+void print_summary(const Summary& s, const Scenario& sc, const std::string& dir) {
+  std::printf("cotrans run: %s (%d quadrotors, controller %s)\n", sc.name.c_str(),
+              sc.model.num_uavs(),
+              sc.controller.variant == ControllerVariant::kPrinted ? "printed" : "corrected");
+  std::printf("  simulated %.3f s of %.3f s in %.2f s wall (%.0fx real time)\n",
+              s.simulated_time, sc.duration, s.wall_time,
+              s.wall_time > 0 ? s.simulated_time / s.wall_time : 0.0);
+  if (s.constraints_held) {
+    std::printf("  constraints (11)-(13): HELD at every integration step\n");
+  } else {
+    const auto& v = *s.first_violation;
+    std::string who;
+    for (std::size_t k = 0; k < v.indices.size(); ++k)
+      who += (k ? "," : " ") + std::to_string(v.indices[k]);
+    std::printf("  constraints (11)-(13): VIOLATED first at t = %.4f s (%s%s)\n", v.time,
+                family_name(v.family), who.c_str());
+  }
+  auto fam = [](const char* n, const FamilyStats& f) {
+    std::printf("    %-10s worst d/Omega = %.3f at t = %.3f s  %s\n", n, f.worst_ratio,
+                f.worst_time, f.held ? "held" : "CROSSED");
+  };
+  fam("payload", s.payload);
+  fam("uav", s.uav);
+  fam("separation", s.separation);
+  auto tail = [](const TailStats& t) {
+    return t.last_10s_max ? fmt::format("{:.4f}", *t.last_10s_max) : std::string("n/a");
+  };
+  std::printf("  last-10-s max: d_eL %s m, d_ei %s m, |d_eij| %s m, attitude errors %s / %s rad\n",
+              tail(s.d_eL).c_str(), tail(s.d_ei).c_str(), tail(s.d_eij_abs).c_str(),
+              tail(s.payload_attitude_error).c_str(), tail(s.uav_attitude_error).c_str());
+  std::printf("  thrust: max commanded %.2f N, max applied %.2f N, saturated %.3f s; "
+              "min tension %.3f N; slack events %ld; deadlocks %ld\n",
+              s.max_commanded_thrust, s.max_applied_thrust, s.time_saturated, s.min_tension,
+              s.slack_events, s.deadlock_events);
+  if (s.numerical_failure)
+    std::printf("  NUMERICAL FAILURE at t = %.6f s: %s\n", s.numerical_failure_time,
+                s.numerical_failure->c_str());
+  if (!dir.empty()) std::printf("  output: %s\n", dir.c_str());
+}
+}  // namespace
+
+int cmd_run(const RunOptions& opt) {
+  // 1. The scenario: checked whole before anything is written.
+  Scenario sc;
+  std::optional<io::LoadError> err;
+  if (opt.scenario.empty()) {
+    err = io::load_scenario_string(builtin_scenario_yaml(),
+                                   std::string(builtin_scenario_name()) + ".yaml", sc);
+    sc.source = std::string("(built in) scenarios/") + builtin_scenario_name() + ".yaml";
+  } else {
+    err = io::load_scenario_file(opt.scenario, sc);
+  }
+  if (err) {
+    std::fprintf(stderr, "%s\n", err->to_string().c_str());
+    return kExitBadInput;
+  }
+  for (const auto& w : sc.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  if (auto why = preflight(sc)) {
+    std::fprintf(stderr, "cotrans run: refusing to start %s: %s\n", sc.name.c_str(), why->c_str());
+    return kExitBadInput;
+  }
+
+  // 2. The output folder.
+  const fs::path dir = opt.out.empty() ? fs::path("out") / sc.name : fs::path(opt.out);
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !opt.force) {
+    std::fprintf(stderr,
+                 "cotrans run: output folder %s exists; pass --force to replace it or --out to "
+                 "choose another\n",
+                 dir.string().c_str());
+    return kExitBadInput;
+  }
+  const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
+  fs::create_directories(parent, ec);
+  const fs::path tmp = parent / fmt::format(".{}.tmp-{}", dir.filename().string(), ::getpid());
+  fs::remove_all(tmp, ec);
+  if (!fs::create_directory(tmp, ec)) {
+    std::fprintf(stderr, "cotrans run: cannot create %s: %s\n", tmp.string().c_str(),
+                 ec.message().c_str());
+    return kExitBadInput;
+  }
+
+  // 3. The simulation.
+  CsvSink csv((tmp / "trajectory.csv").string());
+  SimulateOptions so;
+  io::Progress bar(sc.duration, opt.quiet ? io::ProgressMode::kQuiet : io::ProgressMode::kAuto);
+  so.progress = [&bar](double t, double) { bar.update(t); };
+  so.progress_interval = 0.05;
+  const Summary sum = simulate(sc, opt.summary_only ? nullptr : &csv, so);
+  bar.finish(sum.simulated_time);
+
+  // 4. The files, then the folder moves into place.
+  std::string werr;
+  if (!opt.summary_only && !csv.commit(&werr)) {
+    std::fprintf(stderr, "cotrans run: writing trajectory.csv: %s\n", werr.c_str());
+    fs::remove_all(tmp, ec);
+    return kExitNumericalFailure;
+  }
+  const auto j = io::summary_to_json(sum, sc);
+  if (!io::write_file_atomic((tmp / "summary.json").string(), j.dump(2) + "\n", &werr)) {
+    std::fprintf(stderr, "cotrans run: writing summary.json: %s\n", werr.c_str());
+    fs::remove_all(tmp, ec);
+    return kExitNumericalFailure;
+  }
+  // Derived files: MAT log, HTML report, figures. Each is optional: a missing tool is said,
+  // never fatal, and everything else is still written.
+  std::vector<std::string> notes;
+  if (!opt.summary_only) {
+    std::string msg;
+    if (!io::write_mat_file_from_csv((tmp / "trajectory.csv").string(),
+                                     (tmp / "trajectory.mat").string(), &msg))
+      notes.push_back("trajectory.mat not written: " + msg);
+    msg.clear();
+    if (!io::write_report(tmp.string(), {}, &msg)) notes.push_back("report.html not written: " + msg);
+    msg.clear();
+    if (!opt.no_figures && !io::run_plot_script(tmp.string(), &msg))
+      notes.push_back("figures not drawn: " + msg);
+  }
+  if (fs::exists(dir, ec)) fs::remove_all(dir, ec);
+  fs::rename(tmp, dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "cotrans run: cannot move output to %s: %s\n", dir.string().c_str(),
+                 ec.message().c_str());
+    return kExitNumericalFailure;
+  }
+  if (!opt.quiet) print_summary(sum, sc, dir.string());
+  for (const auto& n : notes) std::fprintf(stderr, "note: %s\n", n.c_str());
+  if (sum.numerical_failure) return kExitNumericalFailure;
+  if (!sum.constraints_held && opt.strict) return kExitConstraintStrict;
+  return kExitOk;
+}
+
+}  // namespace cotrans::cli

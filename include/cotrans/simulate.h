@@ -1,0 +1,94 @@
+#pragma once
+// The closed loop: plant <-> controller, the constraint monitor and the assumption monitor.
+//
+//   Scenario => (trajectory rows streamed to a sink, Summary)
+//
+// The controller runs at control_rate with zero-order hold (default) or inside every
+// plant derivative ("continuous"). Constraints (11)-(13) are checked at every accepted
+// integration step, not only at output samples; the first crossing ends the run (the
+// barriers are undefined beyond it) with the output complete up to that time.
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cotrans/scenario.h"
+
+namespace cotrans {
+
+/// Receives the trajectory, one row per output sample, in the order of `columns`.
+class TrajectorySink {
+ public:
+  virtual ~TrajectorySink() = default;
+  virtual void begin(const std::vector<std::string>& columns) = 0;
+  virtual void row(const double* values, int count) = 0;
+};
+
+/// Column names of trajectory.csv for a team of N (docs/scenario.md lists them).
+std::vector<std::string> trajectory_columns(int num_uavs);
+
+enum class ConstraintFamily { kPayload, kUav, kSeparation };
+const char* family_name(ConstraintFamily f);
+
+struct FamilyStats {
+  double worst_ratio = 0.0;  ///< max of d/Omega (pairs: max(d_eij/Omega_H, -d_eij/Omega_W))
+  double worst_time = 0.0;
+  std::vector<int> worst_indices;  ///< 1-based vehicle indices
+  bool held = true;
+};
+
+struct Violation {
+  double time = 0.0;
+  ConstraintFamily family = ConstraintFamily::kPayload;
+  std::vector<int> indices;  ///< 1-based: {i} or {i, j}; empty for the payload
+  double ratio = 0.0;
+};
+
+/// Max of a signal over the whole run and over its last 10 s (nullopt where the run ended
+/// before duration - 10 s), and its final value.
+struct TailStats {
+  double final_value = 0.0;
+  std::optional<double> last_10s_max;
+  double max = 0.0;
+};
+
+struct Summary {
+  int schema_version = 1;
+  bool constraints_held = true;
+  bool completed = false;           ///< reached the scenario's duration
+  std::optional<Violation> first_violation;
+  FamilyStats payload, uav, separation;
+  TailStats d_eL, d_ei, d_eij_abs, payload_attitude_error, uav_attitude_error;
+  double max_commanded_thrust = 0.0, max_applied_thrust = 0.0, min_commanded_thrust = 0.0;
+  double time_saturated = 0.0;      ///< total vehicle-seconds with a thrust clamped (any UAV)
+  double min_tension = 0.0;         ///< min over taut cables and integration steps [N]
+  long slack_events = 0, taut_events = 0;
+  long deadlock_events = 0;         ///< control samples with a Remark 4 deadlock
+  long rotor_clamped = 0;
+  /// Control samples at which some roll or pitch was outside (-pi/2, pi/2) (Assumption 5:
+  /// Gamma of eq. (4) is singular there), and the first such time.
+  long attitude_assumption_samples = 0;
+  std::optional<double> attitude_assumption_first_time;
+  double simulated_time = 0.0, wall_time = 0.0;
+  long control_steps = 0, integration_steps = 0;
+  std::optional<std::string> numerical_failure;  ///< set: the run stopped on a NaN etc.
+  double numerical_failure_time = 0.0;
+};
+
+/// Checks that the run may start: rank(P) = 6 (Assumption 4), attitudes in (-pi/2, pi/2)
+/// (Assumption 5), references evaluable, and the initial state inside every constraint.
+/// Returns a message naming the cause, or nothing.
+std::optional<std::string> preflight(const Scenario& scenario);
+
+struct SimulateOptions {
+  /// Called about every `progress_interval` simulated seconds with (t, duration).
+  std::function<void(double, double)> progress;
+  double progress_interval = 0.5;
+};
+
+/// Runs the scenario's closed loop. `sink` may be null (summary only).
+/// Precondition: preflight(scenario) returned nothing.
+Summary simulate(const Scenario& scenario, TrajectorySink* sink,
+                 const SimulateOptions& options = {});
+
+}  // namespace cotrans

@@ -1,0 +1,555 @@
+// The closed loop of cotrans: plant (eqs. (1)-(2)) <-> controller (Section IV), with the
+// constraint monitor for (11)-(13) evaluated at every accepted integration step.
+//
+// Zero-order hold (default): at each control instant t_k = k / control_rate the controller
+// sees the measurement and the reference at t_k; its thrusts and torques are held on
+// [t_k, t_k+1) while the plant is integrated (landing on cable events). The adaptive
+// estimates are integrated by the forward Euler rule over the same period (the discrete-time
+// implementation a flight computer would run).
+//
+// Continuous (simulation.mode: continuous, the setting of the paper's analysis): the
+// controller is evaluated inside every plant derivative evaluation (every RK4 / dopri5 stage)
+// at the stage's state and time, with the reference sampled at that time, and the adaptive
+// estimates are integrated with the plant as the integrator's auxiliary state
+// (Integrator::advance_feedback). The loop still advances in control periods, only to sample
+// the statistics, log rows at output_rate (the controller re-evaluated at the logged state)
+// and advance the formation filter; the monitor is the same. Beyond a crossed constraint the
+// barriers (15), and so the law, are undefined: a stage outside (11)-(13) gets the input and
+// estimate rates of the last evaluation inside them (held, as ZOH holds over its last period),
+// and the run stops at the end of that step like the ZOH run does.
+#include "cotrans/simulate.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "cotrans/control/allocation.h"
+#include "cotrans/control/controller.h"
+#include "cotrans/integrate.h"
+#include "cotrans/plant.h"
+#include "cotrans/reference.h"
+
+namespace cotrans {
+
+const char* family_name(ConstraintFamily f) {
+  switch (f) {
+    case ConstraintFamily::kPayload: return "payload";
+    case ConstraintFamily::kUav: return "uav";
+    case ConstraintFamily::kSeparation: return "separation";
+  }
+  return "?";
+}
+
+std::vector<std::string> trajectory_columns(int N) {
+  std::vector<std::string> c = {"t", "xL", "yL", "zL", "phiL", "thetaL", "psiL",
+                                "vxL", "vyL", "vzL", "wxL", "wyL", "wzL"};
+  for (int i = 1; i <= N; ++i)
+    for (const char* s : {"x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "wx", "wy",
+                          "wz", "T"})
+      c.push_back(fmt::format("{}{}", s, i));
+  for (const char* s : {"xdL", "ydL", "zdL", "phidL", "thetadL", "psidL"}) c.push_back(s);
+  for (int i = 1; i <= N; ++i)
+    for (const char* s : {"xd", "yd", "zd", "F", "Fsat", "taux", "tauy", "tauz", "Td", "phid",
+                          "thetad", "psid"})
+      c.push_back(fmt::format("{}{}", s, i));
+  c.push_back("deL");
+  c.push_back("OmegaL");
+  for (int i = 1; i <= N; ++i) {
+    c.push_back(fmt::format("de{}", i));
+    c.push_back(fmt::format("Omega{}", i));
+  }
+  for (int i = 1; i <= N; ++i)
+    for (int j = i + 1; j <= N; ++j) {
+      c.push_back(fmt::format("de{}_{}", i, j));
+      c.push_back(fmt::format("OmegaH{}_{}", i, j));
+      c.push_back(fmt::format("OmegaW{}_{}", i, j));
+    }
+  for (const auto& n : estimate_names(N)) c.push_back(n);
+  c.push_back("slack_count");
+  c.push_back("deadlock_count");
+  return c;
+}
+
+namespace {
+
+/// Constraint ratios of (11)-(13) at one instant: d/Omega (pairs: the larger of
+/// d_eij/Omega_H and -d_eij/Omega_W). Below 1 means held.
+struct Ratios {
+  double payload = 0.0, uav = 0.0, separation = 0.0;
+  int uav_index = -1, pair_i = -1, pair_j = -1;
+};
+
+Ratios constraint_ratios(const Model& model, const Eigen::VectorXd& x,
+                         const ReferenceSample& ref) {
+  const int N = model.num_uavs();
+  Ratios r;
+  const auto L = body(x, 0);
+  r.payload = (L.p - ref.p_dL.col(0)).norm() / ref.Omega_dHL(0);       // (7), (11)
+  for (int i = 0; i < N; ++i) {
+    const double d = (body(x, i + 1).p - ref.p_di[i].col(0)).norm();    // (8)
+    const double ratio = d / ref.Omega_dHi(0);                          // (12)
+    if (ratio > r.uav || r.uav_index < 0) { r.uav = ratio; r.uav_index = i; }
+  }
+  for (int i = 0; i < N; ++i)
+    for (int j = i + 1; j < N; ++j) {
+      const double d_ij = (body(x, i + 1).p - body(x, j + 1).p).norm();        // (10)
+      const double th = (ref.p_di[i].col(0) - ref.p_di[j].col(0)).norm();      // (9)
+      const double d_eij = d_ij - th;
+      const double ratio = std::max(d_eij / ref.Omega_Hij(0), -d_eij / ref.Omega_Wij(0));  // (13)
+      if (ratio > r.separation || r.pair_i < 0) { r.separation = ratio; r.pair_i = i; r.pair_j = j; }
+    }
+  return r;
+}
+
+/// The state of the formation's low-pass filter (reference.h), advanced by RK4 once per
+/// control period; between control instants (monitor calls inside a period) it is brought to
+/// the requested time by one RK4 step from the last instant. Inert without a filter.
+class FilterClock {
+ public:
+  explicit FilterClock(const ReferenceGenerator& gen)
+      : f_(gen.filter()), n_(f_ ? f_->state_size() : 0), x_(n_), tmp_(n_), k1_(n_), k2_(n_),
+        k3_(n_), k4_(n_), y_(n_) {}
+  bool start(double t0, ReferenceFault* fault) {
+    t_ = t0;
+    if (!f_) return true;
+    return f_->initial_state(t0, x_.data(), fault) != ReferenceFilter::Start::kFailed;
+  }
+  /// Advances the held state to t (one RK4 step).
+  bool advance(double t, ReferenceFault* fault) {
+    if (!f_) return true;
+    if (!rk4(t_, x_, t - t_, x_, fault)) return false;
+    t_ = t;
+    return true;
+  }
+  /// Filter state at t >= the last advance time, or nullptr without a filter.
+  const double* state_at(double t) {
+    if (!f_) return nullptr;
+    if (t == t_) return x_.data();
+    rk4(t_, x_, t - t_, y_, nullptr);
+    return y_.data();
+  }
+
+ private:
+  bool rk4(double t, const Eigen::VectorXd& x, double h, Eigen::VectorXd& out,
+           ReferenceFault* fault) {
+    bool ok = f_->derivative(t, x.data(), k1_.data(), fault);
+    tmp_ = x + 0.5 * h * k1_;
+    ok = ok && f_->derivative(t + 0.5 * h, tmp_.data(), k2_.data(), fault);
+    tmp_ = x + 0.5 * h * k2_;
+    ok = ok && f_->derivative(t + 0.5 * h, tmp_.data(), k3_.data(), fault);
+    tmp_ = x + h * k3_;
+    ok = ok && f_->derivative(t + h, tmp_.data(), k4_.data(), fault);
+    out = x + (h / 6.0) * (k1_ + 2.0 * k2_ + 2.0 * k3_ + k4_);
+    return ok;
+  }
+  const ReferenceFilter* f_;
+  int n_;
+  double t_ = 0.0;
+  Eigen::VectorXd x_, tmp_, k1_, k2_, k3_, k4_, y_;
+};
+
+void update_tail(TailStats& s, double value, double t, double tail_start) {
+  s.final_value = value;
+  s.max = std::max(s.max, value);
+  if (t >= tail_start) s.last_10s_max = std::max(s.last_10s_max.value_or(0.0), value);
+}
+
+double attitude_error_norm(const Vec3& z) {
+  return Vec3(wrap_angle(z.x()), wrap_angle(z.y()), wrap_angle(z.z())).norm();
+}
+
+}  // namespace
+
+std::optional<std::string> preflight(const Scenario& s) {
+  const Model& model = s.model;
+  if (auto e = validate(model); !e.empty()) return e;
+  const ControllerModel known = known_parameters(model);
+  ControllerWorkspace ws(known);
+  if (ws.rank_P < 6)
+    return fmt::format(
+        "rank(P) = {} < 6 (Assumption 4): the attachment points r_i cannot produce every "
+        "payload force and moment; move them so that not all lie on one line",
+        ws.rank_P);
+  State state = make_initial_state(model, s.initial);
+  Measurement meas(model.num_uavs());
+  measure(model, state, meas);
+  const double half_pi = M_PI / 2;
+  auto check_att = [&](const Vec3& th, const std::string& who) -> std::optional<std::string> {
+    if (std::abs(th.x()) >= half_pi || std::abs(th.y()) >= half_pi)
+      return fmt::format("{} roll/pitch ({:.3f}, {:.3f}) rad is outside (-pi/2, pi/2) "
+                         "(Assumption 5)", who, th.x(), th.y());
+    return std::nullopt;
+  };
+  if (auto e = check_att(meas.Theta_L, "payload")) return e;
+  for (int i = 0; i < model.num_uavs(); ++i)
+    if (auto e = check_att(meas.Theta_i.col(i), fmt::format("quadrotor {}", i + 1))) return e;
+  std::string err;
+  auto gen = ReferenceGenerator::create(s.reference, formation_geometry(model), s.constraints, &err);
+  if (!gen) return err;
+  ReferenceSample ref = gen->make_sample();
+  FilterClock filter(*gen);
+  ReferenceFault fault;
+  if (!filter.start(0.0, &fault) || !gen->sample(0.0, ref, &fault, filter.state_at(0.0)))
+    return gen->describe(fault);
+  const Ratios r = constraint_ratios(model, state.x, ref);
+  if (r.payload >= 1.0)
+    return fmt::format("the initial payload error d_eL = {:.4g} m already violates (11): "
+                       "Omega_dHL(0) = {:.4g} m; start closer to the reference or widen "
+                       "constraints.payload.start",
+                       r.payload * ref.Omega_dHL(0), ref.Omega_dHL(0));
+  if (r.uav >= 1.0)
+    return fmt::format("the initial error of quadrotor {} d_e{} = {:.4g} m already violates "
+                       "(12): Omega_dHi(0) = {:.4g} m; widen constraints.uav.start",
+                       r.uav_index + 1, r.uav_index + 1, r.uav * ref.Omega_dHi(0),
+                       ref.Omega_dHi(0));
+  if (r.separation >= 1.0)
+    return fmt::format("the initial distance error of quadrotors {} and {} already violates "
+                       "(13) (ratio {:.3f}); widen constraints.separation_upper/lower.start",
+                       r.pair_i + 1, r.pair_j + 1, r.separation);
+  return std::nullopt;
+}
+
+Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const Model& model = s.model;
+  const int N = model.num_uavs();
+  Summary sum;
+
+  // --- set up, everything sized once ---
+  const ControllerModel known = known_parameters(model);
+  ControllerParams params = s.controller;
+  std::string err;
+  resolve_controller_params(params, known, &err);
+  ControllerWorkspace cws(known);
+  ControllerOutput cout_(N);
+  Measurement meas(N);
+  auto gen = ReferenceGenerator::create(s.reference, formation_geometry(model), s.constraints, &err);
+  ReferenceSample ref = gen->make_sample();
+  FilterClock filter(*gen);
+  ReferenceFault fault;
+  Integrator integrator(model, s.integrator, est::size(N));  // aux: estimates (continuous)
+  PlantInput input(N);
+  State state = make_initial_state(model, s.initial);
+  PlantWorkspace pws(model);
+  resolve_cable_impulses(model, state, pws);  // consistent initial velocities
+  Eigen::VectorXd estimates = initial_estimates(params, known);
+
+  const double Tc = 1.0 / s.simulation.control_rate;
+  const long n_control = std::lround(s.duration * s.simulation.control_rate);
+  const long out_every = std::max<long>(1, std::lround(s.simulation.control_rate /
+                                                       s.simulation.output_rate));
+  const double tail_start = s.duration - 10.0;
+  const auto columns = trajectory_columns(N);
+  std::vector<double> row(columns.size(), 0.0);
+  if (sink) sink->begin(columns);
+
+  sum.min_tension = std::numeric_limits<double>::infinity();
+  sum.min_commanded_thrust = std::numeric_limits<double>::infinity();
+  bool stop = false;
+  double last_ratio_t = 0.0;
+  Ratios last_ratios;
+  bool have_last = false;
+
+  // Records a family's ratio; the first crossing ends the run.
+  auto record = [&](ConstraintFamily fam, double ratio, double t, std::vector<int> idx,
+                    double prev_ratio, double prev_t, bool have_prev) {
+    FamilyStats& f = fam == ConstraintFamily::kPayload ? sum.payload
+                     : fam == ConstraintFamily::kUav   ? sum.uav
+                                                       : sum.separation;
+    if (ratio > f.worst_ratio) {
+      f.worst_ratio = ratio;
+      f.worst_time = t;
+      f.worst_indices = idx;
+    }
+    if (ratio >= 1.0) {
+      f.held = false;
+      if (!sum.first_violation) {
+        // Crossing time by linear interpolation of the ratio over the step.
+        double tc = t;
+        if (have_prev && prev_ratio < 1.0 && ratio > prev_ratio)
+          tc = prev_t + (1.0 - prev_ratio) / (ratio - prev_ratio) * (t - prev_t);
+        sum.first_violation = Violation{tc, fam, std::move(idx), ratio};
+        sum.constraints_held = false;
+      }
+      stop = true;
+    }
+  };
+  auto monitor = [&](const State& st, const PlantOutput& po) {
+    ++sum.integration_steps;
+    if (!gen->sample(st.t, ref, &fault, filter.state_at(st.t))) return;
+    const Ratios r = constraint_ratios(model, st.x, ref);
+    record(ConstraintFamily::kPayload, r.payload, st.t, {}, last_ratios.payload, last_ratio_t,
+           have_last);
+    record(ConstraintFamily::kUav, r.uav, st.t, {r.uav_index + 1}, last_ratios.uav,
+           last_ratio_t, have_last);
+    record(ConstraintFamily::kSeparation, r.separation, st.t, {r.pair_i + 1, r.pair_j + 1},
+           last_ratios.separation, last_ratio_t, have_last);
+    last_ratios = r;
+    last_ratio_t = st.t;
+    have_last = true;
+    for (int i = 0; i < N; ++i)
+      if (st.taut[i]) sum.min_tension = std::min(sum.min_tension, po.tension[i]);
+  };
+  StepObserver observer = monitor;
+
+  auto fail = [&](double t, std::string what) {
+    sum.numerical_failure = std::move(what);
+    sum.numerical_failure_time = t;
+    stop = true;
+  };
+
+  auto log_row = [&](const PlantOutput& po) {
+    int c = 0;
+    row[c++] = state.t;
+    for (int k = 0; k <= N; ++k) {
+      const auto b = body(state.x, k);
+      const Vec3 eul = euler_from_rotation(b.R());
+      for (int a = 0; a < 3; ++a) row[c++] = b.p[a];
+      for (int a = 0; a < 3; ++a) row[c++] = eul[a];
+      for (int a = 0; a < 3; ++a) row[c++] = b.v[a];
+      for (int a = 0; a < 3; ++a) row[c++] = b.w[a];
+      if (k > 0) row[c++] = po.tension[k - 1];
+    }
+    for (int a = 0; a < 3; ++a) row[c++] = ref.p_dL(a, 0);
+    for (int a = 0; a < 3; ++a) row[c++] = ref.Theta_dL(a, 0);
+    for (int i = 0; i < N; ++i) {
+      for (int a = 0; a < 3; ++a) row[c++] = ref.p_di[i](a, 0);
+      row[c++] = cout_.F[i];
+      row[c++] = po.thrust_applied[i];
+      for (int a = 0; a < 3; ++a) row[c++] = cout_.tau(a, i);
+      row[c++] = cout_.T_d_norm[i];
+      for (int a = 0; a < 3; ++a) row[c++] = cout_.Theta_di(a, i);
+    }
+    // Constraint signals (7)-(10), from the plant state (not from the controller).
+    row[c++] = (body(state.x, 0).p - ref.p_dL.col(0)).norm();
+    row[c++] = ref.Omega_dHL(0);
+    for (int i = 0; i < N; ++i) {
+      row[c++] = (body(state.x, i + 1).p - ref.p_di[i].col(0)).norm();
+      row[c++] = ref.Omega_dHi(0);
+    }
+    for (int i = 0; i < N; ++i)
+      for (int j = i + 1; j < N; ++j) {
+        row[c++] = (body(state.x, i + 1).p - body(state.x, j + 1).p).norm() -
+                   (ref.p_di[i].col(0) - ref.p_di[j].col(0)).norm();
+        row[c++] = ref.Omega_Hij(0);
+        row[c++] = ref.Omega_Wij(0);
+      }
+    for (int k = 0; k < estimates.size(); ++k) row[c++] = estimates[k];
+    int slack = 0;
+    for (int i = 0; i < N; ++i) slack += state.taut[i] ? 0 : 1;
+    row[c++] = slack;
+    row[c++] = cout_.deadlock_count;
+    if (sink) sink->row(row.data(), c);
+  };
+
+  // The constraints at t = 0 count too (preflight refuses a start outside them).
+  if (filter.start(0.0, &fault) && gen->sample(0.0, ref, &fault, filter.state_at(0.0))) {
+    --sum.integration_steps;
+    monitor(state, integrator.evaluate(state, input));
+  }
+
+  // --- continuous mode: the controller inside every derivative evaluation (see the top) ---
+  const bool zoh = s.simulation.mode == ControlMode::kZoh;
+  if (!zoh) {
+    ReferenceSample ref_fb = gen->make_sample();  // the reference at the stage time
+    ReferenceFault fb_fault;
+    PlantInput held_input(N);  // input of the last evaluation inside (11)-(13)
+    Eigen::VectorXd held_estimate_dot = Eigen::VectorXd::Zero(estimates.size());
+    bool have_held = false, fb_reference_failed = false;
+    const char* fb_failure = nullptr;
+    // (t, x, estimates) => (F_i, tau_i, estimate_dot): Section IV at the stage point.
+    const FeedbackFn feedback = [&](double t, const State& st, const Eigen::VectorXd& est_,
+                                    PlantInput& in, Eigen::VectorXd& est_dot) {
+      if (!gen->sample(t, ref_fb, &fb_fault, filter.state_at(t))) {
+        fb_reference_failed = true;
+        return false;
+      }
+      const Ratios r = constraint_ratios(model, st.x, ref_fb);
+      const double worst = std::max({r.payload, r.uav, r.separation});
+      if (worst < 1.0) {
+        measure(model, st, meas);
+        controller_step(params, known, ref_fb, meas, est_, cws, cout_);
+        ++sum.control_steps;
+        if (cout_.ok && cout_.F.allFinite() && cout_.tau.allFinite() &&
+            cout_.estimate_dot.allFinite()) {
+          in.thrust = cout_.F;
+          in.torque = cout_.tau;
+          if (model.rotor_level()) in.rotor_speed = cout_.rotor_speed;
+          est_dot = cout_.estimate_dot;
+          held_input.thrust = in.thrust;
+          held_input.torque = in.torque;
+          held_input.rotor_speed = in.rotor_speed;
+          held_estimate_dot = est_dot;
+          have_held = true;
+          return true;
+        }
+        // The controller's own constraint test may differ from d/Omega < 1 in the last bit.
+        if (cout_.ok || worst < 1.0 - 1e-9) {
+          fb_failure = cout_.ok ? "non-finite command" : cout_.failure;
+          return false;
+        }
+      }
+      if (!have_held) {
+        fb_failure = "the state is outside a constraint before the first control evaluation";
+        return false;
+      }
+      // Beyond a constraint: the last input and estimate rates inside it, held.
+      in.thrust = held_input.thrust;
+      in.torque = held_input.torque;
+      in.rotor_speed = held_input.rotor_speed;
+      est_dot = held_estimate_dot;
+      return true;
+    };
+    auto feedback_error = [&] {
+      std::string why = integrator.error();
+      if (fb_reference_failed) why += ": " + gen->describe(fb_fault);
+      else if (fb_failure) why += fmt::format(": controller: {}", fb_failure);
+      return why;
+    };
+
+    double next_progress = 0.0;
+    for (long k = 0; k <= n_control && !stop; ++k) {
+      const double t = static_cast<double>(k) * Tc;
+      state.t = t;  // exact control-period boundaries (advance_feedback() ends on them)
+      if (!gen->sample(t, ref, &fault, filter.state_at(t))) { fail(t, gen->describe(fault)); break; }
+      // The controller at the logged state: cout_ and meas for the statistics and the row;
+      // the next advance_feedback() reuses this evaluation as its first stage.
+      if (!integrator.evaluate(state, estimates, feedback)) { fail(t, feedback_error()); break; }
+      const PlantOutput& po = integrator.output();
+
+      // Statistics at control-period boundaries (the same as the ZOH loop's below).
+      update_tail(sum.d_eL, cout_.d_eL, t, tail_start);
+      update_tail(sum.d_ei, cout_.d_ei.maxCoeff(), t, tail_start);
+      update_tail(sum.d_eij_abs, cout_.d_eij.size() ? cout_.d_eij.cwiseAbs().maxCoeff() : 0.0,
+                  t, tail_start);
+      update_tail(sum.payload_attitude_error, attitude_error_norm(cout_.z_3L), t, tail_start);
+      double worst_att = 0.0;
+      for (int i = 0; i < N; ++i)
+        worst_att = std::max(worst_att, attitude_error_norm(cout_.z_3i.col(i)));
+      update_tail(sum.uav_attitude_error, worst_att, t, tail_start);
+      sum.max_commanded_thrust = std::max(sum.max_commanded_thrust, cout_.F.maxCoeff());
+      sum.min_commanded_thrust = std::min(sum.min_commanded_thrust, cout_.F.minCoeff());
+      sum.max_applied_thrust = std::max(sum.max_applied_thrust, po.thrust_applied.maxCoeff());
+      bool saturated = false;
+      for (int i = 0; i < N; ++i)
+        saturated =
+            saturated || cout_.F[i] >= model.quadrotors[i].max_thrust || cout_.F[i] < 0.0;
+      if (cout_.deadlock_count > 0) ++sum.deadlock_events;
+      bool upright =
+          std::abs(meas.Theta_L.x()) < M_PI / 2 && std::abs(meas.Theta_L.y()) < M_PI / 2;
+      for (int i = 0; i < N; ++i)
+        upright = upright && std::abs(meas.Theta_i(0, i)) < M_PI / 2 &&
+                  std::abs(meas.Theta_i(1, i)) < M_PI / 2;
+      if (!upright) {
+        ++sum.attitude_assumption_samples;
+        if (!sum.attitude_assumption_first_time) sum.attitude_assumption_first_time = t;
+      }
+      sum.rotor_clamped += cout_.rotor_clamped;
+
+      if (k % out_every == 0) log_row(po);
+      if (k == n_control) { sum.completed = true; break; }
+      if (options.progress && t >= next_progress) {
+        options.progress(t, s.duration);
+        next_progress += options.progress_interval;
+      }
+
+      // Integrate plant and estimates over the period, the controller at every stage.
+      const double t_next = static_cast<double>(k + 1) * Tc;  // the next boundary, exactly
+      if (!integrator.advance_feedback(state, estimates, feedback, t_next, observer)) {
+        fail(state.t, feedback_error());
+        break;
+      }
+      if (!filter.advance(t_next, &fault)) { fail(t, gen->describe(fault)); break; }
+      if (saturated) sum.time_saturated += Tc;
+      if (stop) {
+        // Log the state at the end of the step in which the constraint was crossed, with the
+        // plant input held from the last evaluation inside the constraints.
+        if (gen->sample(state.t, ref, &fault, filter.state_at(state.t)))
+          log_row(integrator.evaluate(state, held_input));
+      }
+    }
+  }
+
+  double next_progress = 0.0;
+  for (long k = 0; zoh && k <= n_control && !stop; ++k) {
+    const double t = static_cast<double>(k) * Tc;
+    state.t = t;  // exact control instants (advance() ends exactly on them)
+    if (!gen->sample(t, ref, &fault, filter.state_at(t))) { fail(t, gen->describe(fault)); break; }
+    measure(model, state, meas);
+    controller_step(params, known, ref, meas, estimates, cws, cout_);
+    if (!cout_.ok || !cout_.F.allFinite() || !cout_.tau.allFinite() ||
+        !cout_.estimate_dot.allFinite()) {
+      fail(t, fmt::format("controller: {}", cout_.ok ? "non-finite command" : cout_.failure));
+      break;
+    }
+    ++sum.control_steps;
+    // Hold the commands.
+    input.thrust = cout_.F;
+    input.torque = cout_.tau;
+    if (model.rotor_level()) input.rotor_speed = cout_.rotor_speed;
+    const PlantOutput& po = integrator.evaluate(state, input);
+
+    // Statistics at control instants.
+    update_tail(sum.d_eL, cout_.d_eL, t, tail_start);
+    update_tail(sum.d_ei, cout_.d_ei.maxCoeff(), t, tail_start);
+    update_tail(sum.d_eij_abs, cout_.d_eij.size() ? cout_.d_eij.cwiseAbs().maxCoeff() : 0.0, t,
+                tail_start);
+    update_tail(sum.payload_attitude_error, attitude_error_norm(cout_.z_3L), t, tail_start);
+    double worst_att = 0.0;
+    for (int i = 0; i < N; ++i) worst_att = std::max(worst_att, attitude_error_norm(cout_.z_3i.col(i)));
+    update_tail(sum.uav_attitude_error, worst_att, t, tail_start);
+    sum.max_commanded_thrust = std::max(sum.max_commanded_thrust, cout_.F.maxCoeff());
+    sum.min_commanded_thrust = std::min(sum.min_commanded_thrust, cout_.F.minCoeff());
+    sum.max_applied_thrust = std::max(sum.max_applied_thrust, po.thrust_applied.maxCoeff());
+    bool saturated = false;
+    for (int i = 0; i < N; ++i)
+      saturated = saturated || cout_.F[i] >= model.quadrotors[i].max_thrust || cout_.F[i] < 0.0;
+    if (cout_.deadlock_count > 0) ++sum.deadlock_events;
+    bool upright = std::abs(meas.Theta_L.x()) < M_PI / 2 && std::abs(meas.Theta_L.y()) < M_PI / 2;
+    for (int i = 0; i < N; ++i)
+      upright = upright && std::abs(meas.Theta_i(0, i)) < M_PI / 2 &&
+                std::abs(meas.Theta_i(1, i)) < M_PI / 2;
+    if (!upright) {
+      ++sum.attitude_assumption_samples;
+      if (!sum.attitude_assumption_first_time) sum.attitude_assumption_first_time = t;
+    }
+    sum.rotor_clamped += cout_.rotor_clamped;
+
+    if (k % out_every == 0) log_row(po);
+    if (k == n_control) { sum.completed = true; break; }
+    if (options.progress && t >= next_progress) {
+      options.progress(t, s.duration);
+      next_progress += options.progress_interval;
+    }
+
+    // Integrate the plant over the control period with the commands held.
+    if (!integrator.advance(state, input, t + Tc, observer)) {
+      fail(state.t, integrator.error());
+      break;
+    }
+    if (!filter.advance(t + Tc, &fault)) { fail(t, gen->describe(fault)); break; }
+    if (saturated) sum.time_saturated += Tc;
+    estimates.noalias() += Tc * cout_.estimate_dot;  // forward Euler over the period
+    if (stop) {
+      // Log the state at the end of the period in which the constraint was crossed, with
+      // the commands held over that period (the barriers, and so the law, are undefined
+      // beyond the crossing).
+      if (gen->sample(state.t, ref, &fault, filter.state_at(state.t)))
+        log_row(integrator.evaluate(state, input));
+    }
+  }
+  const auto& st = integrator.stats();
+  sum.slack_events = st.slack_events;
+  sum.taut_events = st.taut_events;
+  sum.simulated_time = state.t;
+  if (!std::isfinite(sum.min_tension)) sum.min_tension = 0.0;
+  if (!std::isfinite(sum.min_commanded_thrust)) sum.min_commanded_thrust = 0.0;
+  sum.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  if (options.progress) options.progress(state.t, s.duration);
+  return sum;
+}
+
+}  // namespace cotrans
