@@ -8,7 +8,11 @@ PKGS=(
   libboost-dev libmatio-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-numpy python3-matplotlib
+  chromium
 )
+# The HTML report's front end is built with node/npm (report/CMakeLists.txt), usually present
+# already; chromium above runs its browser test.
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then PKGS+=(nodejs npm); fi
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -1,0 +1,94 @@
+# The HTML report front end (issue 5): npm packages pinned by package-lock.json, bundled by
+# esbuild (build.mjs) into report-template.html in the build tree, which src/io/report.cc
+# fills with a run's data. Without node/npm the build still succeeds; `cotrans run` then
+# says that the report is disabled and writes everything else.
+#
+# Included from the top-level CMakeLists.txt after the library, the tool and the tests.
+
+set(COTRANS_REPORT_TEMPLATE ${CMAKE_CURRENT_BINARY_DIR}/report-template.html)
+set(COTRANS_REPORT_NPM_DIR ${CMAKE_CURRENT_BINARY_DIR}/npm)
+
+# The library looks for the template here first when run from the build tree.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/report.cc TARGET_DIRECTORY cotrans_lib
+  PROPERTIES COMPILE_DEFINITIONS "COTRANS_REPORT_TEMPLATE_BUILD=\"${COTRANS_REPORT_TEMPLATE}\"")
+
+# matfile_test reads trajectory.mat back with libmatio itself.
+if(TARGET matfile_test AND MATIO_FOUND)
+  target_link_libraries(matfile_test PRIVATE PkgConfig::MATIO)
+  target_compile_definitions(matfile_test PRIVATE COTRANS_HAVE_MATIO=1)
+endif()
+
+find_program(COTRANS_NODE node)
+find_program(COTRANS_NPM npm)
+if(NOT COTRANS_NODE OR NOT COTRANS_NPM)
+  message(STATUS "cotrans: node/npm not found: the HTML report (report.html) is disabled")
+  return()
+endif()
+
+file(GLOB COTRANS_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*)
+
+# npm ci into the build tree (never node_modules in the source tree), re-run when the lock
+# file changes. The npm cache (~/.npm) makes repeated installs offline.
+add_custom_command(
+  OUTPUT ${COTRANS_REPORT_NPM_DIR}/node_modules/.package-lock.json
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${COTRANS_REPORT_NPM_DIR}
+  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/package.json
+          ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json ${COTRANS_REPORT_NPM_DIR}
+  COMMAND ${COTRANS_NPM} ci --prefix ${COTRANS_REPORT_NPM_DIR} --no-audit --no-fund
+          --loglevel=error --prefer-offline
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
+  COMMENT "npm ci (report front end: three.js, uPlot, esbuild, playwright-core)"
+  VERBATIM)
+
+add_custom_command(
+  OUTPUT ${COTRANS_REPORT_TEMPLATE}
+  COMMAND ${COTRANS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/build.mjs
+          --modules ${COTRANS_REPORT_NPM_DIR}/node_modules --out ${COTRANS_REPORT_TEMPLATE}
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/build.mjs ${COTRANS_REPORT_SOURCES}
+          ${COTRANS_REPORT_NPM_DIR}/node_modules/.package-lock.json
+  COMMENT "esbuild: report-template.html"
+  VERBATIM)
+
+add_custom_target(report_template ALL DEPENDS ${COTRANS_REPORT_TEMPLATE})
+add_dependencies(cotrans report_template)
+install(FILES ${COTRANS_REPORT_TEMPLATE} DESTINATION share/cotrans OPTIONAL)
+
+# Browser test on the folder of a real `cotrans run` (headless Chromium, Debian's package).
+if(COTRANS_BUILD_TESTS)
+  set(COTRANS_CHROMIUM /usr/bin/chromium CACHE FILEPATH "Chromium used by the report's browser test")
+  set(COTRANS_REPORT_TEST_SCENARIO ${CMAKE_SOURCE_DIR}/scenarios/test-short.yaml)
+  set(COTRANS_REPORT_PERF_SCENARIO ${CMAKE_SOURCE_DIR}/scenarios/paper.yaml)
+  if(NOT EXISTS ${COTRANS_CHROMIUM})
+    message(STATUS "cotrans: ${COTRANS_CHROMIUM} not found: report browser test disabled "
+                   "(apt-get install chromium)")
+  elseif(NOT EXISTS ${COTRANS_REPORT_TEST_SCENARIO})
+    message(STATUS "cotrans: ${COTRANS_REPORT_TEST_SCENARIO} not found: report browser test disabled")
+  else()
+    set(run_dir ${CMAKE_CURRENT_BINARY_DIR}/test-run)
+    add_test(NAME report_browser_run
+      COMMAND $<TARGET_FILE:cotrans> run ${COTRANS_REPORT_TEST_SCENARIO} --out ${run_dir} --force --quiet)
+    set_tests_properties(report_browser_run PROPERTIES FIXTURES_SETUP report_run TIMEOUT 300)
+    # Runs beside other tests: the time limit here only catches a pathologically slow page;
+    # the 3 s target is checked on the paper's run below, alone on the machine.
+    add_test(NAME report_browser_test
+      COMMAND ${COTRANS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/test/report_browser_test.mjs
+              --modules ${COTRANS_REPORT_NPM_DIR}/node_modules --run-dir ${run_dir}
+              --chromium ${COTRANS_CHROMIUM} --max-open-ms 10000)
+    set_tests_properties(report_browser_test PROPERTIES FIXTURES_REQUIRED report_run
+      TIMEOUT 180 RESOURCE_LOCK chromium)
+    # The paper's 40 s run must open and play within 3 s (label "long").
+    if(EXISTS ${COTRANS_REPORT_PERF_SCENARIO})
+      set(perf_dir ${CMAKE_CURRENT_BINARY_DIR}/test-run-paper)
+      add_test(NAME report_browser_paper_run
+        COMMAND $<TARGET_FILE:cotrans> run ${COTRANS_REPORT_PERF_SCENARIO} --out ${perf_dir} --force --quiet)
+      set_tests_properties(report_browser_paper_run PROPERTIES FIXTURES_SETUP report_paper_run
+        LABELS long TIMEOUT 600)
+      add_test(NAME report_browser_paper_test
+        COMMAND ${COTRANS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/test/report_browser_test.mjs
+                --modules ${COTRANS_REPORT_NPM_DIR}/node_modules --run-dir ${perf_dir}
+                --chromium ${COTRANS_CHROMIUM} --max-open-ms 3000)
+      set_tests_properties(report_browser_paper_test PROPERTIES FIXTURES_REQUIRED report_paper_run
+        LABELS long TIMEOUT 180 RUN_SERIAL TRUE)
+    endif()
+  endif()
+endif()

@@ -1,0 +1,56 @@
+// Bundles the report front end (src/main.js with three.js and uPlot) with esbuild and inlines
+// the script and its CSS into src/template.html, giving the report template that
+// src/io/report.cc fills with a run's data (it replaces the one __COTRANS_RUN_DATA__ marker).
+//
+//   node build.mjs --modules DIR/node_modules --out FILE [--no-minify]
+//
+// Run by CMake (report/CMakeLists.txt) after `npm ci` in the build tree; node_modules is
+// never in the source tree, so modules are resolved through esbuild's nodePaths.
+import { readFileSync, writeFileSync, mkdirSync } from 'node:fs';
+import { createRequire } from 'node:module';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const args = process.argv.slice(2);
+const opt = (name, fallback) => {
+  const k = args.indexOf(name);
+  return k >= 0 && k + 1 < args.length ? args[k + 1] : fallback;
+};
+const modules = resolve(opt('--modules', join(here, 'node_modules')));
+const out = resolve(opt('--out', join(here, 'dist', 'report-template.html')));
+const minify = !args.includes('--no-minify');
+
+const esbuild = createRequire(join(modules, 'noop.js'))('esbuild');
+const result = await esbuild.build({
+  entryPoints: [join(here, 'src', 'main.js')],
+  bundle: true,
+  format: 'iife',
+  target: ['chrome100', 'firefox100', 'safari15'],
+  minify,
+  write: false,
+  outdir: 'out',
+  nodePaths: [modules],
+  legalComments: 'eof',
+  logLevel: 'warning',
+});
+const text = (ext) => {
+  const f = result.outputFiles.find((o) => o.path.endsWith(ext));
+  return f ? f.text : '';
+};
+// Inline-safe: no closing tag may appear inside the inlined script or style.
+const js = text('.js').replace(/<\/script/gi, '<\\/script');
+const css = text('.css').replace(/<\/style/gi, '<\\/style');
+
+const template = readFileSync(join(here, 'src', 'template.html'), 'utf8');
+const html = template
+  .replace('/*__COTRANS_STYLE__*/', () => css)
+  .replace('/*__COTRANS_BUNDLE__*/', () => js);
+const markers = html.split('__COTRANS_RUN_DATA__').length - 1;
+if (markers !== 1) {
+  console.error(`build.mjs: expected one __COTRANS_RUN_DATA__ marker in the template, found ${markers}`);
+  process.exit(1);
+}
+mkdirSync(dirname(out), { recursive: true });
+writeFileSync(out, html);
+console.log(`report template: ${out} (${(html.length / 1024).toFixed(0)} KiB)`);

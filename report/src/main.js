@@ -1,0 +1,112 @@
+// Entry point of the cotrans run report (bundled by build.mjs into report-template.html).
+// Reads the inlined run data, renders the summary, the time series and the 3-D replay, and
+// wires play/pause, speed, the time slider and the plots' time marker together.
+// window.cotransReport exposes the state for the browser test (report/test/).
+import 'uplot/dist/uPlot.min.css';
+import { loadRunData } from './data.js';
+import { renderSummary } from './summary.js';
+import { renderPlots } from './plots.js';
+import { Replay, TENSION_GRADIENT_CSS } from './replay.js';
+
+function $(id) { return document.getElementById(id); }
+
+function start() {
+  const t0 = performance.now();
+  const data = loadRunData();
+  const name = data.summary && (data.summary.scenario_name || (data.summary.provenance && data.summary.provenance.name));
+  $('run-title').textContent = `cotrans run report${name ? ` — ${name}` : ''}`;
+  document.title = name ? `cotrans: ${name}` : 'cotrans run report';
+  renderSummary($('summary'), data);
+
+  const replay = new Replay($('replay-view'), data);
+  const slider = $('time-slider');
+  const readout = $('time-readout');
+  const playBtn = $('play');
+  const speedSel = $('speed');
+  slider.min = '0';
+  slider.max = String(Math.max(0, data.n - 1));
+  slider.value = '0';
+  $('tension-bar').style.background = TENSION_GRADIENT_CSS;
+  $('tension-max').textContent = `${replay.tMax.toFixed(1)} N`;
+  $('payload-kind').textContent = {
+    box: 'payload drawn as its box (scenario payload.shape.box)',
+    prism: 'payload drawn as its prism (scenario payload.shape.prism)',
+    hull: 'payload drawn as the convex hull of its attachment points (no payload.shape given)',
+  }[replay.payloadKind];
+
+  let plots = null;
+  let playing = false;
+  let simTime = data.n ? data.t[0] : 0;
+  let lastWall = 0;
+  const tEnd = data.n ? data.t[data.n - 1] : 0;
+
+  // Shows output sample k; the replay clock jumps there unless playback keeps its own.
+  const show = (k, fromSlider = false, keepClock = false) => {
+    replay.setIndex(k);
+    if (!keepClock) simTime = data.t[replay.index] ?? 0;
+    if (!fromSlider) slider.value = String(replay.index);
+    const shown = data.t[replay.index] ?? 0;
+    readout.textContent = `t = ${shown.toFixed(2)} s / ${tEnd.toFixed(2)} s`;
+    if (plots) plots.setTime(shown);
+  };
+  const setPlaying = (p) => {
+    playing = p && data.n > 1;
+    playBtn.textContent = playing ? '❚❚ Pause' : '▶ Play';
+    lastWall = performance.now();
+    if (playing && replay.index >= data.n - 1) show(0);
+  };
+
+  slider.addEventListener('input', () => show(Number(slider.value), true));
+  playBtn.addEventListener('click', () => setPlaying(!playing));
+  $('follow').addEventListener('change', (e) => replay.setFollow(e.target.checked));
+  document.addEventListener('keydown', (e) => {
+    if (e.code === 'Space' && e.target === document.body) { e.preventDefault(); setPlaying(!playing); }
+  });
+
+  const frame = (now) => {
+    if (playing) {
+      const speed = Number(speedSel.value) || 1;
+      simTime += (now - lastWall) / 1000 * speed;
+      lastWall = now;
+      if (simTime >= tEnd) { simTime = tEnd; show(data.n - 1); setPlaying(false); }
+      else { const k = data.indexAt(simTime); if (k !== replay.index) show(k, false, true); }
+    }
+    if (replay.needsRender) replay.render();
+    requestAnimationFrame(frame);
+  };
+
+  show(0);
+  replay.render();
+  requestAnimationFrame(frame);
+
+  // Plots are laid out now and drawn as they scroll into view.
+  plots = renderPlots($('plots'), data, (t) => show(data.indexAt(t)));
+  plots.setTime(simTime);
+
+  window.cotransReport = {
+    ready: true,
+    readyMs: performance.now() - t0,   // time spent in start()
+    readyAt: performance.now(),        // since navigation start
+    numUavs: data.numUavs,
+    samples: data.n,
+    tEnd,
+    payloadKind: replay.payloadKind,
+    get index() { return replay.index; },
+    get time() { return simTime; },
+    get playing() { return playing; },
+    get renderCount() { return replay.renderCount; },
+    plotCount: plots.count,
+    get plotsBuilt() { return plots.built; },
+    setIndex: (k) => show(k),
+    play: () => setPlaying(true),
+    pause: () => setPlaying(false),
+  };
+}
+
+try {
+  start();
+} catch (err) {
+  const box = document.getElementById('fatal');
+  if (box) { box.hidden = false; box.textContent = `The report could not be shown: ${err.message}`; }
+  throw err;
+}
