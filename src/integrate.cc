@@ -16,11 +16,16 @@
 //    negative at the start (every slack cable has g_i < -event_tol there), so the earliest
 //    crossing of any cable is the first root of G. The root is found by TOMS 748
 //    (Boost.Math) on x(s) = RK4 step of size s (RK4) or on the dense output (dopri5).
+//  - Feedback (advance_feedback): the same loop on the stacked vector y = (x, aux) with
+//    y' = (f(x, u), a), (u, a) = feedback(t, x, aux) at every stage; the quaternion
+//    re-normalisation and the events act on the x part only. Each of the two stacked sizes
+//    has its own buffers and dopri5 stepper ("lanes"), so nothing is resized in between.
 #include "cotrans/integrate.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <fmt/format.h>
@@ -52,6 +57,7 @@ struct MaxRelativeError {
     for (Eigen::Index j = 0; j < x_err.size(); ++j) {
       const double r =
           std::abs(x_err[j]) / (atol + rtol * (std::abs(x_old[j]) + h * std::abs(dxdt_old[j])));
+      if (std::isnan(r)) return r;
       if (!(r <= e)) e = r;
     }
     return e;
@@ -89,88 +95,220 @@ std::string validate(const IntegratorSettings& s) {
   return {};
 }
 
+namespace {
+
+/// The buffers of one integration lane: the plant state alone (advance(), size n) or the plant
+/// state with the auxiliary state stacked below it (advance_feedback(), size n + aux_size).
+/// Each lane has its own dopri5 stepper, so its step-size controller and buffers never resize.
+struct Lane {
+  Eigen::VectorXd x0, k1, k2, k3, k4, x_new, x_try, x_stage, dxdt_new;
+  Controlled controlled;
+  double dt_next;
+  Lane(Eigen::Index size, const IntegratorSettings& s)
+      : controlled(MaxRelativeError{s.atol, s.rtol}, Controlled::step_adjuster_type(), Dopri5()),
+        dt_next(s.dt) {
+    for (Eigen::VectorXd* v : {&x0, &k1, &k2, &k3, &k4, &x_new, &x_try, &x_stage, &dxdt_new})
+      *v = Eigen::VectorXd::Zero(size);
+    controlled.adjust_size(x0);
+    controlled.stepper().adjust_size(x0);
+  }
+};
+
+/// What went wrong in a feedback evaluation (the first one of a step attempt is kept).
+struct FeedbackFault {
+  enum Kind { kNone, kFailed, kThrust, kTorque, kRotor, kAuxDot, kAuxSize };
+  Kind kind = kNone;
+  int uav = 0, axis = 0;  ///< 0-based quadrotor and component; aux index for kAuxDot
+  double t = 0.0;         ///< stage time [s]
+};
+
+}  // namespace
+
 struct Integrator::Impl {
   Model model;
   IntegratorSettings settings;
   IntegrationStats* stats;
+  std::string* error;
   int N;
+  Eigen::Index n;  ///< plant state size 13 (N + 1)
+  int na;          ///< auxiliary state size
   bool rigid;
 
   PlantWorkspace ws;
   PlantOutput out;  ///< last derivative evaluation (end of the last step after a step)
-  State stage;      ///< stage point handed to plant_derivative
-  const PlantInput* input = nullptr;  ///< input of the current advance()
+  State stage;      ///< stage point handed to plant_derivative (and to the feedback)
+  const PlantInput* input = nullptr;     ///< held input of the current advance()
+  const FeedbackFn* feedback = nullptr;  ///< feedback of the current call; null: held input
   bool lcp_failed = false;
 
-  // RK4 / shared buffers, all 13 (N + 1).
-  Eigen::VectorXd x0, k1, k2, k3, k4, x_new, x_try, dxdt_new;
+  // Feedback mode.
+  PlantInput fb_input;            ///< written by the feedback at every stage
+  Eigen::VectorXd aux_stage;      ///< aux part of the stage point (na)
+  Eigen::VectorXd aux_dot;        ///< written by the feedback (na)
+  Eigen::VectorXd x_part;         ///< plant part of a stacked vector (n)
+  FeedbackFault fault;
+
+  Lane zoh;  ///< held input: size n
+  Lane fbl;  ///< feedback: size n + na
+  Lane* lane = &zoh;
+
   Eigen::VectorXd g, g_dot;  ///< cable length excess and rate (N)
   std::vector<char> taut_before;
 
-  // dopri5.
-  Controlled controlled;
-  double dt_next;
-
-  // First-stage cache: out / k1 belong to (cache_x, cache_taut, cache_input).
+  // First-stage cache: out / lane k1 belong to (cache_x, cache_taut, cache_input), or, for a
+  // feedback evaluation, to (cache_t, cache_x, cache_taut, cache_aux, cache_feedback).
   bool cache_valid = false;
-  Eigen::VectorXd cache_x;
+  const FeedbackFn* cache_feedback = nullptr;  ///< null: a held-input evaluation
+  double cache_t = 0.0;
+  Eigen::VectorXd cache_x, cache_aux;
   std::vector<char> cache_taut;
   PlantInput cache_input;
 
-  Impl(const Model& m, const IntegratorSettings& s, IntegrationStats* st)
+  Impl(const Model& m, const IntegratorSettings& s, int aux_size, IntegrationStats* st,
+       std::string* err)
       : model(m),
         settings(s),
         stats(st),
+        error(err),
         N(m.num_uavs()),
+        n(kBodyStateSize * (m.num_uavs() + 1)),
+        na(aux_size),
         rigid(m.cables.kind == CableKind::kRigid),
         ws(m),
         out(m.num_uavs()),
         stage(m.num_uavs()),
-        controlled(MaxRelativeError{s.atol, s.rtol},
-                   Controlled::step_adjuster_type(), Dopri5()),
-        dt_next(s.dt),
+        fb_input(m.num_uavs()),
+        aux_stage(Eigen::VectorXd::Zero(aux_size)),
+        aux_dot(Eigen::VectorXd::Zero(aux_size)),
+        x_part(Eigen::VectorXd::Zero(n)),
+        zoh(n, s),
+        fbl(n + aux_size, s),
+        cache_x(Eigen::VectorXd::Zero(n)),
+        cache_aux(Eigen::VectorXd::Zero(aux_size)),
         cache_input(m.num_uavs()) {
-    const Eigen::Index n = kBodyStateSize * (N + 1);
-    for (Eigen::VectorXd* v : {&x0, &k1, &k2, &k3, &k4, &x_new, &x_try, &dxdt_new, &cache_x})
-      *v = Eigen::VectorXd::Zero(n);
     g = g_dot = Eigen::VectorXd::Zero(N);
     taut_before.assign(N, 1);
     cache_taut.assign(N, 1);
-    controlled.adjust_size(x0);
-    controlled.stepper().adjust_size(x0);
   }
 
-  /// x_dot at (x, stage.taut) into dxdt; fills `out`. stage.taut is set per step.
-  void derivative(const Eigen::VectorXd& x, double t, Eigen::VectorXd& dxdt) {
-    stage.x = x;
+  bool fail(std::string message) {
+    *error = std::move(message);
+    cache_valid = false;
+    return false;
+  }
+
+  void note_fault(FeedbackFault::Kind kind, int uav, int axis, double t) {
+    if (fault.kind == FeedbackFault::kNone) fault = FeedbackFault{kind, uav, axis, t};
+  }
+
+  /// Checks what the feedback wrote; notes the first non-finite entry.
+  bool feedback_output_ok(double t) {
+    if (aux_dot.size() != na) {
+      note_fault(FeedbackFault::kAuxSize, 0, static_cast<int>(aux_dot.size()), t);
+      return false;
+    }
+    const bool rotor = model.rotor_level();
+    for (int i = 0; i < N; ++i) {
+      if (!rotor && !std::isfinite(fb_input.thrust[i]))
+        return note_fault(FeedbackFault::kThrust, i, 0, t), false;
+      for (int a = 0; a < 3; ++a)
+        if (!rotor && !std::isfinite(fb_input.torque(a, i)))
+          return note_fault(FeedbackFault::kTorque, i, a, t), false;
+      for (int a = 0; a < 4; ++a)
+        if (rotor && !std::isfinite(fb_input.rotor_speed(a, i)))
+          return note_fault(FeedbackFault::kRotor, i, a, t), false;
+    }
+    if (const int j = first_non_finite(aux_dot); j >= 0)
+      return note_fault(FeedbackFault::kAuxDot, 0, j, t), false;
+    return true;
+  }
+
+  std::string describe_fault() const {
+    const FeedbackFault& f = fault;
+    switch (f.kind) {
+      case FeedbackFault::kNone: break;
+      case FeedbackFault::kFailed: return fmt::format("feedback failed at t = {} s", f.t);
+      case FeedbackFault::kThrust:
+        return fmt::format("non-finite feedback input at t = {} s: thrust F_{}", f.t, f.uav + 1);
+      case FeedbackFault::kTorque:
+        return fmt::format("non-finite feedback input at t = {} s: torque tau_{}[{}]", f.t,
+                           f.uav + 1, f.axis);
+      case FeedbackFault::kRotor:
+        return fmt::format("non-finite feedback input at t = {} s: rotor speed {} of quadrotor {}",
+                           f.t, f.axis + 1, f.uav + 1);
+      case FeedbackFault::kAuxDot:
+        return fmt::format("non-finite feedback aux_dot[{}] at t = {} s", f.axis, f.t);
+      case FeedbackFault::kAuxSize:
+        return fmt::format("feedback resized aux_dot to {} (aux_size is {}) at t = {} s", f.axis,
+                           na, f.t);
+    }
+    return "feedback failed";
+  }
+
+  /// d/dt of the lane vector y at t into dydt (stage.taut is set per step); fills `out`.
+  /// Held input: y = x. Feedback: y = (x, aux), (input, aux') = feedback(t, x, aux) first; a
+  /// failed or non-finite feedback is noted in `fault` and makes dydt NaN.
+  void derivative(const Eigen::VectorXd& y, double t, Eigen::VectorXd& dydt) {
+    if (!feedback) {
+      stage.x = y;
+      stage.t = t;
+      plant_derivative(model, stage, *input, ws, out);
+      ++stats->derivative_calls;
+      if (!out.lcp_ok) lcp_failed = true;
+      dydt = out.x_dot;
+      return;
+    }
+    stage.x = y.head(n);
     stage.t = t;
-    plant_derivative(model, stage, *input, ws, out);
+    aux_stage = y.tail(na);
+    if (!(*feedback)(t, stage, aux_stage, fb_input, aux_dot)) {
+      note_fault(FeedbackFault::kFailed, 0, 0, t);
+      dydt.setConstant(std::numeric_limits<double>::quiet_NaN());
+      return;
+    }
+    if (!feedback_output_ok(t)) {
+      dydt.setConstant(std::numeric_limits<double>::quiet_NaN());
+      return;
+    }
+    plant_derivative(model, stage, fb_input, ws, out);
     ++stats->derivative_calls;
     if (!out.lcp_ok) lcp_failed = true;
-    dxdt = out.x_dot;
+    dydt.head(n) = out.x_dot;
+    dydt.tail(na) = aux_dot;
   }
 
-  /// Classical RK4 from (x0, k1 = f(x0)) over h into x_out; k2..k4 are scratch.
-  void rk4(double t, double h, Eigen::VectorXd& x_out) {
-    stage.x = x0 + (0.5 * h) * k1;
-    stage.t = t + 0.5 * h;
-    plant_derivative(model, stage, *input, ws, out);
-    k2 = out.x_dot;
-    stage.x = x0 + (0.5 * h) * k2;
-    plant_derivative(model, stage, *input, ws, out);
-    k3 = out.x_dot;
-    stage.x = x0 + h * k3;
-    stage.t = t + h;
-    plant_derivative(model, stage, *input, ws, out);
-    k4 = out.x_dot;
-    stats->derivative_calls += 3;
-    if (!out.lcp_ok) lcp_failed = true;
-    x_out = x0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  /// Lane vector of (state, aux): x alone (aux null) or x stacked over aux.
+  void pack(const State& s, const Eigen::VectorXd* aux, Eigen::VectorXd& y) const {
+    if (!aux) {
+      y = s.x;
+      return;
+    }
+    y.head(n) = s.x;
+    y.tail(na) = *aux;
   }
 
-  /// G(x) = max g_i over the cables slack in stage.taut; -inf when none is slack.
-  double event_function(const Eigen::VectorXd& x) {
-    cable_kinematics(model, x, g, g_dot);
+  /// The plant part of a lane vector (a copy into x_part for a stacked one).
+  const Eigen::VectorXd& plant_part(const Eigen::VectorXd& y) {
+    if (y.size() == n) return y;
+    x_part = y.head(n);
+    return x_part;
+  }
+
+  /// Classical RK4 from (x0, k1 = f(x0)) over h into y_out; k2..k4, x_stage are scratch.
+  void rk4(double t, double h, Eigen::VectorXd& y_out) {
+    Lane& L = *lane;
+    L.x_stage = L.x0 + (0.5 * h) * L.k1;
+    derivative(L.x_stage, t + 0.5 * h, L.k2);
+    L.x_stage = L.x0 + (0.5 * h) * L.k2;
+    derivative(L.x_stage, t + 0.5 * h, L.k3);
+    L.x_stage = L.x0 + h * L.k3;
+    derivative(L.x_stage, t + h, L.k4);
+    y_out = L.x0 + (h / 6.0) * (L.k1 + 2.0 * L.k2 + 2.0 * L.k3 + L.k4);
+  }
+
+  /// G(y) = max g_i over the cables slack in stage.taut; -inf when none is slack.
+  double event_function(const Eigen::VectorXd& y) {
+    cable_kinematics(model, plant_part(y), g, g_dot);
     double G = -HUGE_VAL;
     for (int i = 0; i < N; ++i)
       if (!stage.taut[i]) G = std::max(G, g[i]);
@@ -242,9 +380,17 @@ struct Integrator::Impl {
     return changed;
   }
 
+  /// Name of entry j of a lane vector: a State::x signal, or "aux[k]" below it.
+  std::string signal_name(Eigen::Index j) const {
+    return j < n ? state_signal_name(static_cast<int>(j))
+                 : fmt::format("aux[{}]", static_cast<long>(j - n));
+  }
+
   /// Failure path only (may allocate): walks the RK4 stages of the step (t0, h) from x0 and
-  /// names the first stage state or rate that is non-finite, or a failed tension LCP.
+  /// names the first stage state or rate that is non-finite, a failed feedback, or a failed
+  /// tension LCP.
   std::string diagnose(double t0, double h) {
+    Lane& L = *lane;
     auto largest = [](const Eigen::VectorXd& x) {
       Eigen::Index j = 0;
       x.cwiseAbs().maxCoeff(&j);
@@ -252,33 +398,39 @@ struct Integrator::Impl {
                          state_signal_name(static_cast<int>(j)), x[j]);
     };
     const double c[4] = {0.0, 0.5, 0.5, 1.0};
-    Eigen::VectorXd* k[4] = {&k1, &k2, &k3, &k4};
+    Eigen::VectorXd* k[4] = {&L.k1, &L.k2, &L.k3, &L.k4};
     for (int s = 0; s < 4; ++s) {
       if (s == 0)
-        stage.x = x0;
+        L.x_stage = L.x0;
       else
-        stage.x = x0 + (c[s] * h) * (*k[s - 1]);
-      stage.t = t0 + c[s] * h;
-      if (const int j = first_non_finite(stage.x); j >= 0)
-        return fmt::format("{} is non-finite at RK4 stage {}", state_signal_name(j), s + 1);
-      plant_derivative(model, stage, *input, ws, out);
+        L.x_stage = L.x0 + (c[s] * h) * (*k[s - 1]);
+      if (const int j = first_non_finite(L.x_stage); j >= 0)
+        return fmt::format("{} is non-finite at RK4 stage {}", signal_name(j), s + 1);
+      fault = FeedbackFault{};
+      derivative(L.x_stage, t0 + c[s] * h, *k[s]);
+      if (fault.kind != FeedbackFault::kNone)
+        return fmt::format("{} (RK4 stage {})", describe_fault(), s + 1) + largest(stage.x);
       if (!out.lcp_ok)
         return fmt::format("cable tension LCP failed at RK4 stage {}", s + 1) + largest(stage.x);
-      if (const int j = first_non_finite(out.x_dot); j >= 0)
-        return fmt::format("d/dt {} is non-finite at RK4 stage {}", state_signal_name(j), s + 1) +
+      if (const int j = first_non_finite(*k[s]); j >= 0)
+        return fmt::format("d/dt {} is non-finite at RK4 stage {}", signal_name(j), s + 1) +
                largest(stage.x);
-      *k[s] = out.x_dot;
     }
-    if (const int j = first_non_finite(x_new); j >= 0)
-      return fmt::format("{} is non-finite", state_signal_name(j));
+    if (const int j = first_non_finite(L.x_new); j >= 0)
+      return fmt::format("{} is non-finite", signal_name(j));
     return "cable tension LCP failed";
   }
 
   bool cache_matches(const State& s, const PlantInput& in) const {
-    return cache_valid && s.taut == cache_taut && s.x.cwiseEqual(cache_x).all() &&
-           in.thrust.cwiseEqual(cache_input.thrust).all() &&
+    return cache_valid && !cache_feedback && s.taut == cache_taut &&
+           s.x.cwiseEqual(cache_x).all() && in.thrust.cwiseEqual(cache_input.thrust).all() &&
            in.torque.cwiseEqual(cache_input.torque).all() &&
            in.rotor_speed.cwiseEqual(cache_input.rotor_speed).all();
+  }
+
+  bool cache_matches(const State& s, const Eigen::VectorXd& aux, const FeedbackFn* fn) const {
+    return cache_valid && cache_feedback == fn && s.t == cache_t && s.taut == cache_taut &&
+           s.x.cwiseEqual(cache_x).all() && aux.cwiseEqual(cache_aux).all();
   }
 
   void store_cache(const State& s, const PlantInput& in) {
@@ -287,12 +439,188 @@ struct Integrator::Impl {
     cache_input.thrust = in.thrust;
     cache_input.torque = in.torque;
     cache_input.rotor_speed = in.rotor_speed;
+    cache_feedback = nullptr;
     cache_valid = true;
+  }
+
+  void store_cache(const State& s, const Eigen::VectorXd& aux, const FeedbackFn* fn) {
+    cache_x = s.x;
+    cache_taut = s.taut;
+    cache_aux = aux;
+    cache_t = s.t;
+    cache_feedback = fn;
+    cache_valid = true;
+  }
+
+  /// The stepping loop of advance() (aux null, `input` held) and advance_feedback() (aux
+  /// stacked below x, `feedback` set): from state.t to exactly t_end on the current lane.
+  bool run(State& state, Eigen::VectorXd* aux, double t_end, const StepObserver& observer) {
+    Lane& L = *lane;
+    if (settle(state) < 0)
+      return fail(fmt::format("cable impulse LCP failed at t = {} s", state.t));
+    // First stage: reuse the last evaluation when it was made at this state and input.
+    stage.taut = state.taut;
+    pack(state, aux, L.x0);
+    const bool cached = aux ? cache_matches(state, *aux, feedback) : cache_matches(state, *input);
+    if (!cached) {
+      fault = FeedbackFault{};
+      derivative(L.x0, state.t, L.k1);
+      if (fault.kind != FeedbackFault::kNone) return fail(describe_fault());
+    }
+    cache_valid = false;
+
+    const IntegratorSettings& set = settings;
+    const bool dopri = set.kind == IntegratorKind::kDopri5;
+    bool have_end_eval = true;  // out / L.k1 are f(state)
+
+    long attempts = 0;
+    while (state.t < t_end) {
+      if (set.max_steps > 0 && ++attempts > set.max_steps)
+        return fail(fmt::format(
+            "step budget of {} steps exceeded at t = {} s (before t_end = {} s)", set.max_steps,
+            state.t, t_end));
+      lcp_failed = false;
+      fault = FeedbackFault{};
+      stage.taut = state.taut;
+      pack(state, aux, L.x0);
+      const double t0 = state.t;
+      const double remaining = t_end - t0;
+      double h = 0.0, t_new = 0.0;
+      bool last = false, event = false;
+
+      if (!dopri) {
+        // ---- RK4 step of size dt, the last one cut to land on t_end.
+        h = set.dt;
+        if (remaining <= h * (1.0 + 1e-9)) {
+          h = remaining;
+          last = true;
+        }
+        rk4(t0, h, L.x_new);
+        if (first_non_finite(L.x_new) < 0 && rigid && any_slack()) {
+          const double Gh = event_function(L.x_new);
+          if (Gh > 0.0) {  // a slack cable reached its length inside the step
+            const double G0 = event_function(L.x0);
+            const double s = land(
+                [&](double s_) {
+                  rk4(t0, s_, L.x_try);
+                  return event_function(L.x_try);
+                },
+                h, G0, Gh);
+            if (s < h) {
+              h = s;
+              last = false;
+              rk4(t0, h, L.x_new);
+            }
+            event = true;
+          }
+        }
+        t_new = last ? t_end : t0 + h;
+      } else {
+        // ---- dopri5: one controlled attempt, the step size limited to land on t_end.
+        h = L.dt_next;
+        if (remaining <= h * (1.0 + 1e-9)) {
+          h = remaining;
+          last = true;
+        }
+        double t_try = t0, h_try = h;
+        auto sys = [this](const Eigen::VectorXd& x, Eigen::VectorXd& dxdt, double t) {
+          derivative(x, t, dxdt);
+        };
+        const odeint::controlled_step_result res =
+            L.controlled.try_step(sys, L.x0, L.k1, t_try, L.x_new, L.dxdt_new, h_try);
+        if (res == odeint::fail) {
+          ++stats->rejected;
+          if (fault.kind != FeedbackFault::kNone) return fail(describe_fault());
+          if (!std::isfinite(h_try) || h_try < set.min_dt || lcp_failed) {
+            if (lcp_failed || first_non_finite(L.x_new) >= 0)
+              return fail(fmt::format("non-finite state at t = {} s (step from t = {} s): {}",
+                                      t0 + h, t0, diagnose(t0, h)));
+            return fail(
+                fmt::format("dopri5 step size {} s below min_dt at t = {} s", h_try, t0));
+          }
+          L.dt_next = h_try;
+          continue;
+        }
+        L.dt_next = h_try;  // suggested next step
+        t_new = last ? t_end : t0 + h;
+        if (first_non_finite(L.x_new) < 0 && rigid && any_slack()) {
+          // Event search on the continuous extension: samples at s = h/4, h/2, 3h/4, h, then
+          // the root inside the first sub-interval where G turns positive.
+          const Dopri5& stepper = L.controlled.stepper();
+          auto dense_G = [&](double s_) {
+            stepper.calc_state(t0 + s_, L.x_try, L.x0, L.k1, t0, L.x_new, L.dxdt_new, t0 + h);
+            return event_function(L.x_try);
+          };
+          double s_lo = 0.0, G_lo = event_function(L.x0);
+          for (int q = 1; q <= 4 && !event; ++q) {
+            const double s_hi = q == 4 ? h : 0.25 * q * h;
+            const double G_hi = q == 4 ? event_function(L.x_new) : dense_G(s_hi);
+            if (G_hi > 0.0) {
+              const double s = s_lo + land([&](double u) { return dense_G(s_lo + u); },
+                                           s_hi - s_lo, G_lo, G_hi);
+              if (s < h) {
+                stepper.calc_state(t0 + s, L.x_try, L.x0, L.k1, t0, L.x_new, L.dxdt_new,
+                                   t0 + h);
+                L.x_new = L.x_try;
+                h = s;
+                last = false;
+                t_new = t0 + h;
+              }
+              event = true;
+            } else {
+              s_lo = s_hi;
+              G_lo = G_hi;
+            }
+          }
+        }
+      }
+
+      if (fault.kind != FeedbackFault::kNone) return fail(describe_fault());
+      if (lcp_failed || first_non_finite(L.x_new) >= 0)
+        return fail(fmt::format("non-finite state at t = {} s (step from t = {} s): {}", t_new,
+                                t0, diagnose(t0, h)));
+
+      if (aux) {
+        state.x = L.x_new.head(n);
+        *aux = L.x_new.tail(na);
+      } else {
+        state.x = L.x_new;
+      }
+      normalize_quaternions(state.x);
+      state.t = t_new;
+      ++stats->steps;
+      if (event) stats->last_event_time = t_new;
+      const int settled = settle(state);
+      if (settled < 0) return fail(fmt::format("cable impulse LCP failed at t = {} s", t_new));
+
+      // End-of-step evaluation: the observer's tensions and the next step's first stage.
+      stage.taut = state.taut;
+      if (dopri && !event && settled == 0) {
+        L.k1 = L.dxdt_new;  // FSAL: out is the evaluation at the step's end
+        have_end_eval = true;
+      } else if (observer || !last) {
+        pack(state, aux, L.x0);
+        derivative(L.x0, state.t, L.k1);
+        if (fault.kind != FeedbackFault::kNone) return fail(describe_fault());
+        have_end_eval = true;
+      } else {
+        have_end_eval = false;
+      }
+      if (observer) observer(state, out);
+    }
+    if (have_end_eval) {
+      if (aux)
+        store_cache(state, *aux, feedback);
+      else
+        store_cache(state, *input);
+    }
+    return true;
   }
 };
 
-Integrator::Integrator(const Model& model, const IntegratorSettings& settings)
-    : impl_(new Impl(model, settings, &stats_)), settings_(settings) {
+Integrator::Integrator(const Model& model, const IntegratorSettings& settings, int aux_size)
+    : impl_(new Impl(model, settings, std::max(aux_size, 0), &stats_, &error_)),
+      settings_(settings) {
   error_.reserve(256);
 }
 
@@ -300,22 +628,49 @@ Integrator::~Integrator() { delete impl_; }
 
 const PlantOutput& Integrator::evaluate(const State& state, const PlantInput& input) {
   Impl& m = *impl_;
+  m.lane = &m.zoh;
+  m.feedback = nullptr;
   m.input = &input;
   m.stage.taut = state.taut;
-  m.derivative(state.x, state.t, m.k1);
+  m.derivative(state.x, state.t, m.zoh.k1);
   m.store_cache(state, input);
   return m.out;
 }
+
+bool Integrator::evaluate(const State& state, const Eigen::VectorXd& aux,
+                          const FeedbackFn& feedback) {
+  Impl& m = *impl_;
+  if (state.x.size() != m.n || state.num_uavs() != m.N)
+    return m.fail(fmt::format("state is sized for {} quadrotors, the model has {}",
+                              state.num_uavs(), m.N));
+  if (aux.size() != m.na)
+    return m.fail(fmt::format("aux has size {}, the integrator was built for {}", aux.size(),
+                              m.na));
+  // Already evaluated there (the end of the last advance_feedback()): out, fb_input and the
+  // feedback's own side effects are those of that evaluation.
+  if (m.cache_matches(state, aux, &feedback)) return true;
+  m.lane = &m.fbl;
+  m.feedback = &feedback;
+  m.input = nullptr;
+  m.stage.taut = state.taut;
+  m.fault = FeedbackFault{};
+  m.pack(state, &aux, m.fbl.x0);
+  m.derivative(m.fbl.x0, state.t, m.fbl.k1);
+  m.feedback = nullptr;
+  if (m.fault.kind != FeedbackFault::kNone) return m.fail(m.describe_fault());
+  m.store_cache(state, aux, &feedback);
+  return true;
+}
+
+const PlantOutput& Integrator::output() const { return impl_->out; }
+const PlantInput& Integrator::feedback_input() const { return impl_->fb_input; }
+int Integrator::aux_size() const { return impl_->na; }
 
 bool Integrator::advance(State& state, const PlantInput& input, double t_end,
                          const StepObserver& observer) {
   Impl& m = *impl_;
   const int N = m.N;
-  auto fail = [&](std::string message) {
-    error_ = std::move(message);
-    m.cache_valid = false;
-    return false;
-  };
+  auto fail = [&](std::string message) { return m.fail(std::move(message)); };
   if (state.x.size() != kBodyStateSize * (N + 1) || state.num_uavs() != N)
     return fail(fmt::format("state is sized for {} quadrotors, the model has {}",
                             state.num_uavs(), N));
@@ -340,142 +695,37 @@ bool Integrator::advance(State& state, const PlantInput& input, double t_end,
   if (const int j = first_non_finite(state.x); j >= 0)
     return fail(fmt::format("non-finite state at t = {} s: {}", state.t, state_signal_name(j)));
 
+  m.lane = &m.zoh;
+  m.feedback = nullptr;
   m.input = &input;
-  if (m.settle(state) < 0)
-    return fail(fmt::format("cable impulse LCP failed at t = {} s", state.t));
-  // First stage: reuse the last evaluation when it was made at this state and input.
-  m.stage.taut = state.taut;
-  if (!m.cache_matches(state, input)) m.derivative(state.x, state.t, m.k1);
-  m.cache_valid = false;
+  return m.run(state, nullptr, t_end, observer);
+}
 
-  const IntegratorSettings& set = m.settings;
-  const bool dopri = set.kind == IntegratorKind::kDopri5;
-  bool have_end_eval = true;  // m.out / m.k1 are f(state)
+bool Integrator::advance_feedback(State& state, Eigen::VectorXd& aux, const FeedbackFn& feedback,
+                                  double t_end, const StepObserver& observer) {
+  Impl& m = *impl_;
+  const int N = m.N;
+  if (state.x.size() != m.n || state.num_uavs() != N)
+    return m.fail(fmt::format("state is sized for {} quadrotors, the model has {}",
+                              state.num_uavs(), N));
+  if (aux.size() != m.na)
+    return m.fail(fmt::format("aux has size {}, the integrator was built for {}", aux.size(),
+                              m.na));
+  if (!feedback) return m.fail("advance_feedback: empty feedback function");
+  if (!(t_end >= state.t))
+    return m.fail(fmt::format("t_end = {} s is before the state time {} s", t_end, state.t));
+  if (const int j = first_non_finite(state.x); j >= 0)
+    return m.fail(
+        fmt::format("non-finite state at t = {} s: {}", state.t, state_signal_name(j)));
+  if (const int j = first_non_finite(aux); j >= 0)
+    return m.fail(fmt::format("non-finite aux at t = {} s: aux[{}]", state.t, j));
 
-  long attempts = 0;
-  while (state.t < t_end) {
-    if (set.max_steps > 0 && ++attempts > set.max_steps)
-      return fail(fmt::format("step budget of {} steps exceeded at t = {} s (before t_end = {} s)",
-                              set.max_steps, state.t, t_end));
-    m.lcp_failed = false;
-    m.stage.taut = state.taut;
-    m.x0 = state.x;
-    const double t0 = state.t;
-    const double remaining = t_end - t0;
-    double h = 0.0, t_new = 0.0;
-    bool last = false, event = false;
-
-    if (!dopri) {
-      // ---- RK4 step of size dt, the last one cut to land on t_end.
-      h = set.dt;
-      if (remaining <= h * (1.0 + 1e-9)) {
-        h = remaining;
-        last = true;
-      }
-      m.rk4(t0, h, m.x_new);
-      if (first_non_finite(m.x_new) < 0 && m.rigid && m.any_slack()) {
-        const double Gh = m.event_function(m.x_new);
-        if (Gh > 0.0) {  // a slack cable reached its length inside the step
-          const double G0 = m.event_function(m.x0);
-          const double s = m.land(
-              [&](double s_) {
-                m.rk4(t0, s_, m.x_try);
-                return m.event_function(m.x_try);
-              },
-              h, G0, Gh);
-          if (s < h) {
-            h = s;
-            last = false;
-            m.rk4(t0, h, m.x_new);
-          }
-          event = true;
-        }
-      }
-      t_new = last ? t_end : t0 + h;
-    } else {
-      // ---- dopri5: one controlled attempt, the step size limited to land on t_end.
-      h = m.dt_next;
-      if (remaining <= h * (1.0 + 1e-9)) {
-        h = remaining;
-        last = true;
-      }
-      double t_try = t0, h_try = h;
-      auto sys = [&m](const Eigen::VectorXd& x, Eigen::VectorXd& dxdt, double t) {
-        m.derivative(x, t, dxdt);
-      };
-      const odeint::controlled_step_result res =
-          m.controlled.try_step(sys, m.x0, m.k1, t_try, m.x_new, m.dxdt_new, h_try);
-      if (res == odeint::fail) {
-        ++stats_.rejected;
-        if (!std::isfinite(h_try) || h_try < set.min_dt || m.lcp_failed) {
-          if (m.lcp_failed || first_non_finite(m.x_new) >= 0)
-            return fail(fmt::format("non-finite state at t = {} s (step from t = {} s): {}",
-                                    t0 + h, t0, m.diagnose(t0, h)));
-          return fail(fmt::format("dopri5 step size {} s below min_dt at t = {} s", h_try, t0));
-        }
-        m.dt_next = h_try;
-        continue;
-      }
-      m.dt_next = h_try;  // suggested next step
-      t_new = last ? t_end : t0 + h;
-      if (first_non_finite(m.x_new) < 0 && m.rigid && m.any_slack()) {
-        // Event search on the continuous extension: samples at s = h/4, h/2, 3h/4, h, then
-        // the root inside the first sub-interval where G turns positive.
-        const Dopri5& stepper = m.controlled.stepper();
-        auto dense_G = [&](double s_) {
-          stepper.calc_state(t0 + s_, m.x_try, m.x0, m.k1, t0, m.x_new, m.dxdt_new, t0 + h);
-          return m.event_function(m.x_try);
-        };
-        double s_lo = 0.0, G_lo = m.event_function(m.x0);
-        for (int q = 1; q <= 4 && !event; ++q) {
-          const double s_hi = q == 4 ? h : 0.25 * q * h;
-          const double G_hi = q == 4 ? m.event_function(m.x_new) : dense_G(s_hi);
-          if (G_hi > 0.0) {
-            const double s = s_lo + m.land([&](double u) { return dense_G(s_lo + u); },
-                                           s_hi - s_lo, G_lo, G_hi);
-            if (s < h) {
-              stepper.calc_state(t0 + s, m.x_try, m.x0, m.k1, t0, m.x_new, m.dxdt_new, t0 + h);
-              m.x_new = m.x_try;
-              h = s;
-              last = false;
-              t_new = t0 + h;
-            }
-            event = true;
-          } else {
-            s_lo = s_hi;
-            G_lo = G_hi;
-          }
-        }
-      }
-    }
-
-    if (m.lcp_failed || first_non_finite(m.x_new) >= 0)
-      return fail(fmt::format("non-finite state at t = {} s (step from t = {} s): {}", t_new,
-                              t0, m.diagnose(t0, h)));
-
-    normalize_quaternions(m.x_new);
-    state.x = m.x_new;
-    state.t = t_new;
-    ++stats_.steps;
-    if (event) stats_.last_event_time = t_new;
-    const int settled = m.settle(state);
-    if (settled < 0) return fail(fmt::format("cable impulse LCP failed at t = {} s", t_new));
-
-    // End-of-step evaluation: the observer's tensions and the next step's first stage.
-    m.stage.taut = state.taut;
-    if (dopri && !event && settled == 0) {
-      m.k1 = m.dxdt_new;  // FSAL: m.out is the evaluation at the step's end
-      have_end_eval = true;
-    } else if (observer || !last) {
-      m.derivative(state.x, state.t, m.k1);
-      have_end_eval = true;
-    } else {
-      have_end_eval = false;
-    }
-    if (observer) observer(state, m.out);
-  }
-  if (have_end_eval) m.store_cache(state, input);
-  return true;
+  m.lane = &m.fbl;
+  m.feedback = &feedback;
+  m.input = nullptr;
+  const bool ok = m.run(state, &aux, t_end, observer);
+  m.feedback = nullptr;
+  return ok;
 }
 
 }  // namespace cotrans

@@ -1,7 +1,9 @@
 // Tests of the hybrid integrators (issue 2): conservation and its order, cable length while
 // taut, slack release and re-tautening per cable, Zeno robustness, elastic -> rigid
 // convergence, dopri5 against RK4, landing on t_end and on events, failures by name, and no
-// heap allocation inside advance().
+// heap allocation inside advance(); the feedback integration (continuous control mode)
+// against an analytic closed loop, bit-for-bit against a held input, stage by stage, its
+// failures, and no heap allocation inside advance_feedback().
 #include "cotrans/integrate.h"
 
 #include <atomic>
@@ -704,6 +706,324 @@ TEST(Integrator, NoHeapAllocationInsideAdvanceOrEvaluate) {
     // THEN the events happened and not one heap allocation was made
     EXPECT_GE(integ.stats().slack_events, 1);
     EXPECT_GE(integ.stats().taut_events, 1);
+    EXPECT_EQ(allocations, 0);
+    EXPECT_GT(sum, 0.0);
+  }
+}
+
+// ---------------------------------------------------------------- feedback (continuous mode)
+
+/// The vertical-cable hover team (beta = 0) under a vertical PD on the payload height that
+/// asks every vehicle for its share of the team's weight, F_i = (m_i + m_L / 4)(g - a) with
+/// a = -k_p e - k_d e', e = z_L - z_ref: the team then moves as one rigid body (equal
+/// tensions m_L (g - a) / 4 by symmetry), so e'' + k_d e' + k_p e = 0 exactly. With k_p = 4,
+/// k_d = 2, e(0) = e0, e'(0) = 0:
+///   e(t) = e0 e^-t (cos(w t) + sin(w t) / w),  w = sqrt(3),
+///   e'(t) = -e0 e^-t sin(w t) k_p / w,  int_0^t e = (-e'(t) - k_d (e(t) - e0)) / k_p.
+/// Auxiliary state, a' = (c, e, 3 t^2): a constant rate, one that depends on the plant state,
+/// and one that depends on the stage time.
+struct VerticalPd {
+  static constexpr double kp = 4.0, kd = 2.0, z_ref = 5.3, c = 0.7;
+  HoverTeam h{CableKind::kRigid, 0.0};
+  long calls = 0;
+  double e0() const { return 5.0 - z_ref; }
+  static double w() { return std::sqrt(3.0); }
+  double e(double t) const {
+    return e0() * std::exp(-t) * (std::cos(w() * t) + std::sin(w() * t) / w());
+  }
+  double e_dot(double t) const { return -e0() * std::exp(-t) * std::sin(w() * t) * kp / w(); }
+  double e_integral(double t) const { return (-e_dot(t) - kd * (e(t) - e0())) / kp; }
+  FeedbackFn feedback() {
+    return [this](double t, const State& s, const Eigen::VectorXd&, PlantInput& in,
+                  Eigen::VectorXd& aux_dot) {
+      ++calls;
+      const BodyView L = body(s.x, 0);
+      const double e_ = L.p.z() - z_ref;
+      const double a = -kp * e_ - kd * L.v.z();
+      for (int i = 0; i < 4; ++i)
+        in.thrust[i] = (h.model.quadrotors[i].mass + h.model.payload.mass / 4.0) *
+                       (h.model.gravity - a);
+      in.torque.setZero();
+      aux_dot << c, e_, 3.0 * t * t;
+      return true;
+    };
+  }
+};
+
+struct PdErrors {
+  double z = 0.0, aux_state = 0.0, aux_exact = 0.0;
+};
+
+/// Flies VerticalPd for 2 s in 0.1 s advance_feedback() windows; the largest errors against
+/// the analytic solution at the window ends.
+PdErrors fly_vertical_pd(const IntegratorSettings& set) {
+  VerticalPd pd;
+  Integrator integ(pd.h.model, set, 3);
+  const FeedbackFn fb = pd.feedback();
+  Eigen::VectorXd aux = Eigen::VectorXd::Zero(3);
+  aux[0] = 1.0;
+  PdErrors err;
+  for (int w = 1; w <= 20; ++w) {
+    const double t_end = 0.1 * w;
+    if (!integ.advance_feedback(pd.h.state, aux, fb, t_end)) {
+      ADD_FAILURE() << integ.error();
+      return err;
+    }
+    err.z = std::max(err.z, std::abs(body(pd.h.state.x, 0).p.z() - (pd.z_ref + pd.e(t_end))));
+    err.aux_state = std::max(err.aux_state, std::abs(aux[1] - pd.e_integral(t_end)));
+    err.aux_exact = std::max({err.aux_exact, std::abs(aux[0] - (1.0 + pd.c * t_end)),
+                              std::abs(aux[2] - t_end * t_end * t_end)});
+  }
+  return err;
+}
+
+TEST(IntegratorFeedback, LinearFeedbackReproducesTheAnalyticSolutionAtFourthOrder) {
+  // GIVEN the team under a vertical PD evaluated at every stage, with auxiliary rates
+  // (c, e, 3 t^2), flown by RK4 at dt = 0.02 s and 0.01 s
+  IntegratorSettings coarse, fine;
+  coarse.dt = 0.02;
+  fine.dt = 0.01;
+  // WHEN both fly 2 s
+  const PdErrors ec = fly_vertical_pd(coarse);
+  const PdErrors ef = fly_vertical_pd(fine);
+  // THEN the payload height and the state-dependent auxiliary follow the analytic solution
+  // (measured: 5.1e-9 / 3.1e-10 m), halving dt divides both errors by at least 2^3.5
+  // (measured 2^4.0; a held input would be first order), and the constant-rate and
+  // polynomial auxiliaries are exact to round-off (RK4 integrates t^2 exactly)
+  EXPECT_LT(ef.z, 1e-8);
+  EXPECT_LT(ef.aux_state, 1e-8);
+  EXPECT_GE(std::log2(ec.z / ef.z), 3.5) << ec.z << " -> " << ef.z;
+  EXPECT_GE(std::log2(ec.aux_state / ef.aux_state), 3.5)
+      << ec.aux_state << " -> " << ef.aux_state;
+  EXPECT_LT(ef.aux_exact, 1e-12);
+  EXPECT_LT(ec.aux_exact, 1e-12);
+  RecordProperty("rk4_z_error", sci(ec.z) + " " + sci(ef.z));
+  RecordProperty("rk4_aux_error", sci(ec.aux_state) + " " + sci(ef.aux_state));
+  RecordProperty("rk4_order", sci(std::log2(ec.z / ef.z)));
+}
+
+TEST(IntegratorFeedback, Dopri5ReproducesTheAnalyticSolutionToItsTolerance) {
+  // GIVEN the same closed loop under dopri5 at rtol = 1e-10, atol = 1e-12 (error control
+  // over plant and auxiliary state), and at rtol = 1e-6, atol = 1e-8
+  IntegratorSettings tight, loose;
+  tight.kind = loose.kind = IntegratorKind::kDopri5;
+  tight.rtol = 1e-10;
+  tight.atol = 1e-12;
+  loose.rtol = 1e-6;
+  loose.atol = 1e-8;
+  // WHEN both fly 2 s
+  const PdErrors et = fly_vertical_pd(tight);
+  const PdErrors el = fly_vertical_pd(loose);
+  // THEN the errors follow the tolerance (measured: tight 5.3e-12 m, loose 1.5e-8 m), and
+  // the polynomial auxiliaries are exact to round-off
+  EXPECT_LT(et.z, 1e-10);
+  EXPECT_LT(et.aux_state, 1e-10);
+  EXPECT_LT(el.z, 1e-6);
+  EXPECT_GT(el.z, et.z);
+  EXPECT_LT(et.aux_exact, 1e-12);
+  RecordProperty("dopri5_z_error", sci(et.z) + " " + sci(el.z));
+  RecordProperty("dopri5_aux_error", sci(et.aux_state) + " " + sci(el.aux_state));
+}
+
+TEST(IntegratorFeedback, AConstantFeedbackIsTheHeldInputBitForBit) {
+  // GIVEN the leaning hover team at 2 % above hover thrust (it climbs and sways), once with
+  // the input held (advance) and once returned by a feedback that ignores the state, with a
+  // zero auxiliary rate
+  for (const IntegratorKind kind : {IntegratorKind::kRk4, IntegratorKind::kDopri5}) {
+    SCOPED_TRACE(kind == IntegratorKind::kRk4 ? "rk4" : "dopri5");
+    HoverTeam a, b;
+    IntegratorSettings set;
+    set.kind = kind;
+    Integrator ia(a.model, set), ib(b.model, set, 2);
+    PlantInput in(4);
+    for (int i = 0; i < 4; ++i) in.thrust[i] = 1.02 * a.hover[i];
+    in.torque.col(1) = Vec3(0.001, -0.002, 0.0005);
+    const FeedbackFn fb = [&in](double, const State&, const Eigen::VectorXd&, PlantInput& u,
+                                Eigen::VectorXd& aux_dot) {
+      u.thrust = in.thrust;
+      u.torque = in.torque;
+      aux_dot.setZero();
+      return true;
+    };
+    Eigen::VectorXd aux = Eigen::VectorXd::Constant(2, 0.25);
+    // WHEN both fly 0.5 s in 10 ms windows
+    for (int w = 1; w <= 50; ++w) {
+      ASSERT_TRUE(ia.advance(a.state, in, 0.01 * w)) << ia.error();
+      ASSERT_TRUE(ib.advance_feedback(b.state, aux, fb, 0.01 * w)) << ib.error();
+    }
+    // THEN the states are identical bit for bit, as are the step counts, and aux is unchanged
+    EXPECT_TRUE(a.state.x == b.state.x);
+    EXPECT_EQ(a.state.t, b.state.t);
+    EXPECT_EQ(ia.stats().steps, ib.stats().steps);
+    EXPECT_TRUE(aux == Eigen::VectorXd::Constant(2, 0.25));
+    EXPECT_GT((Vec3(body(a.state.x, 0).p) - Vec3(0, 0, 5)).norm(), 1e-3);  // it moved
+  }
+}
+
+TEST(IntegratorFeedback, TheFeedbackSeesEveryStageAndTheFirstStageIsReused) {
+  // GIVEN the vertical PD with a recorder of the stage times and payload heights it is
+  // called at, evaluated once at the start (the logging call)
+  VerticalPd pd;
+  Integrator integ(pd.h.model, IntegratorSettings{}, 3);
+  double times[16], heights[16], climb[16];
+  int n = 0;
+  const FeedbackFn inner = pd.feedback();
+  const FeedbackFn fb = [&](double t, const State& s, const Eigen::VectorXd& aux,
+                            PlantInput& in, Eigen::VectorXd& aux_dot) {
+    if (n < 16) {
+      times[n] = t;
+      heights[n] = body(s.x, 0).p.z();
+      climb[n] = body(s.x, 0).v.z();
+      ++n;
+    }
+    return inner(t, s, aux, in, aux_dot);
+  };
+  Eigen::VectorXd aux = Eigen::VectorXd::Zero(3);
+  ASSERT_TRUE(integ.evaluate(pd.h.state, aux, fb)) << integ.error();
+  const double F0 = integ.feedback_input().thrust[0];
+  // WHEN one RK4 step of 1 ms is advanced with an observer, and evaluate() is called at its end
+  ASSERT_TRUE(integ.advance_feedback(pd.h.state, aux, fb, 1e-3,
+                                     [](const State&, const PlantOutput&) {}));
+  const int after_step = n;
+  ASSERT_TRUE(integ.evaluate(pd.h.state, aux, fb));
+  // THEN the feedback was called at t = 0 (evaluate), at the three new stages 0.5, 0.5, 1 ms
+  // (the first stage reused), and once at the step's end for the observer; evaluate() at the
+  // end reused that call; the stage states differ (the input is a function of the state)
+  ASSERT_EQ(after_step, 5);
+  EXPECT_EQ(n, 5);
+  const double expected[5] = {0.0, 0.5e-3, 0.5e-3, 1e-3, 1e-3};
+  for (int k = 0; k < 5; ++k) EXPECT_DOUBLE_EQ(times[k], expected[k]) << k;
+  EXPECT_NE(climb[1], climb[0]);
+  EXPECT_NE(climb[2], climb[1]);
+  EXPECT_NE(heights[2], heights[0]);
+  EXPECT_NE(heights[3], heights[2]);
+  EXPECT_EQ(heights[4], body(pd.h.state.x, 0).p.z());
+  EXPECT_NE(integ.feedback_input().thrust[0], F0);
+  EXPECT_EQ(integ.stats().derivative_calls, 5);
+}
+
+TEST(IntegratorFeedback, FailuresNameTheTimeAndKeepTheLastGoodStep) {
+  VerticalPd pd;
+  Integrator integ(pd.h.model, IntegratorSettings{}, 3);
+  const FeedbackFn inner = pd.feedback();
+  double fail_after = 0.0502;
+  int nan_uav = -1;
+  const FeedbackFn fb = [&](double t, const State& s, const Eigen::VectorXd& aux,
+                            PlantInput& in, Eigen::VectorXd& aux_dot) {
+    if (t > fail_after) return false;
+    const bool ok = inner(t, s, aux, in, aux_dot);
+    if (nan_uav >= 0) in.thrust[nan_uav] = std::nan("");
+    return ok;
+  };
+  Eigen::VectorXd aux = Eigen::VectorXd::Zero(3);
+  // GIVEN a feedback that fails beyond t = 0.0502 s WHEN advanced to 0.1 s THEN the call
+  // fails naming the stage time 0.0505 s, with state and aux at the last good step (0.05 s)
+  EXPECT_FALSE(integ.advance_feedback(pd.h.state, aux, fb, 0.1));
+  EXPECT_NE(integ.error().find("feedback failed at t = 0.0505"), std::string::npos)
+      << integ.error();
+  EXPECT_NEAR(pd.h.state.t, 0.05, 1e-12);
+  EXPECT_TRUE(pd.h.state.x.allFinite());
+  EXPECT_NEAR(aux[0], pd.c * 0.05, 1e-12);
+  // GIVEN a feedback returning a NaN thrust for UAV 3 WHEN advanced THEN the message names it
+  fail_after = 1.0;
+  nan_uav = 2;
+  EXPECT_FALSE(integ.advance_feedback(pd.h.state, aux, fb, 0.1));
+  EXPECT_NE(integ.error().find("thrust F_3"), std::string::npos) << integ.error();
+  EXPECT_TRUE(pd.h.state.x.allFinite());
+  // GIVEN an aux of the wrong size WHEN advanced or evaluated THEN refused, naming the sizes
+  Eigen::VectorXd wrong = Eigen::VectorXd::Zero(2);
+  EXPECT_FALSE(integ.advance_feedback(pd.h.state, wrong, fb, 0.1));
+  EXPECT_NE(integ.error().find("aux has size 2"), std::string::npos) << integ.error();
+  EXPECT_FALSE(integ.evaluate(pd.h.state, wrong, fb));
+}
+
+/// Release-and-catch of cable 2 as a feedback of (t, state): thrust cut for 0.1 s, then
+/// 1.3 x hover while the cable is slack, hover once taut; aux' = (1, -aux_1).
+FeedbackFn release_feedback(const HoverTeam& h) {
+  return [&h](double t, const State& s, const Eigen::VectorXd& aux, PlantInput& in,
+              Eigen::VectorXd& aux_dot) {
+    for (int i = 0; i < 4; ++i) in.thrust[i] = h.hover[i];
+    if (t < 0.1)
+      in.thrust[1] = 0.0;
+    else if (!s.taut[1])
+      in.thrust[1] = 1.3 * h.hover[1];
+    in.torque.setZero();
+    aux_dot << 1.0, -aux[1];
+    return true;
+  };
+}
+
+TEST(IntegratorFeedback, CableEventsAreLandedOnWithTheFeedbackAndAuxIsContinuous) {
+  // GIVEN the release-and-catch feedback of cable 2, RK4 and dopri5
+  for (const IntegratorKind kind : {IntegratorKind::kRk4, IntegratorKind::kDopri5}) {
+    SCOPED_TRACE(kind == IntegratorKind::kRk4 ? "rk4" : "dopri5");
+    HoverTeam h;
+    IntegratorSettings set;
+    set.kind = kind;
+    set.rtol = 1e-10;
+    set.atol = 1e-12;
+    Integrator integ(h.model, set, 2);
+    const FeedbackFn fb = release_feedback(h);
+    Eigen::VectorXd aux = Eigen::VectorXd::Ones(2);
+    double g_at_catch = 1.0, t_catch = -1.0, event_at_catch = -1.0;
+    bool was_slack = false;
+    const StepObserver obs = [&](const State& s, const PlantOutput&) {
+      if (!s.taut[1]) was_slack = true;
+      if (was_slack && s.taut[1] && t_catch < 0.0) {
+        t_catch = s.t;
+        g_at_catch = std::abs(cable_excess(h.model, s.x)[1]);
+        event_at_catch = integ.stats().last_event_time;
+      }
+    };
+    // WHEN it flies 0.5 s in 10 ms windows
+    for (int w = 1; w <= 50; ++w)
+      ASSERT_TRUE(integ.advance_feedback(h.state, aux, fb, 0.01 * w, obs)) << integ.error();
+    // THEN the cable went slack and was caught on its event (g = 0 to 1e-9, at the landed
+    // time), and aux followed aux' = (1, -aux_1) through the impulse: (1.5, e^-0.5)
+    ASSERT_TRUE(was_slack);
+    ASSERT_GT(t_catch, 0.1);
+    EXPECT_LT(g_at_catch, 1e-9);
+    EXPECT_EQ(event_at_catch, t_catch);
+    EXPECT_NEAR(aux[0], 1.5, 1e-12);
+    EXPECT_NEAR(aux[1], std::exp(-0.5), 1e-9);
+  }
+}
+
+TEST(IntegratorFeedback, NoHeapAllocationInsideAdvanceFeedbackOrEvaluate) {
+  // GIVEN the release-and-catch feedback of cable 2 (slack, free flight, event, impulse), an
+  // auxiliary state, an observer, and a warm-up call, for each integrator
+#if !COTRANS_COUNTS_MALLOC
+  GTEST_SKIP() << "malloc belongs to AddressSanitizer here; the plain build counts it";
+#endif
+  for (const IntegratorKind kind : {IntegratorKind::kRk4, IntegratorKind::kDopri5}) {
+    SCOPED_TRACE(kind == IntegratorKind::kRk4 ? "rk4" : "dopri5");
+    HoverTeam h;
+    IntegratorSettings set;
+    set.kind = kind;
+    Integrator integ(h.model, set, 2);
+    const FeedbackFn fb = release_feedback(h);
+    double sum = 0.0;
+    const StepObserver obs = [&sum](const State& s, const PlantOutput& out) {
+      sum += s.t + out.tension[0];
+    };
+    Eigen::VectorXd aux = Eigen::VectorXd::Ones(2);
+    ASSERT_TRUE(integ.advance_feedback(h.state, aux, fb, 0.01, obs));  // warm-up
+    long allocations = 0;
+    // WHEN the whole release-and-catch flight is advanced window by window, with a logging
+    // evaluation at every window start
+    while (h.state.t < 0.5 - 1e-12) {
+      const double t_next = h.state.t + 0.01;
+      bool ok = true;
+      allocations += count_allocations([&] {
+        ok = integ.evaluate(h.state, aux, fb) &&
+             integ.advance_feedback(h.state, aux, fb, t_next, obs);
+      });
+      ASSERT_TRUE(ok) << integ.error();
+    }
+    // THEN the events happened, aux integrated (aux_0' = 1), and not one heap allocation
+    EXPECT_GE(integ.stats().slack_events, 1);
+    EXPECT_GE(integ.stats().taut_events, 1);
+    EXPECT_NEAR(aux[0], 1.5, 1e-9);
     EXPECT_EQ(allocations, 0);
     EXPECT_GT(sum, 0.0);
   }

@@ -19,10 +19,20 @@
 // Elastic cables have no events: the tension switches off inside the derivative; State::taut
 // then only reports g_i > 0 (transitions counted in the stats, no impulse).
 //
-// Allocation: everything is sized in the constructor; advance() and evaluate() do not touch
-// the heap (a test counts operator new around them).
+// Feedback (the "continuous" control mode): advance_feedback() integrates the plant state
+// together with an auxiliary state z (the controller's adaptive estimates) as one ODE,
+//   x' = f(x, u),  z' = a,  (u, a) = feedback(t, x, z),
+// with the feedback evaluated at every derivative evaluation (every RK4 / dopri5 stage, every
+// re-taken step of an event landing), so the input is a function of the state and not held.
+// Events, impulses and hysteresis are those of advance(); z is continuous across an impulse;
+// dopri5's error control covers z too (same atol/rtol).
+//
+// Allocation: everything is sized in the constructor; advance(), advance_feedback() and the
+// evaluate() overloads do not touch the heap (a test counts malloc around them).
 #include <functional>
 #include <string>
+
+#include <Eigen/Core>
 
 #include "cotrans/plant.h"
 
@@ -60,10 +70,22 @@ struct IntegrationStats {
 /// (tensions at the end of the step). Used by the constraint monitor.
 using StepObserver = std::function<void(const State&, const PlantOutput&)>;
 
+/// The plant input and the auxiliary derivative as functions of the stage point:
+///   (t, state (x, taut at the stage), aux (size aux_size)) => (input, aux_dot).
+/// [out] input: sized PlantInput(N), every field the model uses must be written (thrust and
+///   torque, or rotor_speed when model.rotor_level()); [out] aux_dot: size aux_size.
+/// Returns false on a failure (the integrator then fails, naming the time; the callable keeps
+/// its own reason). Must be a pure function of its arguments: an evaluation at the same
+/// (t, state, aux) is reused instead of repeated. Built once outside the loop (std::function
+/// may allocate when constructed, never when called).
+using FeedbackFn = std::function<bool(double t, const State& state, const Eigen::VectorXd& aux,
+                                      PlantInput& input, Eigen::VectorXd& aux_dot)>;
+
 /// Owns the integrator scratch, sized once from the model (the model is copied).
 class Integrator {
  public:
-  Integrator(const Model& model, const IntegratorSettings& settings);
+  /// aux_size: size of the auxiliary state of advance_feedback() (0: none), sized once here.
+  Integrator(const Model& model, const IntegratorSettings& settings, int aux_size = 0);
   ~Integrator();
   Integrator(const Integrator&) = delete;
   Integrator& operator=(const Integrator&) = delete;
@@ -80,6 +102,29 @@ class Integrator {
   /// stays valid until the next call to evaluate() or advance(). When advance() is then
   /// called with the same state and input, this evaluation is reused as its first stage.
   const PlantOutput& evaluate(const State& state, const PlantInput& input);
+
+  /// Advances (state, aux) from state.t to exactly t_end, the input and aux' given by
+  /// `feedback` at every stage (see FeedbackFn). aux must have size aux_size(). Returns false
+  /// (message in error()) on the failures of advance(), on a failed feedback evaluation, or on
+  /// a non-finite input or aux' from it; (state, aux) then hold the last good step.
+  /// The observer sees the state at the end of every accepted step and the plant output there
+  /// (evaluated with the feedback at that state).
+  bool advance_feedback(State& state, Eigen::VectorXd& aux, const FeedbackFn& feedback,
+                        double t_end, const StepObserver& observer = {});
+
+  /// One feedback and plant evaluation at (state, aux), for logging: false (message in error())
+  /// when the feedback fails or returns a non-finite input. The result is in output() and
+  /// feedback_input(). Not repeated when the last evaluation was made at the same
+  /// (state.t, state, aux) by the same feedback object (e.g. at the end of the last
+  /// advance_feedback()); when advance_feedback() is then called there, it is reused as its
+  /// first stage. Either way the feedback's last call was at this point.
+  bool evaluate(const State& state, const Eigen::VectorXd& aux, const FeedbackFn& feedback);
+
+  /// Plant output of the last derivative evaluation (valid as for evaluate()'s result).
+  const PlantOutput& output() const;
+  /// Input written by the last feedback evaluation.
+  const PlantInput& feedback_input() const;
+  int aux_size() const;
 
   const IntegrationStats& stats() const { return stats_; }
   const std::string& error() const { return error_; }
