@@ -25,6 +25,10 @@ struct RunOptions {
 };
 int cmd_run(const RunOptions& options);  // apps/cotrans/run.cc
 
+/// `cotrans plot DIR`: redraws DIR/figures from DIR/trajectory.csv (exit 2: bad folder or
+/// matplotlib missing, with the reason).
+int cmd_plot(const std::string& dir);  // apps/cotrans/run.cc
+
 /// `cotrans check SCENARIO [--json]`
 struct CheckOptions {
   std::string scenario;

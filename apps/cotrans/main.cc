@@ -64,6 +64,10 @@ int main(int argc, char** argv) {
   init_cmd->add_option("--spread", init.spread, "formation.spread (default 0.5)")
       ->check(CLI::NonNegativeNumber);
 
+  std::string plot_dir;
+  CLI::App* plot_cmd = app.add_subcommand("plot", "Redraw the figures of a finished run (matplotlib)");
+  plot_cmd->add_option("DIR", plot_dir, "Output folder of `cotrans run`")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -71,6 +75,7 @@ int main(int argc, char** argv) {
     return code == 0 ? kExitOk : kExitBadInput;
   }
   if (*run_cmd) return cmd_run(run);
+  if (*plot_cmd) return cmd_plot(plot_dir);
   if (*check_cmd) return cmd_check(check);
   if (*replay_cmd) return cmd_replay(replay);
   if (*init_cmd) return cmd_init(init);

@@ -93,6 +93,20 @@ void print_summary(const Summary& s, const Scenario& sc, const std::string& dir)
 }
 }  // namespace
 
+int cmd_plot(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::exists(fs::path(dir) / "trajectory.csv", ec)) {
+    std::fprintf(stderr, "cotrans plot: %s/trajectory.csv not found: give the output folder of "
+                 "`cotrans run`\n", dir.c_str());
+    return kExitBadInput;
+  }
+  std::string msg;
+  const bool ok = io::run_plot_script(dir, &msg);
+  std::fprintf(ok ? stdout : stderr, "%s%s", msg.c_str(),
+               msg.empty() || msg.back() == '\n' ? "" : "\n");
+  return ok ? kExitOk : kExitBadInput;
+}
+
 int cmd_run(const RunOptions& opt) {
   // 1. The scenario: checked whole before anything is written.
   Scenario sc;
