@@ -407,6 +407,17 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       std::string why = integrator.error();
       if (fb_reference_failed) why += ": " + gen->describe(fb_fault);
       else if (fb_failure) why += fmt::format(": controller: {}", fb_failure);
+      // Next to a bound the barrier terms of (15) grow without limit, and so does the law
+      // (an adaptive step then shrinks to nothing there): say so.
+      const double worst = std::max({last_ratios.payload, last_ratios.uav, last_ratios.separation});
+      if (have_last && worst >= 1.0 - 1e-6) {
+        const char* which = worst == last_ratios.payload ? "payload (11)"
+                            : worst == last_ratios.uav   ? "UAV (12)"
+                                                         : "separation (13)";
+        why += fmt::format("; the state is at the {} constraint boundary (d/Omega = 1 - {:.2g}), "
+                           "where the barrier makes the continuous closed loop singular",
+                           which, 1.0 - worst);
+      }
       return why;
     };
 
