@@ -205,6 +205,20 @@ TEST(ControllerMeasure, ReadsPosesAndCableDirectionsFromTheState) {
   }
 }
 
+TEST(ControllerMeasure, MakesNoHeapAllocation) {
+  // GIVEN a state and a sized measurement
+  const Model m = section_v_model();
+  InitialCondition ic;
+  ic.cable_direction.assign(4, Vec3(0.1, -0.1, 1.0));
+  const State s = make_initial_state(m, ic);
+  Measurement meas(4);
+  measure(m, s, meas);
+  // WHEN it is measured again THEN nothing is allocated
+  const long before = g_allocations.load();
+  for (int k = 0; k < 10; ++k) measure(m, s, meas);
+  EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
 TEST(ControllerIndices, PairIndexEnumeratesPairsInOrder) {
   // GIVEN N = 5 WHEN pairs i < j are enumerated THEN pair_index counts 0, 1, 2, ...
   int k = 0;
