@@ -117,7 +117,8 @@ class Integrator {
   /// feedback_input(). Not repeated when the last evaluation was made at the same
   /// (state.t, state, aux) by the same feedback object (e.g. at the end of the last
   /// advance_feedback()); when advance_feedback() is then called there, it is reused as its
-  /// first stage. Either way the feedback's last call was at this point.
+  /// first stage. Either way the feedback's last call was at this point (after a dopri5 step:
+  /// at its end before the quaternions were re-normalised, a change below the tolerance).
   bool evaluate(const State& state, const Eigen::VectorXd& aux, const FeedbackFn& feedback);
 
   /// Plant output of the last derivative evaluation (valid as for evaluate()'s result).
