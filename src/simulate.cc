@@ -44,6 +44,10 @@ const char* family_name(ConstraintFamily f) {
 }
 
 std::vector<std::string> trajectory_columns(int N) {
+  return trajectory_columns(N, default_params(ControllerVariant::kPrinted, N));
+}
+
+std::vector<std::string> trajectory_columns(int N, const ControllerParams& params) {
   std::vector<std::string> c = {"t", "xL", "yL", "zL", "phiL", "thetaL", "psiL",
                                 "vxL", "vyL", "vzL", "wxL", "wyL", "wzL"};
   for (int i = 1; i <= N; ++i)
@@ -67,7 +71,7 @@ std::vector<std::string> trajectory_columns(int N) {
       c.push_back(fmt::format("OmegaH{}_{}", i, j));
       c.push_back(fmt::format("OmegaW{}_{}", i, j));
     }
-  for (const auto& n : estimate_names(N)) c.push_back(n);
+  for (const auto& n : estimate_names(params, N)) c.push_back(n);
   c.push_back("slack_count");
   c.push_back("deadlock_count");
   return c;
@@ -224,25 +228,26 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   std::string err;
   resolve_controller_params(params, known, &err);
   ControllerWorkspace cws(known);
-  ControllerOutput cout_(N);
+  ControllerOutput cout_(N, estimate_count(params, N));
   Measurement meas(N);
   auto gen = ReferenceGenerator::create(s.reference, formation_geometry(model), s.constraints, &err);
   ReferenceSample ref = gen->make_sample();
   FilterClock filter(*gen);
   ReferenceFault fault;
-  Integrator integrator(model, s.integrator, est::size(N));  // aux: estimates (continuous)
+  Integrator integrator(model, s.integrator, estimate_count(params, N));  // aux: estimates (continuous)
   PlantInput input(N);
   State state = make_initial_state(model, s.initial);
   PlantWorkspace pws(model);
   resolve_cable_impulses(model, state, pws);  // consistent initial velocities
-  Eigen::VectorXd estimates = initial_estimates(params, known);
+  measure(model, state, meas);
+  Eigen::VectorXd estimates = initial_estimates(params, known, meas);
 
   const double Tc = 1.0 / s.simulation.control_rate;
   const long n_control = std::lround(s.duration * s.simulation.control_rate);
   const long out_every = std::max<long>(1, std::lround(s.simulation.control_rate /
                                                        s.simulation.output_rate));
   const double tail_start = s.duration - 10.0;
-  const auto columns = trajectory_columns(N);
+  const auto columns = trajectory_columns(N, params);
   std::vector<double> row(columns.size(), 0.0);
   if (sink) sink->begin(columns);
 
@@ -277,6 +282,9 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       stop = true;
     }
   };
+  // The t = 0 check below runs before the first control instant (zero inputs), so its
+  // tensions are not the flight's: only the constraints are recorded there.
+  bool record_tension = true;
   auto monitor = [&](const State& st, const PlantOutput& po) {
     ++sum.integration_steps;
     if (!gen->sample(st.t, ref, &fault, filter.state_at(st.t))) return;
@@ -290,6 +298,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     last_ratios = r;
     last_ratio_t = st.t;
     have_last = true;
+    if (!record_tension) return;
     for (int i = 0; i < N; ++i)
       if (st.taut[i]) sum.min_tension = std::min(sum.min_tension, po.tension[i]);
   };
@@ -348,7 +357,9 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   // The constraints at t = 0 count too (preflight refuses a start outside them).
   if (filter.start(0.0, &fault) && gen->sample(0.0, ref, &fault, filter.state_at(0.0))) {
     --sum.integration_steps;
+    record_tension = false;
     monitor(state, integrator.evaluate(state, input));
+    record_tension = true;
   }
 
   // --- continuous mode: the controller inside every derivative evaluation (see the top) ---

@@ -25,7 +25,9 @@ class TrajectorySink {
 };
 
 /// Column names of trajectory.csv for a team of N (docs/scenario.md lists them).
+/// (Printed variant's estimate columns; the overload below follows the variant's layout.)
 std::vector<std::string> trajectory_columns(int num_uavs);
+std::vector<std::string> trajectory_columns(int num_uavs, const ControllerParams& params);
 
 enum class ConstraintFamily { kPayload, kUav, kSeparation };
 const char* family_name(ConstraintFamily f);

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "cotrans/control/allocation.h"
+#include "cotrans/control/corrected.h"
 #include "cotrans/control/printed.h"
 
 namespace cotrans {
@@ -62,6 +63,37 @@ constexpr VectorKey kVectorGains[] = {
     {"n_zetai", &ControllerParams::n_zetai, true},
     {"sigma_zetai", &ControllerParams::sigma_zetai, true},
 };
+// The corrected variant's own settings (docs/paper-notes.md, "Corrected design").
+constexpr ScalarKey kScalarCorrected[] = {
+    {"kappa_L", &ControllerParams::kappa_L, true},
+    {"v_max_L", &ControllerParams::v_max_L, true},
+    {"a_br_L", &ControllerParams::a_br_L, true},
+    {"a_max_L", &ControllerParams::a_max_L, true},
+    {"rho_JL_min", &ControllerParams::rho_JL_min, true},
+    {"rho_JL_max", &ControllerParams::rho_JL_max, true},
+};
+constexpr VectorKey kVectorCorrected[] = {
+    {"kappa_i", &ControllerParams::kappa_i, true},
+    {"v_max_i", &ControllerParams::v_max_i, true},
+    {"a_br_i", &ControllerParams::a_br_i, true},
+    {"a_max_i", &ControllerParams::a_max_i, true},
+    {"rho_mi_max_ratio", &ControllerParams::rho_mi_max_ratio, true},
+    {"tilt_max_i", &ControllerParams::tilt_max_i, true},
+    {"u_min_i", &ControllerParams::u_min_i, true},
+    {"omega_fi", &ControllerParams::omega_fi, true},
+    {"zeta_fi", &ControllerParams::zeta_fi, true},
+    {"rho_Ji_min", &ControllerParams::rho_Ji_min, true},
+    {"rho_Ji_max", &ControllerParams::rho_Ji_max, true},
+    {"k_sw_i", &ControllerParams::k_sw_i, true},
+};
+/// Switches of the corrections, 1 = on, 0 = the printed equation.
+constexpr ScalarKey kSwitches[] = {
+    {"use_C1", &ControllerParams::use_C1, false}, {"use_C2", &ControllerParams::use_C2, false},
+    {"use_C3", &ControllerParams::use_C3, false}, {"use_C4", &ControllerParams::use_C4, false},
+    {"use_C5", &ControllerParams::use_C5, false}, {"use_C6", &ControllerParams::use_C6, false},
+    {"use_C7", &ControllerParams::use_C7, false}, {"use_C8", &ControllerParams::use_C8, false},
+    {"use_C9", &ControllerParams::use_C9, false},
+};
 constexpr ScalarKey kScalarEstimates[] = {
     {"delta_hat_1L0", &ControllerParams::delta_hat_1L0, false},
     {"rho_hat_JL0", &ControllerParams::rho_hat_JL0, false},
@@ -86,7 +118,8 @@ void set_error(std::string* error, std::string msg) {
 }  // namespace
 
 ControllerParams default_params(ControllerVariant variant, int num_uavs) {
-  // Section V's values. The corrected variant (issue 4) has no defaults of its own yet.
+  // Section V's values; the corrected variant then changes the gains its corrections need
+  // (docs/paper-notes.md, "Corrected design", with the reason for each).
   ControllerParams p;
   p.variant = variant;
   const auto n = static_cast<std::size_t>(num_uavs > 0 ? num_uavs : 0);
@@ -109,6 +142,36 @@ ControllerParams default_params(ControllerVariant variant, int num_uavs) {
   p.rho_hat_mi0.assign(n, kNaN);  // m_i, filled from the known model
   p.rho_hat_Ji0.assign(n, 1.0);
   p.zeta_hat_i0.assign(n, 0.0);
+  // Corrected-variant settings (ignored by the printed law).
+  p.kappa_i.assign(n, 0.005);
+  p.v_max_i.assign(n, 3.0);
+  p.a_br_i.assign(n, 4.0);
+  p.a_max_i.assign(n, 4.0);
+  p.rho_mi_max_ratio.assign(n, 1.0 / (1.0 - std::tanh(1.0) * std::tanh(1.0)));
+  p.tilt_max_i.assign(n, 0.6);
+  p.u_min_i.assign(n, 0.2);
+  p.omega_fi.assign(n, 40.0);
+  p.zeta_fi.assign(n, 1.0);
+  p.rho_Ji_min.assign(n, 0.005);
+  p.rho_Ji_max.assign(n, 1.0);
+  p.k_sw_i.assign(n, 0.5);
+  if (variant == ControllerVariant::kCorrected) {
+    p.K_1L = 1.0;
+    p.K_2L = 6.0;
+    p.K_3L = 2.35;
+    p.K_4L = 4.0;
+    p.K_ei.assign(n, 1.5);
+    p.K_eij.assign(n, 1.0);
+    p.K_2i.assign(n, 6.0);
+    p.K_3i.assign(n, 12.0);
+    p.K_4i.assign(n, 24.0);
+    p.nu_i.assign(n, 0.5);  // unused while C6 is on
+    p.rho_hat_Ji0.assign(n, 0.05);
+    p.n_rhomi.assign(n, 0.005);
+    p.rho_hat_JL0 = 0.5;
+    p.rho_JL_min = 0.01;
+    p.rho_JL_max = 5.0;
+  }
   return p;
 }
 
@@ -143,6 +206,12 @@ bool set_controller_param(ControllerParams& params, std::string_view key,
     if (k.key == key) return scalar(k);
   for (const auto& k : kScalarDeadlock)
     if (k.key == key) return scalar(k);
+  for (const auto& k : kScalarCorrected)
+    if (k.key == key) return scalar(k);
+  for (const auto& k : kSwitches)
+    if (k.key == key) return scalar(k);
+  for (const auto& k : kVectorCorrected)
+    if (k.key == key) return vector(k);
   for (const auto& k : kVectorGains)
     if (k.key == key) return vector(k);
   for (const auto& k : kVectorEstimates)
@@ -159,6 +228,11 @@ void for_each_controller_param(
   for (const auto& k : kScalarEstimates) visit(k.key, {params.*(k.member)});
   for (const auto& k : kVectorEstimates) visit(k.key, params.*(k.member));
   for (const auto& k : kScalarDeadlock) visit(k.key, {params.*(k.member)});
+  if (params.variant == ControllerVariant::kCorrected) {
+    for (const auto& k : kSwitches) visit(k.key, {params.*(k.member)});
+    for (const auto& k : kScalarCorrected) visit(k.key, {params.*(k.member)});
+    for (const auto& k : kVectorCorrected) visit(k.key, params.*(k.member));
+  }
 }
 
 ControllerModel known_parameters(const Model& model) {
@@ -207,6 +281,27 @@ bool resolve_controller_params(ControllerParams& params, const ControllerModel& 
       return false;
     }
   }
+  const bool corrected = params.variant == ControllerVariant::kCorrected;
+  for (const auto& k : kScalarCorrected) {
+    if (!corrected) break;
+    const double v = params.*(k.member);
+    if (!std::isfinite(v) || !(v > 0.0)) {
+      set_error(error, std::string(k.key) + " must be finite and > 0");
+      return false;
+    }
+  }
+  for (const auto& k : kSwitches) {
+    if (!corrected) break;
+    const double v = params.*(k.member);
+    if (v != 0.0 && v != 1.0) {
+      set_error(error, std::string(k.key) + " must be 0 (off) or 1 (on)");
+      return false;
+    }
+  }
+  if (corrected && !(params.rho_JL_min < params.rho_JL_max)) {
+    set_error(error, "rho_JL_min must be below rho_JL_max");
+    return false;
+  }
   for (const auto& k : kScalarEstimates) {
     if (!std::isfinite(params.*(k.member))) {
       set_error(error, std::string(k.key) + " must be finite");
@@ -237,6 +332,23 @@ bool resolve_controller_params(ControllerParams& params, const ControllerModel& 
     if (!fix_vector(k, k.member == &ControllerParams::rho_hat_mi0)) return false;
   for (int i = 0; i < N; ++i)
     if (std::isnan(params.rho_hat_mi0[i])) params.rho_hat_mi0[i] = model.m_i[i];
+  if (!corrected) return true;
+  for (const auto& k : kVectorCorrected)
+    if (!fix_vector(k, false)) return false;
+  for (int i = 0; i < N; ++i) {
+    if (!(params.rho_Ji_min[i] < params.rho_Ji_max[i])) {
+      set_error(error, "rho_Ji_min must be below rho_Ji_max");
+      return false;
+    }
+    if (!(params.rho_mi_max_ratio[i] >= 1.0)) {
+      set_error(error, "rho_mi_max_ratio must be >= 1 (rho_mi = 1/b_mi >= m_i, (40))");
+      return false;
+    }
+    if (!(params.tilt_max_i[i] < 1.5)) {
+      set_error(error, "tilt_max_i must be below 1.5 rad (attitudes stay in (-pi/2, pi/2))");
+      return false;
+    }
+  }
   return true;
 }
 
@@ -281,6 +393,40 @@ std::vector<std::string> estimate_names(int num_uavs) {
   return names;
 }
 
+std::vector<std::string> estimate_names(const ControllerParams& params, int num_uavs) {
+  std::vector<std::string> names = estimate_names(num_uavs);
+  if (params.variant == ControllerVariant::kCorrected) {
+    for (int i = 1; i <= num_uavs; ++i) {
+      const std::string s = std::to_string(i);
+      names.push_back("phi_f" + s);
+      names.push_back("theta_f" + s);
+      names.push_back("phi_dot_f" + s);
+      names.push_back("theta_dot_f" + s);
+    }
+  }
+  return names;
+}
+
+int estimate_count(const ControllerParams& params, int num_uavs) {
+  return params.variant == ControllerVariant::kCorrected ? est::size_corrected(num_uavs)
+                                                         : est::size(num_uavs);
+}
+
+Eigen::VectorXd initial_estimates(const ControllerParams& p, const ControllerModel& model,
+                                  const Measurement& meas0) {
+  const int N = model.num_uavs;
+  const Eigen::VectorXd base = initial_estimates(p, model);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(estimate_count(p, N));
+  x.head(base.size()) = base;
+  if (p.variant == ControllerVariant::kCorrected && meas0.Theta_i.cols() == N) {
+    for (int i = 0; i < N; ++i) {
+      x[est::filter(i, est::kPhiF, N)] = meas0.Theta_i(0, i);
+      x[est::filter(i, est::kThetaF, N)] = meas0.Theta_i(1, i);
+    }
+  }
+  return x;
+}
+
 Eigen::VectorXd initial_estimates(const ControllerParams& p, const ControllerModel& model) {
   const int N = model.num_uavs;
   Eigen::VectorXd x(est::size(N));
@@ -302,11 +448,11 @@ Eigen::VectorXd initial_estimates(const ControllerParams& p, const ControllerMod
   return x;
 }
 
-ControllerOutput::ControllerOutput(int N)
+ControllerOutput::ControllerOutput(int N, int estimate_count)
     : F(Eigen::VectorXd::Zero(N)),
       tau(Eigen::Matrix3Xd::Zero(3, N)),
       rotor_speed(Eigen::Matrix4Xd::Zero(4, N)),
-      estimate_dot(Eigen::VectorXd::Zero(est::size(N))),
+      estimate_dot(Eigen::VectorXd::Zero(estimate_count < 0 ? est::size(N) : estimate_count)),
       d_ei(Eigen::VectorXd::Zero(N)),
       eta_ei(Eigen::VectorXd::Zero(N)),
       d_eij(Eigen::VectorXd::Zero(num_pairs(N))),
@@ -323,7 +469,8 @@ ControllerOutput::ControllerOutput(int N)
       Theta_di(Eigen::Matrix3Xd::Zero(3, N)),
       z_3i(Eigen::Matrix3Xd::Zero(3, N)),
       z_4i(Eigen::Matrix3Xd::Zero(3, N)),
-      Xi_i(Eigen::VectorXd::Zero(N)) {}
+      Xi_i(Eigen::VectorXd::Zero(N)),
+      Theta_ci(Eigen::Matrix3Xd::Zero(3, N)) {}
 
 ControllerWorkspace::ControllerWorkspace(const ControllerModel& model)
     : num_uavs(model.num_uavs),
@@ -331,7 +478,10 @@ ControllerWorkspace::ControllerWorkspace(const ControllerModel& model)
       E(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
       E_dot(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
       bracket(Eigen::VectorXd::Zero(model.num_uavs)),
-      bracket_dot(Eigen::VectorXd::Zero(model.num_uavs)) {
+      bracket_dot(Eigen::VectorXd::Zero(model.num_uavs)),
+      t_ref(Eigen::VectorXd::Zero(3 * model.num_uavs)),
+      f_sep(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
+      f_sep_dot(Eigen::Matrix3Xd::Zero(3, model.num_uavs)) {
   const Allocation alloc(model.r_i);
   P = alloc.P;
   rank_P = alloc.rank;
@@ -349,9 +499,7 @@ void controller_step(const ControllerParams& params, const ControllerModel& mode
       printed_step(params, model, ref, meas, estimates, ws, out);
       return;
     case ControllerVariant::kCorrected:
-      // Issue 4 is not implemented yet: the corrected variant runs the printed law
-      // unchanged until it is.
-      printed_step(params, model, ref, meas, estimates, ws, out);
+      corrected_step(params, model, ref, meas, estimates, ws, out);
       return;
   }
 }

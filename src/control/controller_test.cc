@@ -227,30 +227,6 @@ TEST(ControllerIndices, PairIndexEnumeratesPairsInOrder) {
   EXPECT_EQ(k, num_pairs(5));
 }
 
-TEST(ControllerStep, CorrectedVariantCurrentlyRunsThePrintedLaw) {
-  // GIVEN a random state
-  std::mt19937 rng(21);
-  const testing::Scenario sc = testing::random_scenario(rng);
-  ReferenceSample ref(sc.N);
-  Measurement meas(sc.N);
-  sc.fill(0.3, ref, meas);
-  ControllerParams p = default_params(ControllerVariant::kPrinted, sc.N);
-  std::string err;
-  ASSERT_TRUE(resolve_controller_params(p, sc.model, &err));
-  const Eigen::VectorXd x = initial_estimates(p, sc.model);
-  ControllerWorkspace ws(sc.model);
-  ControllerOutput a(sc.N), b(sc.N);
-  // WHEN both variants are stepped
-  controller_step(p, sc.model, ref, meas, x, ws, a);
-  p.variant = ControllerVariant::kCorrected;
-  controller_step(p, sc.model, ref, meas, x, ws, b);
-  // THEN (until issue 4 lands) they agree
-  EXPECT_TRUE(a.ok);
-  EXPECT_EQ(a.F, b.F);
-  EXPECT_EQ(a.tau, b.tau);
-  EXPECT_EQ(a.estimate_dot, b.estimate_dot);
-}
-
 TEST(ControllerStep, MakesNoHeapAllocation) {
   // GIVEN a sized workspace and output, rotor-level actuation on, and a random state
   std::mt19937 rng(22);

@@ -35,25 +35,12 @@
 #include <Eigen/Eigenvalues>
 
 #include "control/dual.h"
+#include "control/printed_parts.h"
 #include "cotrans/control/allocation.h"
 #include "cotrans/control/ubf.h"
 
 namespace cotrans {
 
-namespace {
-
-/// a - b with the third (yaw) component wrapped to (-pi, pi].
-Vec3 attitude_error(const Vec3& a, const Vec3& b) {
-  Vec3 e = a - b;
-  e.z() = wrap_angle(e.z());
-  return e;
-}
-
-int clamp_index(int i, std::size_t size) {
-  return std::min(i, static_cast<int>(size) - 1);
-}
-
-}  // namespace
 
 ThrustAttitude thrust_and_attitude(const Vec3& u, double psi_d) {
   ThrustAttitude r;
@@ -118,67 +105,19 @@ double spectral_norm(const Mat3& A) {
   return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
 }
 
-void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
-                  const ReferenceSample& ref, const Measurement& ms,
-                  const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
-  const int N = mdl.num_uavs;
-  const double g = mdl.g;
-  const Vec3 e_z = Vec3::UnitZ();
-  out.ok = true;
-  out.failure = "";
-  auto fail = [&out](const char* why) {
-    if (out.ok) {
-      out.ok = false;
-      out.failure = why;
-    }
-  };
-
-  const double delta_hat_1L = est[est::kDelta1L];
+Vec3 printed_payload_attitude(const ControllerParams& prm, const ReferenceSample& ref,
+                              const Measurement& ms, const Eigen::VectorXd& est,
+                              const EulerKinematics& kin_L, ControllerOutput& out) {
   const double rho_hat_JL = est[est::kRhoJL];
   const double zeta_hat_L = est[est::kZetaL];
   const double delta_hat_2L = est[est::kDelta2L];
   const double eps_L = prm.eps_L;
   const double eps_L2 = eps_L * eps_L;
 
-  // ===== Step 1: payload position kinematics ==============================================
-  // Dual numbers carry (value, time derivative): p_L' = v_L, p_dL' = p_dot_dL, ...
-  const Vec3D p_L = make_dual(ms.p_L, ms.v_L);
-  const Vec3D p_dL = make_dual(ref.p_dL.col(0), ref.p_dL.col(1));
-  const Vec3D p_dot_dL = make_dual(ref.p_dL.col(1), ref.p_dL.col(2));
-  const Dual Omega_dHL(ref.Omega_dHL(0), ref.Omega_dHL(1));
-  const Dual Omega_dot_dHL(ref.Omega_dHL(1), ref.Omega_dHL(2));
-  const Vec3D e_L = p_L - p_dL;                                      // (x_L - x_dL, ...)
-  const Dual d_eL = sqrt(e_L.squaredNorm());                         // Eq. (7)
-  // Eq. (18) with E_L / (d eta/d d)(...) simplified (removable at d_eL = 0):
-  const Vec3D alpha_pL_D =
-      e_L * ubf::alpha_gain(d_eL, Omega_dHL, Omega_dot_dHL, prm.K_1L) + p_dot_dL;  // Eq. (18)
-  const Vec3 alpha_pL = value(alpha_pL_D);
-  const Vec3 alpha_dot_pL = deriv(alpha_pL_D);
-  const auto U_L = ubf::upper(d_eL.v, Omega_dHL.v);                  // Eq. (15), eta_eL
-  if (!ubf::inside_upper(d_eL.v, Omega_dHL.v)) fail("payload tracking constraint (11) crossed");
-  out.d_eL = d_eL.v;
-  out.eta_eL = U_L.eta;
-  out.alpha_pL = alpha_pL;
-  out.alpha_dot_pL = alpha_dot_pL;
-
-  // ===== Step 2: payload translational dynamics ===========================================
-  const Vec3 z_2L = ms.v_L - alpha_pL;                               // z_2L = p_dot_L - alpha_pL
-  const double z_2L_sq = z_2L.squaredNorm();
-  // eta_eL (d eta_eL/d d_eL) E_L = Omega^3 (p_L - p_dL)/(Omega - d)^3 (removable form)
-  const Vec3 eta_deta_E_L = ubf::eta_deta_dd_over_d(d_eL.v, Omega_dHL.v) * value(e_L);
-  const Vec3 F_dL = mdl.m_L * g * e_z - mdl.m_L * alpha_dot_pL + prm.K_2L * z_2L  // Eq. (21)
-                    + eta_deta_E_L                                                // Eq. (21)
-                    + delta_hat_1L * z_2L / std::sqrt(z_2L_sq + eps_L2);          // Eq. (21)
-  out.estimate_dot[est::kDelta1L] =
-      prm.n_delta1L * ubf::lemma1(z_2L_sq, eps_L) - prm.sigma_delta1L * delta_hat_1L;  // Eq. (22)
-  out.z_2L = z_2L;
-  out.F_dL = F_dL;
-
   // ===== Step 3: payload attitude kinematics ==============================================
   const Vec3 Theta_dL = ref.Theta_dL.col(0);
   const Vec3 Theta_dot_dL = ref.Theta_dL.col(1);
   const Vec3 Theta_ddot_dL = ref.Theta_dL.col(2);
-  const EulerKinematics kin_L = euler_kinematics(ms.Theta_L);
   const Mat3& Gamma_L = kin_L.Gamma;                                 // Eq. (4)
   const Mat3& Psi_L = kin_L.Psi;                                     // Eq. (66)
   const Vec3 Theta_dot_L = Gamma_L * ms.w_L;                         // Eq. (2), Theta_dot_L
@@ -215,18 +154,14 @@ void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
       prm.n_delta2L * ubf::lemma1(z_4L_sq, eps_L) - prm.sigma_delta2L * delta_hat_2L;  // (31)
   out.M_dL = M_dL;
   out.Xi_L = Xi_L;
+  return M_dL;
+}
 
-  // ===== Step 5: desired cable tensions ===================================================
-  const Mat3 R_dL = rotation_zyx(Theta_dL);                          // R_dL = R(Theta_dL), (3)
-  Vector6d w;
-  w.head<3>() = R_dL.transpose() * F_dL;                             // Eq. (35), R_dL^T F_dL
-  w.tail<3>() = M_dL;                                                // Eq. (35), M_dL
-  if (ws.rank_P != 6) fail("rank(P) < 6 (Assumption 4)");
-  ws.t.noalias() = ws.P_pinv * w;                                    // Eq. (35)
-  for (int i = 0; i < N; ++i) {
-    out.T_d.col(i) = ws.t.segment<3>(3 * i);                         // T_di e_di, payload frame
-    out.T_d_norm[i] = out.T_d.col(i).norm();
-  }
+void printed_uav_kinematics(const ControllerParams& prm, const ReferenceSample& ref,
+                            const Measurement& ms, ControllerWorkspace& ws,
+                            ControllerOutput& out) {
+  const int N = ws.num_uavs;
+  auto fail = [&out](const char* why) { set_failure(out, why); };
 
   // ===== Step 6: UAV position kinematics (E_i, alpha_pi) ==================================
   const Dual Omega_dHi(ref.Omega_dHi(0), ref.Omega_dHi(1));
@@ -311,6 +246,124 @@ void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
     out.deadlock[static_cast<std::size_t>(i)] = dl ? 1 : 0;
     out.deadlock_count += dl ? 1 : 0;
   }
+}
+
+Vec3 printed_uav_attitude(const ControllerParams& prm, int i, const Vec3& Theta_di,
+                          const Measurement& ms, const Eigen::VectorXd& est,
+                          ControllerOutput& out) {
+  const double eps_i = prm.eps_i[i];
+  const double eps_i2 = eps_i * eps_i;
+  const double rho_hat_Ji = est[est::uav(i, est::kRhoJi)];
+  const double zeta_hat_i = est[est::uav(i, est::kZetai)];
+
+  // --- Step 8: attitude kinematics ---
+  const Vec3 Theta_i = ms.Theta_i.col(i);
+  const EulerKinematics kin_i = euler_kinematics(Theta_i);
+  const Mat3& Gamma_i = kin_i.Gamma;                               // Eq. (4)
+  const Mat3& Psi_i = kin_i.Psi;                                   // Eq. (66)
+  const Vec3 Theta_dot_i = Gamma_i * ms.w_i.col(i);                // Eq. (1), Theta_dot_i
+  const Vec3 z_3i = attitude_error(Theta_i, Theta_di);             // z_3i = Theta_i - Theta_di
+  const double K3nu = prm.K_3i[i] + 0.5 * prm.nu_i[i];             // K_3i + nu_i / 2
+  const Vec3 alpha_Thetai = -K3nu * z_3i;                          // Eq. (56)
+  const Vec3 z_4i = Theta_dot_i - alpha_Thetai;                    // z_4i
+
+  // --- Step 9: attitude dynamics ---
+  const Mat3 Psi_dot_i = kin_i.Psi_dot(Theta_dot_i);
+  const double Psi_i_norm = kin_i.Psi_norm;                        // ||Psi_i||, induced 2-norm
+  const Vec3 Psi_Thd = Psi_i * Theta_dot_i;
+  const Vec3 Psi_alpha = Psi_i * alpha_Thetai;
+  const double Xi_i = Psi_i_norm * ((Psi_dot_i * alpha_Thetai).norm()   // Eq. (89)
+                                    + K3nu * Psi_Thd.norm()
+                                    + Psi_Thd.norm() * Psi_alpha.norm()
+                                    + K3nu * Psi_i_norm);              // Eq. (89)
+  const double z_4i_sq = z_4i.squaredNorm();
+  const double Xi_i2 = Xi_i * Xi_i;
+  const Vec3 Gz = Gamma_i.transpose() * z_4i;
+  const Vec3 tau_bar = prm.K_4i[i] * Gz + Gamma_i.transpose() * z_3i           // Eq. (59)
+                       + zeta_hat_i * Gz * Xi_i2 / std::sqrt(z_4i_sq * Xi_i2 + eps_i2);  // (59)
+  const Vec3 Psi_z_4i = Psi_i * z_4i;
+  const double tb2_rho2 = tau_bar.squaredNorm() * rho_hat_Ji * rho_hat_Ji;
+  const Vec3 tau_i =
+      -Psi_z_4i * tb2_rho2 / std::sqrt(Psi_z_4i.squaredNorm() * tb2_rho2 + eps_i2);  // (58)
+  out.estimate_dot[est::uav(i, est::kRhoJi)] =
+      prm.n_rhoJi[i] * Psi_z_4i.dot(tau_bar) - prm.sigma_rhoJi[i] * rho_hat_Ji;  // Eq. (60)
+  out.estimate_dot[est::uav(i, est::kZetai)] =
+      prm.n_zetai[i] * ubf::lemma1(z_4i_sq * Xi_i2, eps_i)
+      - prm.sigma_zetai[i] * zeta_hat_i;                                          // Eq. (61)
+  out.tau.col(i) = tau_i;
+  out.z_3i.col(i) = z_3i;
+  out.z_4i.col(i) = z_4i;
+  out.Xi_i[i] = Xi_i;
+  return tau_i;
+}
+
+void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
+                  const ReferenceSample& ref, const Measurement& ms,
+                  const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
+  const int N = mdl.num_uavs;
+  const double g = mdl.g;
+  const Vec3 e_z = Vec3::UnitZ();
+  out.ok = true;
+  out.failure = "";
+  auto fail = [&out](const char* why) { set_failure(out, why); };
+
+  const double delta_hat_1L = est[est::kDelta1L];
+  const double eps_L = prm.eps_L;
+  const double eps_L2 = eps_L * eps_L;
+
+  // ===== Step 1: payload position kinematics ==============================================
+  // Dual numbers carry (value, time derivative): p_L' = v_L, p_dL' = p_dot_dL, ...
+  const Vec3D p_L = make_dual(ms.p_L, ms.v_L);
+  const Vec3D p_dL = make_dual(ref.p_dL.col(0), ref.p_dL.col(1));
+  const Vec3D p_dot_dL = make_dual(ref.p_dL.col(1), ref.p_dL.col(2));
+  const Dual Omega_dHL(ref.Omega_dHL(0), ref.Omega_dHL(1));
+  const Dual Omega_dot_dHL(ref.Omega_dHL(1), ref.Omega_dHL(2));
+  const Vec3D e_L = p_L - p_dL;                                      // (x_L - x_dL, ...)
+  const Dual d_eL = sqrt(e_L.squaredNorm());                         // Eq. (7)
+  // Eq. (18) with E_L / (d eta/d d)(...) simplified (removable at d_eL = 0):
+  const Vec3D alpha_pL_D =
+      e_L * ubf::alpha_gain(d_eL, Omega_dHL, Omega_dot_dHL, prm.K_1L) + p_dot_dL;  // Eq. (18)
+  const Vec3 alpha_pL = value(alpha_pL_D);
+  const Vec3 alpha_dot_pL = deriv(alpha_pL_D);
+  const auto U_L = ubf::upper(d_eL.v, Omega_dHL.v);                  // Eq. (15), eta_eL
+  if (!ubf::inside_upper(d_eL.v, Omega_dHL.v)) fail("payload tracking constraint (11) crossed");
+  out.d_eL = d_eL.v;
+  out.eta_eL = U_L.eta;
+  out.alpha_pL = alpha_pL;
+  out.alpha_dot_pL = alpha_dot_pL;
+
+  // ===== Step 2: payload translational dynamics ===========================================
+  const Vec3 z_2L = ms.v_L - alpha_pL;                               // z_2L = p_dot_L - alpha_pL
+  const double z_2L_sq = z_2L.squaredNorm();
+  // eta_eL (d eta_eL/d d_eL) E_L = Omega^3 (p_L - p_dL)/(Omega - d)^3 (removable form)
+  const Vec3 eta_deta_E_L = ubf::eta_deta_dd_over_d(d_eL.v, Omega_dHL.v) * value(e_L);
+  const Vec3 F_dL = mdl.m_L * g * e_z - mdl.m_L * alpha_dot_pL + prm.K_2L * z_2L  // Eq. (21)
+                    + eta_deta_E_L                                                // Eq. (21)
+                    + delta_hat_1L * z_2L / std::sqrt(z_2L_sq + eps_L2);          // Eq. (21)
+  out.estimate_dot[est::kDelta1L] =
+      prm.n_delta1L * ubf::lemma1(z_2L_sq, eps_L) - prm.sigma_delta1L * delta_hat_1L;  // Eq. (22)
+  out.z_2L = z_2L;
+  out.F_dL = F_dL;
+
+  // ===== Steps 3-4: payload attitude ======================================================
+  const EulerKinematics kin_L = euler_kinematics(ms.Theta_L);
+  const Vec3 M_dL = printed_payload_attitude(prm, ref, ms, est, kin_L, out);  // Eq. (27)
+  const Vec3 Theta_dL = ref.Theta_dL.col(0);
+
+  // ===== Step 5: desired cable tensions ===================================================
+  const Mat3 R_dL = rotation_zyx(Theta_dL);                          // R_dL = R(Theta_dL), (3)
+  Vector6d w;
+  w.head<3>() = R_dL.transpose() * F_dL;                             // Eq. (35), R_dL^T F_dL
+  w.tail<3>() = M_dL;                                                // Eq. (35), M_dL
+  if (ws.rank_P != 6) fail("rank(P) < 6 (Assumption 4)");
+  ws.t.noalias() = ws.P_pinv * w;                                    // Eq. (35)
+  for (int i = 0; i < N; ++i) {
+    out.T_d.col(i) = ws.t.segment<3>(3 * i);                         // T_di e_di, payload frame
+    out.T_d_norm[i] = out.T_d.col(i).norm();
+  }
+
+  // ===== Step 6: UAV position kinematics (E_i, alpha_pi) ==================================
+  printed_uav_kinematics(prm, ref, ms, ws, out);                    // Eqs. (37)-(38)
 
   // ===== Steps 7-9 per UAV ================================================================
   const Mat3 R_L = kin_L.R(ms.Theta_L.z());                          // R_L = R(Theta_L), (3)
@@ -321,8 +374,6 @@ void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
     const double eps_i2 = eps_i * eps_i;
     const double delta_hat_i = est[est::uav(i, est::kDeltai)];
     const double rho_hat_mi = est[est::uav(i, est::kRhomi)];
-    const double rho_hat_Ji = est[est::uav(i, est::kRhoJi)];
-    const double zeta_hat_i = est[est::uav(i, est::kZetai)];
 
     // --- Step 7: translational dynamics ---
     const Vec3 z_2i = ms.v_i.col(i) - out.alpha_pi.col(i);           // z_2i = p_dot_i - alpha_pi
@@ -348,44 +399,8 @@ void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
     const Vec3 Theta_di(ta.phi_d, ta.theta_d, psi_di);
     out.Theta_di.col(i) = Theta_di;
 
-    // --- Step 8: attitude kinematics ---
-    const Vec3 Theta_i = ms.Theta_i.col(i);
-    const EulerKinematics kin_i = euler_kinematics(Theta_i);
-    const Mat3& Gamma_i = kin_i.Gamma;                               // Eq. (4)
-    const Mat3& Psi_i = kin_i.Psi;                                   // Eq. (66)
-    const Vec3 Theta_dot_i = Gamma_i * ms.w_i.col(i);                // Eq. (1), Theta_dot_i
-    const Vec3 z_3i = attitude_error(Theta_i, Theta_di);             // z_3i = Theta_i - Theta_di
-    const double K3nu = prm.K_3i[i] + 0.5 * prm.nu_i[i];             // K_3i + nu_i / 2
-    const Vec3 alpha_Thetai = -K3nu * z_3i;                          // Eq. (56)
-    const Vec3 z_4i = Theta_dot_i - alpha_Thetai;                    // z_4i
-
-    // --- Step 9: attitude dynamics ---
-    const Mat3 Psi_dot_i = kin_i.Psi_dot(Theta_dot_i);
-    const double Psi_i_norm = kin_i.Psi_norm;                        // ||Psi_i||, induced 2-norm
-    const Vec3 Psi_Thd = Psi_i * Theta_dot_i;
-    const Vec3 Psi_alpha = Psi_i * alpha_Thetai;
-    const double Xi_i = Psi_i_norm * ((Psi_dot_i * alpha_Thetai).norm()   // Eq. (89)
-                                      + K3nu * Psi_Thd.norm()
-                                      + Psi_Thd.norm() * Psi_alpha.norm()
-                                      + K3nu * Psi_i_norm);              // Eq. (89)
-    const double z_4i_sq = z_4i.squaredNorm();
-    const double Xi_i2 = Xi_i * Xi_i;
-    const Vec3 Gz = Gamma_i.transpose() * z_4i;
-    const Vec3 tau_bar = prm.K_4i[i] * Gz + Gamma_i.transpose() * z_3i           // Eq. (59)
-                         + zeta_hat_i * Gz * Xi_i2 / std::sqrt(z_4i_sq * Xi_i2 + eps_i2);  // (59)
-    const Vec3 Psi_z_4i = Psi_i * z_4i;
-    const double tb2_rho2 = tau_bar.squaredNorm() * rho_hat_Ji * rho_hat_Ji;
-    const Vec3 tau_i =
-        -Psi_z_4i * tb2_rho2 / std::sqrt(Psi_z_4i.squaredNorm() * tb2_rho2 + eps_i2);  // (58)
-    out.estimate_dot[est::uav(i, est::kRhoJi)] =
-        prm.n_rhoJi[i] * Psi_z_4i.dot(tau_bar) - prm.sigma_rhoJi[i] * rho_hat_Ji;  // Eq. (60)
-    out.estimate_dot[est::uav(i, est::kZetai)] =
-        prm.n_zetai[i] * ubf::lemma1(z_4i_sq * Xi_i2, eps_i)
-        - prm.sigma_zetai[i] * zeta_hat_i;                                          // Eq. (61)
-    out.tau.col(i) = tau_i;
-    out.z_3i.col(i) = z_3i;
-    out.z_4i.col(i) = z_4i;
-    out.Xi_i[i] = Xi_i;
+    // --- Steps 8-9: attitude ---
+    const Vec3 tau_i = printed_uav_attitude(prm, i, Theta_di, ms, est, out);  // Eq. (58)
 
     // --- Remark 8: rotor speeds ---
     if (mdl.rotor_level) {

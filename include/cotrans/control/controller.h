@@ -29,7 +29,7 @@ namespace cotrans {
 
 enum class ControllerVariant {
   kPrinted,    ///< Section IV exactly as printed (issue 3)
-  kCorrected,  ///< issue 4; NOT YET IMPLEMENTED: currently runs the printed law unchanged
+  kCorrected,  ///< issue 4: the corrected design (src/control/corrected.cc), the default
 };
 
 /// Every gain of Section IV under its Section IV name. Per-vehicle gains are vectors of
@@ -82,6 +82,37 @@ struct ControllerParams {
   std::vector<double> rho_hat_mi0;
   std::vector<double> rho_hat_Ji0;   ///< estimate of 1/J_i: unknown, neutral scale 1
   std::vector<double> zeta_hat_i0;   ///< bound estimate: 0
+
+  // --- corrected variant only (issue 4; docs/paper-notes.md, "Corrected design") ---
+  // Each correction Ck can be switched off (1 = on, 0 = the printed equation instead)
+  // for the ablation study; the printed variant ignores all of these.
+  double use_C1 = 1.0;  ///< C1: certainty-equivalence thrust u_i = rho_hat_mi u_bar_i, u_i3 > 0, atan2
+  double use_C2 = 1.0;  ///< C2: weighted barrier cross-terms kappa in (21), (42)
+  double use_C3 = 1.0;  ///< C3: rho_hat_mi projected onto [m_i, rho_mi_max_ratio m_i]
+  double use_C4 = 1.0;  ///< C4: full p_dot_di feedforward, per-barrier superposition for (38)
+  double use_C5 = 1.0;  ///< C5: tensions t_ref + P+ (w - P t_ref), kept positive (35)
+  double use_C6 = 1.0;  ///< C6: attitude command filter and certainty-equivalence torque (56)-(61)
+  double use_C7 = 1.0;  ///< C7: smooth speed and braking cap on the feedback of (18), (38)
+  double use_C8 = 1.0;  ///< C8: certainty-equivalence payload torque (27)-(31)
+  double use_C9 = 1.0;  ///< C9: swing damping from the measured cable directions in (38)
+  double kappa_L = 0.02;           ///< C2: weight of eta dEta/dd E_L in (21) [1]
+  std::vector<double> kappa_i;     ///< C2: weight of E_i in (42) [1]
+  double v_max_L = 3.0;            ///< C7: cap of the feedback speed of (18) [m/s]
+  double a_br_L = 4.0;             ///< C7: braking deceleration of (18) [m/s^2]
+  std::vector<double> v_max_i;     ///< C7: cap of the own-tracking feedback speed of (38) [m/s]
+  std::vector<double> a_br_i;      ///< C7: braking deceleration of (38) [m/s^2]
+  double a_max_L = 4.0;            ///< C7: cap of the velocity feedback of (21) [m/s^2]
+  std::vector<double> a_max_i;     ///< C7: cap of the velocity feedback of (42) [m/s^2]
+  std::vector<double> rho_mi_max_ratio;  ///< C3: 1/(1 - tanh^2 1), the (40) model's bound
+  std::vector<double> tilt_max_i;  ///< C1: largest commanded tilt [rad]
+  std::vector<double> u_min_i;     ///< C1: least u_i3 as a fraction of m_i g [1]
+  std::vector<double> omega_fi;    ///< C6: command filter bandwidth [rad/s]
+  std::vector<double> zeta_fi;     ///< C6: command filter damping ratio [1]
+  double rho_JL_min = 0.01;        ///< C8: projection interval of rho_hat_JL [kg m^2]
+  double rho_JL_max = 10.0;
+  std::vector<double> rho_Ji_min;  ///< C6: projection interval of rho_hat_Ji [kg m^2]
+  std::vector<double> rho_Ji_max;
+  std::vector<double> k_sw_i;      ///< C9: swing-damping time constant [s]
 
   // --- Remark 4 deadlock handling (not in the paper) ---
   /// ||E_i|| below which (38)'s 1/(E_i^T E_i) is replaced by 1/deadlock_threshold^2
@@ -156,12 +187,32 @@ inline constexpr int kPayloadCount = 4, kPerUav = 4;
 inline constexpr int kDeltai = 0, kRhomi = 1, kRhoJi = 2, kZetai = 3;
 inline constexpr int size(int num_uavs) { return kPayloadCount + kPerUav * num_uavs; }
 inline constexpr int uav(int i, int k) { return kPayloadCount + kPerUav * i + k; }
+/// The corrected variant appends, per UAV, the state of its attitude command filter
+/// (docs/paper-notes.md, "Corrected design", C7) after the estimates above, at
+/// size(N) + kFilterPerUav i + k: k = 0 phi_fi, 1 theta_fi, 2 phi_dot_fi, 3 theta_dot_fi.
+inline constexpr int kFilterPerUav = 4;
+inline constexpr int kPhiF = 0, kThetaF = 1, kPhiDotF = 2, kThetaDotF = 3;
+inline constexpr int filter(int i, int k, int num_uavs) {
+  return size(num_uavs) + kFilterPerUav * i + k;
+}
+inline constexpr int size_corrected(int num_uavs) {
+  return size(num_uavs) + kFilterPerUav * num_uavs;
+}
 }  // namespace est
 /// Names for logging, in layout order: delta_hat_1L, rho_hat_JL, zeta_hat_L, delta_hat_2L,
 /// then per vehicle (1-based) delta_hat_1, rho_hat_m1, rho_hat_J1, zeta_hat_1, ...
 std::vector<std::string> estimate_names(int num_uavs);
-/// Initial estimates from params (NaN rho_hat_mi0 -> m_i).
+/// Names for the variant's whole estimate vector (the corrected variant adds phi_f1,
+/// theta_f1, phi_dot_f1, theta_dot_f1, ... after the above).
+std::vector<std::string> estimate_names(const ControllerParams& params, int num_uavs);
+/// Length of the variant's estimate vector: est::size(N) printed, est::size_corrected(N).
+int estimate_count(const ControllerParams& params, int num_uavs);
+/// Initial estimates from params (NaN rho_hat_mi0 -> m_i). Printed layout (est::size).
 Eigen::VectorXd initial_estimates(const ControllerParams& params, const ControllerModel& model);
+/// The variant's initial estimate vector (estimate_count long); the corrected variant's
+/// attitude command filters start at the measured roll and pitch with zero rates.
+Eigen::VectorXd initial_estimates(const ControllerParams& params, const ControllerModel& model,
+                                  const Measurement& meas0);
 
 /// Index of pair (i, j), i < j, in the pair-ordered vectors: (0,1), (0,2), ..., (N-2,N-1).
 inline constexpr int pair_index(int i, int j, int num_uavs) {
@@ -212,8 +263,10 @@ struct ControllerOutput {
   Eigen::Matrix3Xd z_3i;             ///< Theta_i - Theta_di (yaw wrapped) (3 x N)
   Eigen::Matrix3Xd z_4i;             ///< Theta_dot_i - alpha_Thetai (3 x N)
   Eigen::VectorXd Xi_i;              ///< (89) (N)
+  Eigen::Matrix3Xd Theta_ci;         ///< corrected: filtered attitude command (3 x N)
 
-  explicit ControllerOutput(int num_uavs = 0);
+  /// estimate_count: length of estimate_dot (-1: est::size(num_uavs), the printed layout).
+  explicit ControllerOutput(int num_uavs = 0, int estimate_count = -1);
   int num_uavs() const { return static_cast<int>(F.size()); }
 };
 
@@ -228,6 +281,8 @@ struct ControllerWorkspace {
   // Pair scratch (implementation-defined): per pair value/derivative of contributions.
   Eigen::Matrix3Xd E, E_dot;           ///< E_i and its time derivative (3 x N)
   Eigen::VectorXd bracket, bracket_dot;  ///< bracket of (38) and its derivative (N)
+  Eigen::VectorXd t_ref;               ///< corrected: the formation's tensions (3N)
+  Eigen::Matrix3Xd f_sep, f_sep_dot;   ///< corrected: separation terms of alpha_pi (3 x N)
 };
 
 /// One controller evaluation; dispatches on params.variant.

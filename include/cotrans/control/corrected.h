@@ -1,0 +1,44 @@
+#pragma once
+// The corrected design (controller variant kCorrected, issue 4): the structure of
+// Section IV of the paper (UBF backstepping, cable tensions as virtual controls, the
+// allocation (35), adaptive estimates) with the smallest set of corrections that makes it
+// meet its objectives on Section V. Each correction Ck replaces one printed equation, can
+// be switched off (ControllerParams::use_Ck = 0 runs the printed equation instead) and is
+// justified, with its ablation, in docs/paper-notes.md, "Corrected design":
+//
+//  C1 (41), (86)-(87): certainty-equivalence thrust u_i = rho_hat_mi u_bar_i (the law the
+//     adaptive update (44) is the gradient of), with u_i3 >= u_min m_i g and a tilt limit
+//     (restores u_i3 > 0, which (85)-(87) assume), and atan2 in (87).
+//  C2 (21), (42): the barrier cross-terms weighted by kappa (Lyapunov function
+//     V_1 + V_2 / kappa instead of V_1 + V_2): the same cancellation, a kappa-times smaller
+//     start demand.
+//  C3 (44): rho_hat_mi projected onto [m_i, rho_mi_max_ratio m_i] (the interval (40)'s
+//     tanh model implies for 0 <= F_i <= F_Mi), its leak towards m_i instead of 0.
+//  C4 (38): the whole p_dot_di fed forward; every barrier's own rate law superposed
+//     (own tracking and each pair) instead of the joint minimum-norm inverse 1/(E^T E),
+//     which is singular where the gradients cancel (Remark 4).
+//  C5 (35): tensions t_ref + P^+ (w - P t_ref) around the formation's own tensions (same
+//     wrench, the formation's internal force kept), and each commanded cable tension kept
+//     positive (a cable cannot push).
+//  C6 (56)-(61): attitude commands through a second-order command filter (Theta_ci and
+//     its exact derivatives from the filter state, so Theta_dot_di needs no p_ddot_i) and a
+//     certainty-equivalence backstepping torque tau_i = rho_hat_Ji (a_ri - K_4i s_i -
+//     Gamma_i^T z_3i) with a projected gradient law for rho_hat_Ji; no robust zeta term.
+//  C7 (18), (38): a smooth cap min(v_max, sqrt(2 a_br d)) on the convergence part of the
+//     kinematic laws (their funnel-following part is kept whole, so each barrier still
+//     shrinks with Omega).
+//  C8 (27)-(31): the certainty-equivalence payload torque of C6 with a projected rho_hat_JL.
+#include <Eigen/Core>
+
+#include "cotrans/control/controller.h"
+
+namespace cotrans {
+
+/// The corrected law. Same contract as controller_step; estimates in the
+/// est::size_corrected layout (the printed estimates, then the command filters).
+void corrected_step(const ControllerParams& params, const ControllerModel& model,
+                    const ReferenceSample& ref, const Measurement& meas,
+                    const Eigen::VectorXd& estimates, ControllerWorkspace& ws,
+                    ControllerOutput& out);
+
+}  // namespace cotrans

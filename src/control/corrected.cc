@@ -1,0 +1,422 @@
+// The corrected design (issue 4): Section IV's structure with the corrections C1-C8 listed
+// in include/cotrans/control/corrected.h and justified in docs/paper-notes.md,
+// "Corrected design". Every line that keeps a printed equation cites it; every line that
+// replaces one names the correction. With use_Ck = 0 the printed equation runs instead
+// (the printed pieces are shared with printed.cc through control/printed_parts.h).
+#include "cotrans/control/corrected.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "control/dual.h"
+#include "control/printed_parts.h"
+#include "cotrans/control/allocation.h"
+#include "cotrans/control/printed.h"
+#include "cotrans/control/ubf.h"
+
+namespace cotrans {
+
+namespace {
+
+/// C7: the gain g of alpha - p_dot_d = e g for (18) and the own term of (38), with the
+/// convergence part capped. The printed gain (ubf::alpha_gain) is
+///   g = d Omega_dot / Omega^2 - K (Omega - d) / Omega
+/// (funnel following + convergence). The convergence speed |e| K (Omega - d)/Omega is
+/// smoothly capped at c = v_max sqrt(2 a_br d) / sqrt(v_max^2 + 2 a_br d), which is below
+/// min(v_max, sqrt(2 a_br d)) and equals it asymptotically:
+///   f / sqrt(1 + |f|^2 / c^2),  |f|^2 / c^2 = k^2 d (v_max^2 + 2 a_br d) / (2 a_br v_max^2),
+/// a rational function of d, so the result is smooth at d = 0 (no sqrt(d)) and keeps the
+/// linear gain K there. The funnel-following part is not capped: it is what keeps
+/// d / Omega from growing as Omega shrinks, and it is bounded by |Omega_dot| d^2 / Omega^2.
+template <class T>
+T capped_gain(const T& d, const T& Omega, const T& Omega_dot, double K, double v_max,
+              double a_br) {
+  using std::sqrt;
+  const T funnel = d * Omega_dot / (Omega * Omega);
+  const T k = K * (Omega - d) / Omega;
+  const T q = k * k * d * (v_max * v_max + 2.0 * a_br * d) / (2.0 * a_br * v_max * v_max);
+  return funnel - k / sqrt(1.0 + q);
+}
+
+/// C7: v / sqrt(1 + |v|^2 / c^2), a smooth cap of |v| at c that is ~v for |v| << c and
+/// keeps v^T cap(v) > 0 (the Lyapunov decrease of a velocity loop stays negative).
+Vec3 smooth_cap(const Vec3& v, double c) {
+  return v / std::sqrt(1.0 + v.squaredNorm() / (c * c));
+}
+
+/// Projection of an adaptive law onto [lo, hi]: the derivative is zeroed where it would
+/// leave the interval (the standard projection operator for a scalar estimate).
+double project(double x, double x_dot, double lo, double hi) {
+  if ((x >= hi && x_dot > 0.0) || (x <= lo && x_dot < 0.0)) return 0.0;
+  return x_dot;
+}
+
+/// Smooth max(x, lo): lo + ((x - lo) + sqrt((x - lo)^2 + w^2)) / 2 (C-infinity; exceeds
+/// max(x, lo) by at most w / 2, at x = lo).
+double smooth_floor(double x, double lo, double w) {
+  const double y = x - lo;
+  return lo + 0.5 * (y + std::sqrt(y * y + w * w));
+}
+
+/// C6 / C8: certainty-equivalence backstepping torque on the Euler-angle errors of
+/// Steps 3-4 / 8-9. With z_3 = Theta - Theta_c, alpha = Theta_dot_c - K_3 z_3 ((25),
+/// (56) with the command's rate), z_4 = Theta_dot - alpha, the body-rate error is
+/// s = Psi z_4 = w - Psi alpha and the reference body acceleration a_r = Psi_dot alpha +
+/// Psi alpha_dot. For J w_dot + w x J w = tau, tau = rho (a_r - K_4 s - Gamma^T z_3)
+/// gives J s_dot = -rho K_4 s - rho Gamma^T z_3 + (rho - J) a_r - w x J w, whose
+/// Gamma^T z_3 term cancels z_3^T Gamma s of d/dt |z_3|^2 / 2; for an isotropic J = j I the
+/// gradient law rho_dot = -n s^T a_r cancels the (rho - j) term of V = ... + (rho - j)^2/(2n).
+struct AttitudeCE {
+  Vec3 z_3, z_4, s, a_r, tau;
+  double rho_dot_gradient = 0.0;  ///< -s^T a_r (times n: the adaptive law)
+};
+AttitudeCE attitude_ce(const EulerKinematics& kin, const Vec3& Theta, const Vec3& w_body,
+                       const Vec3& Theta_c, const Vec3& Theta_dot_c, const Vec3& Theta_ddot_c,
+                       double K_3, double K_4, double rho) {
+  AttitudeCE r;
+  const Vec3 Theta_dot = kin.Gamma * w_body;                        // Eqs. (1)-(2)
+  r.z_3 = attitude_error(Theta, Theta_c);                          // z_3 (yaw wrapped)
+  const Vec3 alpha = Theta_dot_c - K_3 * r.z_3;                    // (25) / (56) + feedforward
+  r.z_4 = Theta_dot - alpha;
+  const Vec3 alpha_dot = Theta_ddot_c - K_3 * (Theta_dot - Theta_dot_c);  // exact
+  r.s = kin.Psi * r.z_4;                                           // Eq. (66): w - Psi alpha
+  r.a_r = kin.Psi_dot(Theta_dot) * alpha + kin.Psi * alpha_dot;
+  r.tau = rho * (r.a_r - K_4 * r.s - kin.Gamma.transpose() * r.z_3);
+  r.rho_dot_gradient = -r.s.dot(r.a_r);
+  return r;
+}
+
+}  // namespace
+
+void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
+                    const ReferenceSample& ref, const Measurement& ms,
+                    const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
+  const int N = mdl.num_uavs;
+  const double g = mdl.g;
+  const Vec3 e_z = Vec3::UnitZ();
+  out.ok = true;
+  out.failure = "";
+  auto fail = [&out](const char* why) { set_failure(out, why); };
+  const bool C1 = prm.use_C1 != 0.0, C2 = prm.use_C2 != 0.0, C3 = prm.use_C3 != 0.0,
+             C4 = prm.use_C4 != 0.0, C5 = prm.use_C5 != 0.0, C6 = prm.use_C6 != 0.0,
+             C7 = prm.use_C7 != 0.0, C8 = prm.use_C8 != 0.0, C9 = prm.use_C9 != 0.0;
+  if (est.size() != est::size_corrected(N) || out.estimate_dot.size() != est.size()) {
+    fail("estimate vector of the wrong size for the corrected variant");
+    return;
+  }
+
+  const double delta_hat_1L = est[est::kDelta1L];
+  const double eps_L = prm.eps_L;
+  const double eps_L2 = eps_L * eps_L;
+
+  // ===== Step 1: payload position kinematics ==============================================
+  const Vec3D p_L = make_dual(ms.p_L, ms.v_L);
+  const Vec3D p_dL = make_dual(ref.p_dL.col(0), ref.p_dL.col(1));
+  const Vec3D p_dot_dL = make_dual(ref.p_dL.col(1), ref.p_dL.col(2));
+  const Dual Omega_dHL(ref.Omega_dHL(0), ref.Omega_dHL(1));
+  const Dual Omega_dot_dHL(ref.Omega_dHL(1), ref.Omega_dHL(2));
+  const Vec3D e_L = p_L - p_dL;                                      // (x_L - x_dL, ...)
+  const Dual d_eL = sqrt(e_L.squaredNorm());                         // Eq. (7)
+  const Dual gain_L =
+      C7 ? capped_gain(d_eL, Omega_dHL, Omega_dot_dHL, prm.K_1L, prm.v_max_L, prm.a_br_L)  // C7
+         : ubf::alpha_gain(d_eL, Omega_dHL, Omega_dot_dHL, prm.K_1L);                     // (18)
+  const Vec3D alpha_pL_D = e_L * gain_L + p_dot_dL;                  // Eq. (18)
+  const Vec3 alpha_pL = value(alpha_pL_D);
+  const Vec3 alpha_dot_pL = deriv(alpha_pL_D);
+  out.d_eL = d_eL.v;
+  out.eta_eL = ubf::upper(d_eL.v, Omega_dHL.v).eta;                  // Eq. (15)
+  if (!ubf::inside_upper(d_eL.v, Omega_dHL.v)) fail("payload tracking constraint (11) crossed");
+  out.alpha_pL = alpha_pL;
+  out.alpha_dot_pL = alpha_dot_pL;
+
+  // ===== Step 2: payload translational dynamics ===========================================
+  const Vec3 z_2L = ms.v_L - alpha_pL;
+  const double z_2L_sq = z_2L.squaredNorm();
+  const double kappa_L = C2 ? prm.kappa_L : 1.0;                     // C2 (printed: 1)
+  const Vec3 eta_deta_E_L = ubf::eta_deta_dd_over_d(d_eL.v, Omega_dHL.v) * value(e_L);
+  // C7: the velocity feedback K_2L z_2L smoothly capped at m_L a_max_L.
+  const Vec3 fb_L = C7 ? smooth_cap(Vec3(prm.K_2L * z_2L), mdl.m_L * prm.a_max_L)
+                       : Vec3(prm.K_2L * z_2L);
+  const Vec3 F_dL = mdl.m_L * g * e_z - mdl.m_L * alpha_dot_pL + fb_L            // Eq. (21)
+                    + kappa_L * eta_deta_E_L                                      // (21), C2
+                    + delta_hat_1L * z_2L / std::sqrt(z_2L_sq + eps_L2);          // Eq. (21)
+  out.estimate_dot[est::kDelta1L] =
+      prm.n_delta1L * ubf::lemma1(z_2L_sq, eps_L) - prm.sigma_delta1L * delta_hat_1L;  // (22)
+  out.z_2L = z_2L;
+  out.F_dL = F_dL;
+
+  // ===== Steps 3-4: payload attitude ======================================================
+  const EulerKinematics kin_L = euler_kinematics(ms.Theta_L);
+  const Vec3 Theta_dL = ref.Theta_dL.col(0);
+  Vec3 M_dL;
+  if (C8) {
+    const double rho_hat_JL = std::clamp(est[est::kRhoJL], prm.rho_JL_min, prm.rho_JL_max);
+    const AttitudeCE a = attitude_ce(kin_L, ms.Theta_L, ms.w_L, Theta_dL, ref.Theta_dL.col(1),
+                                     ref.Theta_dL.col(2), prm.K_3L, prm.K_4L, rho_hat_JL);
+    // (2), (27): the cables' moment on the payload is sum S(r_i)(-T_i e_i) = -M_dL, so the
+    // certainty-equivalence moment enters the allocation with a minus sign.
+    M_dL = -a.tau;                                                   // C8, replaces (27)
+    out.estimate_dot[est::kRhoJL] = project(                         // C8, replaces (29)
+        est[est::kRhoJL],
+        prm.n_rhoJL * a.rho_dot_gradient - prm.sigma_rhoJL * (est[est::kRhoJL] - prm.rho_hat_JL0),
+        prm.rho_JL_min, prm.rho_JL_max);
+    // (30)-(31) have no term left in C8's law: their estimates only decay.
+    out.estimate_dot[est::kZetaL] = -prm.sigma_zetaL * est[est::kZetaL];
+    out.estimate_dot[est::kDelta2L] = -prm.sigma_delta2L * est[est::kDelta2L];
+    out.z_3L = a.z_3;
+    out.z_4L = a.z_4;
+    out.M_dL = M_dL;
+    out.Xi_L = 0.0;
+  } else {
+    M_dL = printed_payload_attitude(prm, ref, ms, est, kin_L, out);  // Eqs. (25)-(31)
+  }
+
+  // ===== Step 5: desired cable tensions ===================================================
+  const Mat3 R_dL = rotation_zyx(Theta_dL);                          // R_dL = R(Theta_dL), (3)
+  Vector6d w;
+  w.head<3>() = R_dL.transpose() * F_dL;                             // Eq. (35), R_dL^T F_dL
+  w.tail<3>() = M_dL;                                                // Eq. (35), M_dL
+  if (ws.rank_P != 6) fail("rank(P) < 6 (Assumption 4)");
+  if (C5) {
+    // C5: around the formation's tensions t_ref (payload frame): t = t_ref + P^+ (w - P t_ref),
+    // the wrench of (35) with the formation's internal force.
+    for (int i = 0; i < N; ++i)
+      ws.t_ref.segment<3>(3 * i) = ref.T_ref[static_cast<std::size_t>(i)](0) *
+                                   (R_dL.transpose() * ref.e_di[static_cast<std::size_t>(i)].col(0));
+    Vector6d w_ref;
+    w_ref.noalias() = ws.P * ws.t_ref;
+    const Vector6d dw = w - w_ref;
+    ws.t.noalias() = ws.P_pinv * dw;
+    ws.t += ws.t_ref;
+  } else {
+    ws.t.noalias() = ws.P_pinv * w;                                  // Eq. (35)
+  }
+  for (int i = 0; i < N; ++i) {
+    out.T_d.col(i) = ws.t.segment<3>(3 * i);                         // T_di e_di, payload frame
+    out.T_d_norm[i] = out.T_d.col(i).norm();
+  }
+
+  // ===== Step 6: UAV position kinematics ==================================================
+  const Mat3 R_L = kin_L.R(ms.Theta_L.z());                          // R_L = R(Theta_L), (3)
+  if (C4) {
+    const Dual Omega_dHi(ref.Omega_dHi(0), ref.Omega_dHi(1));
+    const Dual Omega_dot_dHi(ref.Omega_dHi(1), ref.Omega_dHi(2));
+    const Dual Omega_Hij(ref.Omega_Hij(0), ref.Omega_Hij(1));
+    const Dual Omega_dot_Hij(ref.Omega_Hij(1), ref.Omega_Hij(2));
+    const Dual Omega_Wij(ref.Omega_Wij(0), ref.Omega_Wij(1));
+    const Dual Omega_dot_Wij(ref.Omega_Wij(1), ref.Omega_Wij(2));
+    // C4, own tracking: alpha_pi = p_dot_di + e_i g_i (the whole p_dot_di fed forward; the
+    // own barrier's rate law is the same as the payload's (18)).
+    for (int i = 0; i < N; ++i) {
+      const Vec3D p_i = make_dual(ms.p_i.col(i), ms.v_i.col(i));
+      const Vec3D p_di = make_dual(ref.p_di[i].col(0), ref.p_di[i].col(1));
+      const Vec3D p_dot_di = make_dual(ref.p_di[i].col(1), ref.p_di[i].col(2));
+      const Vec3D e_i = p_i - p_di;                                  // (x_i - x_di, ...)
+      const Dual d_ei = sqrt(e_i.squaredNorm());                     // Eq. (8)
+      const Dual gain =
+          C7 ? capped_gain(d_ei, Omega_dHi, Omega_dot_dHi, prm.K_ei[i], prm.v_max_i[i],
+                           prm.a_br_i[i])                            // C7
+             : ubf::alpha_gain(d_ei, Omega_dHi, Omega_dot_dHi, prm.K_ei[i]);
+      Vec3D alpha = e_i * gain + p_dot_di;                           // C4, replaces (38)
+      if (C9) {
+        // C9: swing damping. The measured cable direction n_i (UAV -> attachment point
+        // a_i = p_L + R_L r_i) and its exact rate from measured velocities
+        // (a_i' = v_L + R_L (w_L x r_i)); moving the UAV at k_sw g (n_i - e_di) places it
+        // at -k_sw times the swing velocity, which damps the pendulum mode of the payload
+        // on its cables (zeta ~ k_sw sqrt(g / l_i) / 2).
+        const Vec3 r_i = mdl.r_i.col(i);
+        const Vec3D a_i = make_dual(ms.p_L + R_L * r_i, ms.v_L + R_L * ms.w_L.cross(r_i));
+        const Vec3D c_i = a_i - p_i;
+        const Vec3D n_i = c_i / sqrt(c_i.squaredNorm());
+        const Vec3D e_di = make_dual(ref.e_di[i].col(0), ref.e_di[i].col(1));
+        alpha += (n_i - e_di) * Dual(prm.k_sw_i[i] * g);             // C9
+      }
+      const Vec3D& alpha_i = alpha;
+      out.alpha_pi.col(i) = value(alpha_i);
+      out.alpha_dot_pi.col(i) = deriv(alpha_i);
+      // Own part of E_i (37): eta (d eta / d d) e / d, the gradient of eta_ei^2 / 2.
+      ws.E.col(i) = ubf::eta_deta_dd_over_d(d_ei.v, Omega_dHi.v) * value(e_i);
+      out.d_ei[i] = d_ei.v;
+      out.eta_ei[i] = ubf::upper(d_ei.v, Omega_dHi.v).eta;          // Eq. (15)
+      if (!ubf::inside_upper(d_ei.v, Omega_dHi.v)) fail("UAV tracking constraint (12) crossed");
+    }
+    // C4, each pair: the two-sided barrier's own rate law d_eij_dot = x_des, with
+    // eta_dot = -K_eij eta (from (15): x_des = (-K eta - deta/dOmega_H Omega_H_dot -
+    // deta/dOmega_W Omega_W_dot) / (deta/dx)), split half to each vehicle along n_ij after
+    // what the feedforward already gives (n_ij^T (p_dot_di - p_dot_dj) - vartheta_dot_ij).
+    ws.f_sep.setZero();
+    ws.f_sep_dot.setZero();
+    for (int i = 0; i < N; ++i) {
+      for (int j = i + 1; j < N; ++j) {
+        const Vec3D r_ij =
+            make_dual(ms.p_i.col(i) - ms.p_i.col(j), ms.v_i.col(i) - ms.v_i.col(j));
+        const Vec3D rd_ij = make_dual(ref.p_di[i].col(0) - ref.p_di[j].col(0),
+                                      ref.p_di[i].col(1) - ref.p_di[j].col(1));
+        const Vec3D rd_dot_ij = make_dual(ref.p_di[i].col(1) - ref.p_di[j].col(1),
+                                          ref.p_di[i].col(2) - ref.p_di[j].col(2));
+        const Dual d_ij = sqrt(r_ij.squaredNorm());                  // Eq. (10)
+        const Dual vartheta_ij = sqrt(rd_ij.squaredNorm());          // Eq. (9)
+        const Dual vartheta_dot_ij = rd_ij.dot(rd_dot_ij) / vartheta_ij;
+        const Dual d_eij = d_ij - vartheta_ij;
+        const auto U = ubf::two_sided(d_eij, Omega_Hij, Omega_Wij);  // Eq. (15), eta_eij
+        const double K = 0.5 * (prm.K_eij[i] + prm.K_eij[j]);
+        const Dual x_des = (-K * U.eta - U.deta_dOmegaH * Omega_dot_Hij -
+                            U.deta_dOmegaW * Omega_dot_Wij) / U.deta_dx;
+        const Vec3D n_ij = r_ij / d_ij;
+        const Dual given = n_ij.dot(rd_dot_ij) - vartheta_dot_ij;
+        const Vec3D f = n_ij * (0.5 * (x_des - given));              // C4
+        ws.f_sep.col(i) += value(f);
+        ws.f_sep_dot.col(i) += deriv(f);
+        ws.f_sep.col(j) -= value(f);
+        ws.f_sep_dot.col(j) -= deriv(f);
+        // Pair part of E_i: the gradient of eta_eij^2 / 2 with respect to p_i (and -p_j).
+        const Vec3 grad = (U.eta.v * U.deta_dx.v) * value(n_ij);
+        ws.E.col(i) += grad;
+        ws.E.col(j) -= grad;
+        const int k = pair_index(i, j, N);
+        out.d_eij[k] = d_eij.v;
+        out.eta_eij[k] = U.eta.v;
+        out.theta_ij[k] = vartheta_ij.v;
+        if (!ubf::inside_two_sided(d_eij.v, Omega_Hij.v, Omega_Wij.v))
+          fail("inter-UAV safety constraint (13) crossed");
+      }
+    }
+    out.alpha_pi += ws.f_sep;
+    out.alpha_dot_pi += ws.f_sep_dot;
+    out.deadlock_count = 0;
+    for (int i = 0; i < N; ++i) {
+      out.E_norm[i] = ws.E.col(i).norm();
+      out.deadlock[static_cast<std::size_t>(i)] = 0;
+    }
+  } else {
+    printed_uav_kinematics(prm, ref, ms, ws, out);                   // Eqs. (37)-(38)
+  }
+
+  // ===== Steps 7-9 per UAV ================================================================
+  out.rotor_clamped = 0;
+  for (int i = 0; i < N; ++i) {
+    const double m_i = mdl.m_i[i];
+    const double eps_i = prm.eps_i[i];
+    const double eps_i2 = eps_i * eps_i;
+    const double delta_hat_i = est[est::uav(i, est::kDeltai)];
+    const double rho_hat_mi_raw = est[est::uav(i, est::kRhomi)];
+    const double rho_min = m_i, rho_max = prm.rho_mi_max_ratio[i] * m_i;
+    const double rho_hat_mi = C3 ? std::clamp(rho_hat_mi_raw, rho_min, rho_max)  // C3
+                                 : rho_hat_mi_raw;
+
+    // --- Step 7: translational dynamics ---
+    const Vec3 z_2i = ms.v_i.col(i) - out.alpha_pi.col(i);           // z_2i = p_dot_i - alpha_pi
+    const double z_2i_sq = z_2i.squaredNorm();
+    const Vec3 n_i = ms.n_i.col(i);                                  // R_L e_i, world
+    const Vec3 e_i = R_L.transpose() * n_i;                          // payload-frame e_i
+    double T_cmd = ws.t.segment<3>(3 * i).dot(e_i);                  // T_di e_di^T e_i of (42)
+    if (C5) T_cmd = smooth_floor(T_cmd, 0.0, 0.5);                   // C5: a cable cannot push
+    const Vec3 cable = (T_cmd / m_i) * n_i;                          // (1/m_i) R_L (T_di e_di^T e_i) e_i
+    const double kappa_i = C2 ? prm.kappa_i[i] : 1.0;                // C2 (printed: 1)
+    // C7: the velocity feedback K_2i z_2i smoothly capped at a_max_i.
+    const Vec3 fb_i = C7 ? smooth_cap(Vec3(prm.K_2i[i] * z_2i), prm.a_max_i[i])
+                         : Vec3(prm.K_2i[i] * z_2i);
+    const Vec3 u_bar = kappa_i * ws.E.col(i) - out.alpha_dot_pi.col(i) + g * e_z  // Eq. (42)
+                       + fb_i
+                       + delta_hat_i * z_2i / std::sqrt(z_2i_sq + eps_i2) + cable;  // Eq. (42)
+    Vec3 u_i;
+    if (C1) {
+      u_i = rho_hat_mi * u_bar;                                      // C1, replaces (41)
+      // u_i3 > 0 (assumed by (85)-(87)): a smooth floor at u_min m_i g, then a smooth
+      // cap of the horizontal part at tan(tilt_max) u_i3.
+      const double u_min = prm.u_min_i[i] * m_i * g;
+      u_i.z() = smooth_floor(u_i.z(), u_min, 0.1 * u_min);
+      const double h_max = std::tan(prm.tilt_max_i[i]) * u_i.z();
+      const double h2 = u_i.x() * u_i.x() + u_i.y() * u_i.y();
+      const double shrink = 1.0 / std::sqrt(1.0 + h2 / (h_max * h_max));
+      u_i.x() *= shrink;
+      u_i.y() *= shrink;
+    } else {
+      const double ub2_rho2 = u_bar.squaredNorm() * rho_hat_mi * rho_hat_mi;
+      u_i = z_2i * ub2_rho2 / std::sqrt(z_2i_sq * ub2_rho2 + eps_i2);  // Eq. (41)
+    }
+    out.estimate_dot[est::uav(i, est::kDeltai)] =
+        prm.n_deltai[i] * ubf::lemma1(z_2i_sq, eps_i) - prm.sigma_deltai[i] * delta_hat_i;  // (43)
+    if (C3) {
+      out.estimate_dot[est::uav(i, est::kRhomi)] = project(         // C3, (44) projected
+          rho_hat_mi_raw,
+          prm.n_rhomi[i] * z_2i.dot(u_bar) - prm.sigma_rhomi[i] * (rho_hat_mi_raw - m_i),
+          rho_min, rho_max);
+    } else {
+      out.estimate_dot[est::uav(i, est::kRhomi)] =
+          prm.n_rhomi[i] * z_2i.dot(u_bar) - prm.sigma_rhomi[i] * rho_hat_mi;  // Eq. (44)
+    }
+    out.z_2i.col(i) = z_2i;
+    out.u_i.col(i) = u_i;
+
+    // --- thrust and desired attitude, Appendix F ---
+    const RefJet1& psi = ref.psi_di[static_cast<std::size_t>(clamp_index(i, ref.psi_di.size()))];
+    ThrustAttitude ta;
+    if (C1) {
+      ta.F = u_i.norm();                                             // Eq. (85)
+      const double c = std::cos(psi(0)), s = std::sin(psi(0));
+      ta.phi_d = std::asin(std::clamp((u_i.x() * s - u_i.y() * c) / ta.F, -1.0, 1.0));  // (86)
+      ta.theta_d = std::atan2(u_i.x() * c + u_i.y() * s, u_i.z());  // (87), C1: atan2, u_i3 > 0
+    } else {
+      ta = thrust_and_attitude(u_i, psi(0));                         // Eqs. (85)-(87)
+    }
+    out.F[i] = ta.F;
+    const Vec3 Theta_di(ta.phi_d, ta.theta_d, psi(0));
+    out.Theta_di.col(i) = Theta_di;
+
+    // --- C6: command filter phi_f'' = w^2 (phi_d - phi_f) - 2 zeta w phi_f' (and theta) ---
+    const int iF = est::filter(i, est::kPhiF, N), iT = est::filter(i, est::kThetaF, N);
+    const int iFd = est::filter(i, est::kPhiDotF, N), iTd = est::filter(i, est::kThetaDotF, N);
+    const double wf = prm.omega_fi[i], zf = prm.zeta_fi[i];
+    const double phi_ddot_f = wf * wf * (ta.phi_d - est[iF]) - 2.0 * zf * wf * est[iFd];
+    const double theta_ddot_f = wf * wf * (ta.theta_d - est[iT]) - 2.0 * zf * wf * est[iTd];
+    out.estimate_dot[iF] = est[iFd];
+    out.estimate_dot[iT] = est[iTd];
+    out.estimate_dot[iFd] = phi_ddot_f;
+    out.estimate_dot[iTd] = theta_ddot_f;
+    const Vec3 Theta_c(est[iF], est[iT], psi(0));
+    out.Theta_ci.col(i) = Theta_c;
+
+    // --- Steps 8-9: attitude ---
+    Vec3 tau_i;
+    if (C6) {
+      const double rho_raw = est[est::uav(i, est::kRhoJi)];
+      const double rho_hat_Ji = std::clamp(rho_raw, prm.rho_Ji_min[i], prm.rho_Ji_max[i]);
+      const EulerKinematics kin_i = euler_kinematics(ms.Theta_i.col(i));
+      const AttitudeCE a = attitude_ce(kin_i, ms.Theta_i.col(i), ms.w_i.col(i), Theta_c,
+                                       Vec3(est[iFd], est[iTd], psi(1)),
+                                       Vec3(phi_ddot_f, theta_ddot_f, psi(2)), prm.K_3i[i],
+                                       prm.K_4i[i], rho_hat_Ji);
+      tau_i = a.tau;                                                 // C6, replaces (58)
+      out.estimate_dot[est::uav(i, est::kRhoJi)] = project(         // C6, replaces (60)
+          rho_raw,
+          prm.n_rhoJi[i] * a.rho_dot_gradient -
+              prm.sigma_rhoJi[i] * (rho_raw - prm.rho_hat_Ji0[i]),
+          prm.rho_Ji_min[i], prm.rho_Ji_max[i]);
+      out.estimate_dot[est::uav(i, est::kZetai)] =                   // (61) has no term left
+          -prm.sigma_zetai[i] * est[est::uav(i, est::kZetai)];
+      out.z_3i.col(i) = a.z_3;
+      out.z_4i.col(i) = a.z_4;
+      out.Xi_i[i] = 0.0;
+    } else {
+      tau_i = printed_uav_attitude(prm, i, Theta_di, ms, est, out);  // Eqs. (56)-(61)
+    }
+    out.tau.col(i) = tau_i;
+
+    // --- Remark 8: rotor speeds ---
+    if (mdl.rotor_level) {
+      const Eigen::Vector4d w2 = rotor_speeds_squared(ta.F, tau_i, mdl.rotor_arm[i],
+                                                      mdl.rotor_thrust_factor[i],
+                                                      mdl.rotor_drag_factor[i]);  // Remark 8
+      for (int k = 0; k < 4; ++k) {
+        if (w2[k] < 0.0) ++out.rotor_clamped;
+        out.rotor_speed(k, i) = std::sqrt(std::max(0.0, w2[k]));
+      }
+    }
+  }
+
+  if (!out.F.allFinite() || !out.tau.allFinite() || !out.estimate_dot.allFinite())
+    fail("non-finite controller output");
+}
+
+}  // namespace cotrans
