@@ -148,7 +148,7 @@ ControllerParams default_params(ControllerVariant variant, int num_uavs) {
   p.a_br_i.assign(n, 4.0);
   p.a_max_i.assign(n, 4.0);
   p.rho_mi_max_ratio.assign(n, 1.0 / (1.0 - std::tanh(1.0) * std::tanh(1.0)));
-  p.tilt_max_i.assign(n, 0.6);
+  p.tilt_max_i.assign(n, 1.0);
   p.u_min_i.assign(n, 0.2);
   p.omega_fi.assign(n, 40.0);
   p.zeta_fi.assign(n, 1.0);

@@ -311,7 +311,7 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     const Vec3 e_i = R_L.transpose() * n_i;                          // payload-frame e_i
     double T_cmd = ws.t.segment<3>(3 * i).dot(e_i);                  // T_di e_di^T e_i of (42)
     if (C5) T_cmd = smooth_floor(T_cmd, 0.0, 0.5);                   // C5: a cable cannot push
-    const Vec3 cable = (T_cmd / m_i) * n_i;                          // (1/m_i) R_L (T_di e_di^T e_i) e_i
+    const Vec3 cable = (1.0 / m_i) * (R_L * (T_cmd * e_i));          // (1/m_i) R_L (T_di e_di^T e_i) e_i
     const double kappa_i = C2 ? prm.kappa_i[i] : 1.0;                // C2 (printed: 1)
     // C7: the velocity feedback K_2i z_2i smoothly capped at a_max_i.
     const Vec3 fb_i = C7 ? smooth_cap(Vec3(prm.K_2i[i] * z_2i), prm.a_max_i[i])
@@ -323,12 +323,16 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     if (C1) {
       u_i = rho_hat_mi * u_bar;                                      // C1, replaces (41)
       // u_i3 > 0 (assumed by (85)-(87)): a smooth floor at u_min m_i g, then a smooth
-      // cap of the horizontal part at tan(tilt_max) u_i3.
+      // cap of the horizontal part h at h_max = tan(tilt_max) u_i3,
+      // h / (1 + (h / h_max)^8)^(1/8): the identity to within 0.2 % up to 0.6 h_max (a
+      // milder cap, h / sqrt(1 + (h/h_max)^2), took 11 % off the formation's own tilt at
+      // 0.57 h_max and left heavy payloads' UAVs inward of p_di).
       const double u_min = prm.u_min_i[i] * m_i * g;
       u_i.z() = smooth_floor(u_i.z(), u_min, 0.1 * u_min);
       const double h_max = std::tan(prm.tilt_max_i[i]) * u_i.z();
-      const double h2 = u_i.x() * u_i.x() + u_i.y() * u_i.y();
-      const double shrink = 1.0 / std::sqrt(1.0 + h2 / (h_max * h_max));
+      const double x2 = (u_i.x() * u_i.x() + u_i.y() * u_i.y()) / (h_max * h_max);
+      const double x8 = (x2 * x2) * (x2 * x2);
+      const double shrink = 1.0 / std::pow(1.0 + x8, 0.125);
       u_i.x() *= shrink;
       u_i.y() *= shrink;
     } else {

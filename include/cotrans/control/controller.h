@@ -36,7 +36,7 @@ enum class ControllerVariant {
 /// size N (set_controller_param replicates a single value to all vehicles).
 /// Defaults (default_params(kPrinted, N)) are Section V's values.
 struct ControllerParams {
-  ControllerVariant variant = ControllerVariant::kPrinted;
+  ControllerVariant variant = ControllerVariant::kCorrected;  ///< issue 4: the default
 
   // --- payload, Steps 1-4 ---
   double K_1L = 3.55;           ///< (18) position-kinematics gain
@@ -123,7 +123,9 @@ struct ControllerParams {
   double deadlock_bracket_tol = 1e-9;
 };
 
-/// Section V's values (both variants for now); per-vehicle vectors sized num_uavs.
+/// Defaults of a variant, per-vehicle vectors sized num_uavs: Section V's values for the
+/// printed law; the corrected variant changes the gains its corrections need
+/// (docs/paper-notes.md, "Corrected design").
 ControllerParams default_params(ControllerVariant variant, int num_uavs);
 
 /// Sets one numeric parameter by its Section IV key ("K_1L", "K_2i", "rho_hat_mi0", ...).

@@ -1,0 +1,308 @@
+// Tests of the corrected law (corrected.cc): its switches run exactly the printed
+// equations, its derivatives are exact, its signs and frames are physical, its estimates
+// stay in their intervals, and a step allocates nothing.
+#include "cotrans/control/corrected.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "control/controller_test_util.h"
+#include "cotrans/control/printed.h"
+#include "testing/alloc_guard.h"
+
+namespace cotrans {
+namespace {
+
+ControllerParams resolved(ControllerParams p, const ControllerModel& m) {
+  std::string err;
+  EXPECT_TRUE(resolve_controller_params(p, m, &err)) << err;
+  return p;
+}
+
+void all_corrections(ControllerParams& p, double on) {
+  p.use_C1 = p.use_C2 = p.use_C3 = p.use_C4 = p.use_C5 = p.use_C6 = p.use_C7 = p.use_C8 =
+      p.use_C9 = on;
+}
+
+TEST(CorrectedStep, WithEveryCorrectionOffAndPrintedGainsItIsThePrintedLaw) {
+  // GIVEN random states, the printed gains, and the corrected variant with C1-C9 off
+  for (int trial = 0; trial < 20; ++trial) {
+    std::mt19937 rng(100 + trial);
+    const testing::Scenario sc = testing::random_scenario(rng);
+    ReferenceSample ref(sc.N);
+    Measurement meas(sc.N);
+    sc.fill(0.4, ref, meas);
+    const ControllerParams printed =
+        resolved(default_params(ControllerVariant::kPrinted, sc.N), sc.model);
+    ControllerParams off = printed;
+    off.variant = ControllerVariant::kCorrected;
+    all_corrections(off, 0.0);
+    off = resolved(off, sc.model);
+    Eigen::VectorXd x_c = initial_estimates(off, sc.model, meas);
+    std::uniform_real_distribution<double> U(0.0, 0.5);
+    for (int k = 0; k < est::size(sc.N); ++k) x_c[k] += U(rng);  // non-trivial estimates
+    const Eigen::VectorXd x_p = x_c.head(est::size(sc.N));
+    ControllerWorkspace ws(sc.model);
+    ControllerOutput a(sc.N), b(sc.N, estimate_count(off, sc.N));
+    // WHEN both are stepped
+    controller_step(printed, sc.model, ref, meas, x_p, ws, a);
+    controller_step(off, sc.model, ref, meas, x_c, ws, b);
+    // THEN thrusts, torques and the printed estimates' derivatives are identical
+    // (a correction that leaked into its "off" path would change at least one of them)
+    ASSERT_TRUE(a.ok) << a.failure;
+    EXPECT_EQ(a.F, b.F);
+    EXPECT_EQ(a.tau, b.tau);
+    EXPECT_EQ(a.estimate_dot, b.estimate_dot.head(est::size(sc.N)));
+    EXPECT_EQ(a.alpha_dot_pi, b.alpha_dot_pi);
+  }
+}
+
+TEST(CorrectedStep, SwitchingOneCorrectionOffChangesTheCommands) {
+  // GIVEN a random state and the corrected defaults
+  std::mt19937 rng(7);
+  const testing::Scenario sc = testing::random_scenario(rng);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.2, ref, meas);
+  const ControllerParams on =
+      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  const Eigen::VectorXd x = initial_estimates(on, sc.model, meas);
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput base(sc.N, estimate_count(on, sc.N));
+  controller_step(on, sc.model, ref, meas, x, ws, base);
+  ASSERT_TRUE(base.ok) << base.failure;
+  double ControllerParams::* const sw[] = {
+      &ControllerParams::use_C1, &ControllerParams::use_C2, &ControllerParams::use_C3,
+      &ControllerParams::use_C4, &ControllerParams::use_C6, &ControllerParams::use_C7,
+      &ControllerParams::use_C8, &ControllerParams::use_C9};
+  for (const auto& member : sw) {
+    // WHEN one switch is off
+    ControllerParams p = on;
+    p.*member = 0.0;
+    ControllerOutput out(sc.N, estimate_count(p, sc.N));
+    controller_step(p, sc.model, ref, meas, x, ws, out);
+    // THEN the step differs (every switch reaches the law); C5 needs a formation's tensions,
+    // which the random reference lacks, and is covered by the closed-loop ablation instead
+    const bool differs = (out.F - base.F).norm() + (out.tau - base.tau).norm() +
+                             (out.estimate_dot - base.estimate_dot).norm() > 1e-9;
+    EXPECT_TRUE(differs) << "switch " << (&member - &sw[0]);
+  }
+}
+
+TEST(CorrectedStep, ExactDerivativesMatchFiniteDifferences) {
+  // GIVEN random smooth trajectories and the corrected defaults (C4, C7, C9 all on)
+  for (int trial = 0; trial < 10; ++trial) {
+    std::mt19937 rng(300 + trial);
+    testing::Scenario sc = testing::random_scenario(rng);
+    // the test trajectory holds attitudes constant: make the measured rates agree (C9
+    // differentiates the attachment points with w_L)
+    sc.w_L.setZero();
+    const ControllerParams p =
+        resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+    ReferenceSample ref(sc.N);
+    Measurement meas(sc.N);
+    sc.fill(0.0, ref, meas);
+    const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+    ControllerWorkspace ws(sc.model);
+    ControllerOutput o(sc.N, estimate_count(p, sc.N)), op(sc.N, estimate_count(p, sc.N)),
+        om(sc.N, estimate_count(p, sc.N));
+    const double t = 0.3, h = 1e-5;
+    auto at = [&](double tt, ControllerOutput& out) {
+      sc.fill(tt, ref, meas);
+      controller_step(p, sc.model, ref, meas, x, ws, out);
+    };
+    // WHEN alpha_pL and alpha_pi are differentiated along time by central differences
+    at(t, o);
+    at(t + h, op);
+    at(t - h, om);
+    ASSERT_TRUE(o.ok) << o.failure;
+    // THEN they match the exact derivatives of the step
+    const Vec3 fd_L = (op.alpha_pL - om.alpha_pL) / (2 * h);
+    EXPECT_LT((fd_L - o.alpha_dot_pL).norm(), 1e-6 * (1.0 + o.alpha_dot_pL.norm()));
+    const Eigen::Matrix3Xd fd_i = (op.alpha_pi - om.alpha_pi) / (2 * h);
+    EXPECT_LT((fd_i - o.alpha_dot_pi).norm(), 1e-6 * (1.0 + o.alpha_dot_pi.norm()));
+  }
+}
+
+TEST(CorrectedStep, PayloadMomentOpposesTheAttitudeError) {
+  // GIVEN a payload rolled, pitched and yawed away from a constant attitude reference, at rest
+  std::mt19937 rng(11);
+  testing::Scenario sc = testing::random_scenario(rng);
+  sc.Theta_dL = testing::SinePath{};
+  sc.Theta_L = Vec3(0.1, -0.06, 0.15);
+  sc.w_L.setZero();
+  const ControllerParams p =
+      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.0, ref, meas);
+  const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput out(sc.N, estimate_count(p, sc.N));
+  // WHEN the step allocates the tensions
+  controller_step(p, sc.model, ref, meas, x, ws, out);
+  ASSERT_TRUE(out.ok) << out.failure;
+  // THEN the cables' moment on the payload, sum S(r_i)(-T_di e_di) of (2), turns it back
+  // towards the reference (with the sign of M_dL flipped it would turn it further away)
+  Vec3 moment = Vec3::Zero();
+  for (int i = 0; i < sc.N; ++i) moment -= sc.model.r_i.col(i).cross(out.T_d.col(i));
+  EXPECT_LT(moment.dot(out.z_3L), 0.0);
+  EXPECT_NEAR((moment + out.M_dL).norm(), 0.0, 1e-9 * (1.0 + moment.norm()));
+}
+
+TEST(CorrectedStep, ThrustIsUprightAndRoundTrips) {
+  // GIVEN random states, some far from the reference
+  for (int trial = 0; trial < 50; ++trial) {
+    std::mt19937 rng(500 + trial);
+    const testing::Scenario sc = testing::random_scenario(rng, 1.0);
+    const ControllerParams p =
+        resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+    ReferenceSample ref(sc.N);
+    Measurement meas(sc.N);
+    sc.fill(0.1, ref, meas);
+    const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+    ControllerWorkspace ws(sc.model);
+    ControllerOutput out(sc.N, estimate_count(p, sc.N));
+    // WHEN stepped
+    controller_step(p, sc.model, ref, meas, x, ws, out);
+    if (!out.ok) continue;  // outside a barrier: no command to check
+    for (int i = 0; i < sc.N; ++i) {
+      const Vec3 u = out.u_i.col(i);
+      // THEN u_i3 >= u_min m_i g (C1), the tilt is within tilt_max, and
+      // F R(Theta_di) e_z = u_i ((85)-(87) with atan2)
+      EXPECT_GE(u.z(), p.u_min_i[i] * sc.model.m_i[i] * sc.model.g);
+      EXPECT_LE(std::atan2(u.head<2>().norm(), u.z()), p.tilt_max_i[i] + 1e-12);
+      const Vec3 back = out.F[i] * rotation_zyx(out.Theta_di.col(i)).col(2);
+      EXPECT_LT((back - u).norm(), 1e-10 * (1.0 + u.norm()));
+    }
+  }
+}
+
+TEST(CorrectedStep, ProjectedEstimatesNeverLeaveTheirIntervals) {
+  // GIVEN estimates sitting on the bounds of their projection intervals
+  for (int trial = 0; trial < 40; ++trial) {
+    std::mt19937 rng(700 + trial);
+    const testing::Scenario sc = testing::random_scenario(rng);
+    const ControllerParams p =
+        resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+    ReferenceSample ref(sc.N);
+    Measurement meas(sc.N);
+    sc.fill(0.2, ref, meas);
+    for (int upper = 0; upper < 2; ++upper) {
+      Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+      x[est::kRhoJL] = upper ? p.rho_JL_max : p.rho_JL_min;
+      for (int i = 0; i < sc.N; ++i) {
+        const double m = sc.model.m_i[i];
+        x[est::uav(i, est::kRhomi)] = upper ? p.rho_mi_max_ratio[i] * m : m;
+        x[est::uav(i, est::kRhoJi)] = upper ? p.rho_Ji_max[i] : p.rho_Ji_min[i];
+      }
+      ControllerWorkspace ws(sc.model);
+      ControllerOutput out(sc.N, estimate_count(p, sc.N));
+      // WHEN stepped
+      controller_step(p, sc.model, ref, meas, x, ws, out);
+      // THEN no projected law points out of its interval (C3, C6, C8)
+      auto inward = [&](int k) { return upper ? out.estimate_dot[k] <= 0.0 : out.estimate_dot[k] >= 0.0; };
+      EXPECT_TRUE(inward(est::kRhoJL));
+      for (int i = 0; i < sc.N; ++i) {
+        EXPECT_TRUE(inward(est::uav(i, est::kRhomi)));
+        EXPECT_TRUE(inward(est::uav(i, est::kRhoJi)));
+      }
+    }
+  }
+}
+
+TEST(CorrectedStep, CommandFilterIsTheDocumentedSecondOrderSystem) {
+  // GIVEN a random state and filter states away from the command
+  std::mt19937 rng(9);
+  const testing::Scenario sc = testing::random_scenario(rng);
+  const ControllerParams p =
+      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.2, ref, meas);
+  Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+  for (int i = 0; i < sc.N; ++i) {
+    x[est::filter(i, est::kPhiDotF, sc.N)] = 0.3 * (i + 1);
+    x[est::filter(i, est::kThetaDotF, sc.N)] = -0.2 * (i + 1);
+  }
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput out(sc.N, estimate_count(p, sc.N));
+  // WHEN stepped
+  controller_step(p, sc.model, ref, meas, x, ws, out);
+  ASSERT_TRUE(out.ok) << out.failure;
+  // THEN phi_f'' = w^2 (phi_d - phi_f) - 2 zeta w phi_f' (and theta), and the filtered
+  // command is the filter's state
+  for (int i = 0; i < sc.N; ++i) {
+    const double w = p.omega_fi[i], z = p.zeta_fi[i];
+    const int f = est::filter(i, est::kPhiF, sc.N), fd = est::filter(i, est::kPhiDotF, sc.N);
+    const int th = est::filter(i, est::kThetaF, sc.N),
+              thd = est::filter(i, est::kThetaDotF, sc.N);
+    EXPECT_DOUBLE_EQ(out.estimate_dot[f], x[fd]);
+    EXPECT_NEAR(out.estimate_dot[fd], w * w * (out.Theta_di(0, i) - x[f]) - 2 * z * w * x[fd],
+                1e-9);
+    EXPECT_NEAR(out.estimate_dot[thd],
+                w * w * (out.Theta_di(1, i) - x[th]) - 2 * z * w * x[thd], 1e-9);
+    EXPECT_EQ(out.Theta_ci(0, i), x[f]);
+    EXPECT_EQ(out.Theta_ci(1, i), x[th]);
+  }
+}
+
+TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {
+  // GIVEN a state, stepped with and without C9, and the payload displaced by +dx
+  std::mt19937 rng(13);
+  testing::Scenario sc = testing::random_scenario(rng);
+  ControllerParams on = resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  ControllerParams off = on;
+  off.use_C9 = 0.0;
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  const Vec3 dx(0.2, -0.1, 0.0);
+  sc.L.p0 += dx;
+  sc.fill(0.0, ref, meas);
+  // the desired cable directions: the measured ones before the displacement
+  for (int i = 0; i < sc.N; ++i) {
+    const Vec3 a = meas.p_L - dx + rotation_zyx(sc.Theta_L) * sc.model.r_i.col(i) - meas.p_i.col(i);
+    ref.e_di[i].setZero();
+    ref.e_di[i].col(0) = a.normalized();
+  }
+  const Eigen::VectorXd x = initial_estimates(on, sc.model, meas);
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput a(sc.N, estimate_count(on, sc.N)), b(sc.N, estimate_count(on, sc.N));
+  // WHEN stepped
+  controller_step(on, sc.model, ref, meas, x, ws, a);
+  controller_step(off, sc.model, ref, meas, x, ws, b);
+  // THEN C9 adds k_sw g (n_i - e_di) to alpha_pi, which points along the displacement
+  for (int i = 0; i < sc.N; ++i) {
+    const Vec3 d = a.alpha_pi.col(i) - b.alpha_pi.col(i);
+    const Vec3 expect = on.k_sw_i[i] * sc.model.g * (meas.n_i.col(i) - ref.e_di[i].col(0));
+    EXPECT_LT((d - expect).norm(), 1e-9);
+    EXPECT_GT(d.dot(dx), 0.0);
+  }
+}
+
+TEST(CorrectedStep, MakesNoHeapAllocation) {
+  // GIVEN a sized workspace and output and a random state
+  ASSERT_TRUE(testing::allocation_counter_works());
+  std::mt19937 rng(22);
+  testing::Scenario sc = testing::random_scenario(rng);
+  sc.model.rotor_level = true;
+  const ControllerParams p =
+      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.2, ref, meas);
+  const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput out(sc.N, estimate_count(p, sc.N));
+  // WHEN stepped
+  const long n = testing::count_allocations(
+      [&] { controller_step(p, sc.model, ref, meas, x, ws, out); });
+  // THEN nothing was allocated
+  EXPECT_EQ(n, 0);
+  EXPECT_TRUE(out.ok) << out.failure;
+}
+
+}  // namespace
+}  // namespace cotrans
