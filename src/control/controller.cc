@@ -146,7 +146,7 @@ ControllerParams default_params(ControllerVariant variant, int num_uavs) {
   p.kappa_i.assign(n, 0.005);
   p.v_max_i.assign(n, 3.0);
   p.a_br_i.assign(n, 4.0);
-  p.a_max_i.assign(n, 4.0);
+  p.a_max_i.assign(n, 6.0);
   p.rho_mi_max_ratio.assign(n, 1.0 / (1.0 - std::tanh(1.0) * std::tanh(1.0)));
   p.tilt_max_i.assign(n, 1.0);
   p.u_min_i.assign(n, 0.2);

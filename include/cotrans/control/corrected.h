@@ -27,7 +27,11 @@
 //  C7 (18), (38): a smooth cap min(v_max, sqrt(2 a_br d)) on the convergence part of the
 //     kinematic laws (their funnel-following part is kept whole, so each barrier still
 //     shrinks with Omega).
-//  C8 (27)-(31): the certainty-equivalence payload torque of C6 with a projected rho_hat_JL.
+//  C8 (27)-(31): the certainty-equivalence payload torque of C6 with a projected rho_hat_JL
+//     (entering (35) as M_dL = -tau_L: the cables' moment on the payload is -M_dL by (2)).
+//  C9 (38), not in the paper: swing damping alpha_pi += k_sw g (n_i - e_di) from the
+//     measured cable direction (and its exact rate), which damps the payload's pendulum mode.
+//  The C7 caps also bound the velocity feedback K_2 z_2 of (21), (42) at a_max.
 #include <Eigen/Core>
 
 #include "cotrans/control/controller.h"
