@@ -808,6 +808,12 @@ Expression::EvalStatus Expression::run(double t, int order, double* out, bool lo
       case Op::kSin:
       case Op::kCos: {
         double* a = slot[static_cast<size_t>(sp - 1)].data();
+        if (n == 0) {
+          // The value alone (e.g. the formation filter's derivative): one libm call, the
+          // same one taylor::sincos makes for this coefficient (issue 6).
+          a[0] = in.op == Op::kSin ? std::sin(a[0]) : std::cos(a[0]);
+          break;
+        }
         taylor::sincos(a, n, t0, t1);
         const double* r = in.op == Op::kSin ? t0 : t1;
         std::copy(r, r + n + 1, a);

@@ -228,6 +228,41 @@ double binomial(int m, int k) {
   return c;
 }
 
+// ---- Fixed-order series arithmetic for the optimised sample() (issue 6). The recurrences
+// and their summation order are those of cotrans::taylor (expression.cc); only the order n
+// is a compile-time constant here, so the loops unroll and nothing is called out of line.
+template <int n>
+inline void mul_n(const double* a, const double* b, double* c) {
+  for (int k = 0; k <= n; ++k) {
+    double s = 0.0;
+    for (int j = 0; j <= k; ++j) s += a[j] * b[k - j];
+    c[k] = s;
+  }
+}
+
+// c = sqrt(a) (taylor::sqrt); a[0] > 0 is the caller's check.
+template <int n>
+inline void sqrt_n(const double* a, double* c) {
+  c[0] = std::sqrt(a[0]);
+  for (int k = 1; k <= n; ++k) {
+    double s = a[k];
+    for (int j = 1; j < k; ++j) s -= c[j] * c[k - j];
+    c[k] = s / (2.0 * c[0]);
+  }
+}
+
+// c = 1 / b (taylor::div with a = 1); b[0] != 0 is the caller's check.
+template <int n>
+inline void reciprocal_n(const double* b, double* c) {
+  const double inv = 1.0 / b[0];
+  c[0] = inv;
+  for (int k = 1; k <= n; ++k) {
+    double s = 0.0;
+    for (int j = 1; j <= k; ++j) s -= b[j] * c[k - j];
+    c[k] = s * inv;
+  }
+}
+
 }  // namespace
 
 // Omega(t) = (start - end) exp(-rate t) + end (Section V), derivative k:
@@ -518,6 +553,21 @@ std::optional<ReferenceGenerator> ReferenceGenerator::create(const ReferenceSpec
     const std::string msg = g.prepare_balanced();
     if (!msg.empty()) return fail(msg);
   }
+  // A constant attitude reference: R(Theta_dL) once, from the same series code at order 0.
+  g.attitude_constant_ = std::all_of(g.Theta_dL_.begin(), g.Theta_dL_.end(),
+                                     [](const Expression& e) { return e.is_constant(); });
+  if (g.attitude_constant_) {
+    Series Theta0[3];
+    for (int a = 0; a < 3; ++a) {
+      if (!g.Theta_dL_[static_cast<size_t>(a)].eval_taylor(0.0, 0, Theta0[a].data()).ok()) {
+        g.attitude_constant_ = false;  // (a constant cannot fault; keep the general path)
+      }
+    }
+    Series R0[3][3];
+    rotation_series(Theta0, 0, R0);
+    for (int a = 0; a < 3; ++a)
+      for (int c = 0; c < 3; ++c) g.R_dL_const_(a, c) = R0[a][c][0];
+  }
 
   const std::pair<const BoundSpec*, const char*> bounds[] = {
       {&constraints.payload, "constraints.payload"},
@@ -532,8 +582,11 @@ std::optional<ReferenceGenerator> ReferenceGenerator::create(const ReferenceSpec
   return g;
 }
 
-bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* fault,
-                                const double* filter_state) const {
+// The straightforward evaluation (the implementation before issue 6's optimisation, kept
+// unchanged as the check of sample() below).
+bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
+                                                ReferenceFault* fault,
+                                                const double* filter_state) const {
   using Signal = ReferenceFault::Signal;
   const int N = num_uavs();
   if (static_cast<int>(out.p_di.size()) != N || static_cast<int>(out.e_di.size()) != N ||
@@ -658,6 +711,193 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
       Series pi = p[a];
       for (int c = 0; c < 3; ++c) pi = add(pi, scale(R[a][c], r[c], nr), nr);  // + R r_i
       pi = add(pi, e[a], nr, -l);                                              // - l_i e_di
+      store(pi, nr, out.p_di[ui], a);
+      store(e[a], nr, out.e_di[ui], a);
+    }
+  }
+
+  out.Omega_dHL = bound_jet(constraints_.payload, t);
+  out.Omega_dHi = bound_jet(constraints_.uav, t);
+  out.Omega_Hij = bound_jet(constraints_.separation_upper, t);
+  out.Omega_Wij = bound_jet(constraints_.separation_lower, t);
+  return true;
+}
+
+// Optimised evaluation of the same equations as sample_straightforward() (issue 6; the
+// reference_fast_test compares the two at random inputs to 1e-12 relative):
+//  - a constant attitude reference (Section V's Theta_dL = 0, the generator's default) uses
+//    the constant R(Theta_dL) of create(): no rotation series, R r_i a constant, R t_i a
+//    3 x 3 matrix times the coefficients, and the reference moment M_ref = 0 exactly
+//    (w_d = 0);
+//  - the balanced rule's allocation (35) multiplies only the kRefOrder + 1 coefficients
+//    that are used, and 1/||t_i|| is the reciprocal series of ||t_i|| (one recurrence)
+//    instead of the power series of ||t_i||^2 to -1/2 (equal to rounding);
+//  - the per-vehicle series arithmetic runs at compile-time order.
+bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* fault,
+                                const double* filter_state) const {
+  using Signal = ReferenceFault::Signal;
+  const int N = num_uavs();
+  if (static_cast<int>(out.p_di.size()) != N || static_cast<int>(out.e_di.size()) != N ||
+      static_cast<int>(out.psi_di.size()) != N || static_cast<int>(out.T_ref.size()) != N) {
+    if (fault) {
+      *fault = ReferenceFault{};
+      fault->signal = Signal::kSampleSize;
+      fault->index = static_cast<int>(out.p_di.size());
+      fault->t = t;
+    }
+    return false;
+  }
+  out.t = t;
+  constexpr int nf = kFormationOrder;
+  constexpr int nr = kRefOrder;
+  constexpr int K = nr + 1;  // coefficients of p_di, e_di, T_di
+
+  // p_dL, Theta_dL to kFormationOrder.
+  Series p[3], Theta[3];
+  for (int a = 0; a < 3; ++a) {
+    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, nf, p[a], Signal::kPayloadPosition, a,
+                     fault) ||
+        !eval_series(Theta_dL_[static_cast<size_t>(a)], t, nf, Theta[a], Signal::kPayloadEuler,
+                     a, fault)) {
+      return false;
+    }
+    store(p[a], nr, out.p_dL, a);
+    store(Theta[a], nr, out.Theta_dL, a);
+    store(Theta[a], nf, out.Theta_dL_formation, a);
+    if (!filter_) store(p[a], nf, out.p_dL_formation, a);
+  }
+  if (filter_) {
+    if (!filter_state) {
+      if (fault) {
+        *fault = ReferenceFault{};
+        fault->signal = Signal::kFilterState;
+        fault->t = t;
+      }
+      return false;
+    }
+    if (!filter_->output(t, filter_state, out.p_dL_formation, fault)) return false;
+  }
+
+  // psi_di.
+  for (size_t k = 0; k < psi_di_.size(); ++k) {
+    Series y{};
+    if (!eval_series(psi_di_[k], t, nr, y, Signal::kUavYaw, static_cast<int>(k), fault)) {
+      return false;
+    }
+    store(y, nr, out.psi_di[k], 0);
+  }
+  if (psi_di_.size() == 1) {
+    for (int i = 1; i < N; ++i) out.psi_di[static_cast<size_t>(i)] = out.psi_di[0];
+  }
+
+  const bool R_const = attitude_constant_;
+  const Mat3& Rc = R_dL_const_;
+  Series R[3][3];
+  if (!R_const) rotation_series(Theta, nr, R);  // R(Theta_dL), eq. (3)
+  const FormationSpec& f = spec_.formation;
+  const bool balanced = f.rule == FormationRule::kBalanced;
+  Series e[3];
+  Eigen::Matrix<double, 6, kW> W;  // balanced: the reference wrench, payload frame
+  if (balanced) {
+    if (R_const) {
+      // [R_dL^T F_ref; 0]: F_ref = m_L (g e_z - p''_dLf) (eq. (2)); M_ref = 0 as w_d = 0.
+      W.setZero();
+      Series F[3];
+      for (int a = 0; a < 3; ++a) {
+        double inv_fact = 1.0;
+        for (int k = 0; k <= nr; ++k) {
+          if (k > 1) inv_fact /= k;
+          F[a][k] = -geometry_.m_L * out.p_dL_formation(a, k + 2) * inv_fact;
+        }
+      }
+      F[2][0] += geometry_.m_L * geometry_.g;
+      for (int a = 0; a < 3; ++a)
+        for (int k = 0; k <= nr; ++k) {
+          double v = 0.0;
+          for (int c = 0; c < 3; ++c) v += Rc(c, a) * F[c][k];
+          W(a, k) = v;
+        }
+    } else {
+      const bool with_moment = f.nominal_inertia.cwiseAbs().maxCoeff() > 0.0;
+      reference_wrench(out.p_dL_formation, Theta, R, geometry_.m_L, geometry_.g,
+                       f.nominal_inertia, with_moment, nr, W);
+    }
+  } else {
+    // Section V's look-ahead e_di (the same for every vehicle: one phi and one varpi).
+    Series p_ahead[3];
+    for (int a = 0; a < 3; ++a) {
+      if (!eval_series(p_dL_[static_cast<size_t>(a)], t + f.lookahead, nr, p_ahead[a],
+                       Signal::kPayloadPosition, a, fault)) {
+        return false;
+      }
+    }
+    lookahead_direction(p, p_ahead, f.phi, f.hover_distance, nr, e);
+  }
+
+  // p_di = p_dL + R(Theta_dL) r_i - l_i e_di (Section V; R by eq. (3)).
+  const double tension_floor = 1e-9 * (1.0 + geometry_.m_L * geometry_.g);
+  for (int i = 0; i < N; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    const Vec3& r = geometry_.r_i[ui];
+    const double l = geometry_.l_i[ui];
+    if (balanced) {
+      // Eq. (35) (plus t_int): t_i = [P^T (P P^T)^-1]_i [R_dL^T F_ref; M_ref] + t_int,i,
+      // coefficient by coefficient (the map is linear and constant).
+      Eigen::Matrix<double, 3, K> T_i = pinv_i_[ui] * W.leftCols<K>();
+      T_i.col(0) += t_int_.segment<3>(3 * i);
+      Series t_i[3];
+      for (int a = 0; a < 3; ++a) {
+        for (int k = 0; k < K; ++k) t_i[a][k] = T_i(a, k);
+      }
+      Series q{}, sq{};
+      for (int a = 0; a < 3; ++a) {
+        mul_n<nr>(t_i[a].data(), t_i[a].data(), sq.data());
+        for (int k = 0; k < K; ++k) q[k] += sq[k];  // ||t_i||^2
+      }
+      Series T_di{}, inv_T{};
+      const bool has_tension = q[0] > tension_floor * tension_floor;
+      if (has_tension) {
+        sqrt_n<nr>(q.data(), T_di.data());           // T_di = ||t_i||
+        reciprocal_n<nr>(T_di.data(), inv_T.data());  // 1 / ||t_i||
+        for (int a = 0; a < 3; ++a) {
+          Series tw{};
+          if (R_const) {
+            for (int k = 0; k < K; ++k)
+              tw[k] = Rc(a, 0) * t_i[0][k] + Rc(a, 1) * t_i[1][k] + Rc(a, 2) * t_i[2][k];
+          } else {
+            for (int c = 0; c < 3; ++c) {
+              mul_n<nr>(R[a][c].data(), t_i[c].data(), sq.data());
+              for (int k = 0; k < K; ++k) tw[k] += sq[k];  // R_dL t_i
+            }
+          }
+          mul_n<nr>(tw.data(), inv_T.data(), e[a].data());  // e_di = R_dL t_i / ||t_i||, world
+        }
+      }
+      // Guard: the cable must pull, hanging below its UAV (e_di z > 0, z down).
+      if (!has_tension || !(e[2][0] > 0.0)) {
+        if (fault) {
+          *fault = ReferenceFault{};
+          fault->signal = Signal::kFormationCable;
+          fault->index = i;
+          fault->t = t;
+          fault->cable_e_z = has_tension ? e[2][0] : 0.0;
+          fault->cable_tension = std::sqrt(std::max(q[0], 0.0));
+        }
+        return false;
+      }
+      store(T_di, nr, out.T_ref[ui], 0);
+    } else {
+      out.T_ref[ui].setZero();
+    }
+    for (int a = 0; a < 3; ++a) {
+      Series pi = p[a];
+      if (R_const) {
+        for (int c = 0; c < 3; ++c) pi[0] += Rc(a, c) * r[c];  // + R r_i (constant)
+      } else {
+        for (int c = 0; c < 3; ++c)
+          for (int k = 0; k < K; ++k) pi[k] += R[a][c][k] * r[c];  // + R r_i
+      }
+      for (int k = 0; k < K; ++k) pi[k] -= l * e[a][k];  // - l_i e_di
       store(pi, nr, out.p_di[ui], a);
       store(e[a], nr, out.e_di[ui], a);
     }

@@ -4,6 +4,7 @@
 // process exit status.
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace cotrans::cli {
 
@@ -57,5 +58,13 @@ struct InitOptions {
   std::optional<double> spread;     ///< formation.spread (default: FormationSpec's)
 };
 int cmd_init(const InitOptions& options);  // apps/cotrans/init.cc
+
+/// `cotrans bench [--json] [--quick] [--sizes N,...]`: speed measurements (docs/benchmarks.md)
+struct BenchOptions {
+  bool json = false;       ///< print one JSON document instead of the table
+  bool quick = false;      ///< short budgets and N = 3, 4, 8 (a smoke test, not figures)
+  std::vector<int> sizes;  ///< team sizes; empty: 3, 4, 8, 16, 32, 64 (--quick: 3, 4, 8)
+};
+int cmd_bench(const BenchOptions& options);  // apps/cotrans/bench.cc
 
 }  // namespace cotrans::cli

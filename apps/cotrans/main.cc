@@ -68,6 +68,14 @@ int main(int argc, char** argv) {
   CLI::App* plot_cmd = app.add_subcommand("plot", "Redraw the figures of a finished run (matplotlib)");
   plot_cmd->add_option("DIR", plot_dir, "Output folder of `cotrans run`")->required();
 
+  BenchOptions bench;
+  CLI::App* bench_cmd = app.add_subcommand(
+      "bench", "Measure the speed of the plant, references, controller and whole flights");
+  bench_cmd->add_flag("--json", bench.json, "Print JSON (with the machine) instead of a table");
+  bench_cmd->add_flag("--quick", bench.quick, "Short budgets, N = 3, 4, 8 (a smoke test)");
+  bench_cmd->add_option("--sizes", bench.sizes, "Team sizes N (default 3,4,8,16,32,64)")
+      ->delimiter(',')->check(CLI::Range(3, 1000));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -79,5 +87,6 @@ int main(int argc, char** argv) {
   if (*check_cmd) return cmd_check(check);
   if (*replay_cmd) return cmd_replay(replay);
   if (*init_cmd) return cmd_init(init);
+  if (*bench_cmd) return cmd_bench(bench);
   return kExitBadInput;
 }

@@ -249,6 +249,12 @@ class ReferenceGenerator {
   bool sample(double t, ReferenceSample& out, ReferenceFault* fault = nullptr,
               const double* filter_state = nullptr) const;
 
+  /// The straightforward evaluation that sample() was optimised from (issue 6), kept as the
+  /// check of the optimised one: same contract, same results to rounding (a test compares
+  /// them to 1e-12 relative). Slower; not for production use.
+  bool sample_straightforward(double t, ReferenceSample& out, ReferenceFault* fault = nullptr,
+                              const double* filter_state = nullptr) const;
+
   /// Message for a fault, naming the scenario key, the expression and the time, e.g.
   /// "reference.payload_position[2]: log of a non-positive value (-0.5) at column 1 of
   /// 'log(t - 1)', at t = 0.500000 s".
@@ -269,6 +275,10 @@ class ReferenceGenerator {
   // and the internal force t_int (3N).
   std::vector<Eigen::Matrix<double, 3, 6>> pinv_i_;
   Eigen::VectorXd t_int_;
+  // Optimisation of sample() (issue 6): when every Theta_dL expression is a constant,
+  // R(Theta_dL) of eq. (3) is the constant R_dL_const_ (no rotation series).
+  bool attitude_constant_ = false;
+  Mat3 R_dL_const_ = Mat3::Identity();
 };
 
 }  // namespace cotrans

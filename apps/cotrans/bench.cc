@@ -1,0 +1,361 @@
+// `cotrans bench [--json] [--quick] [--sizes N,...]`: a fixed, documented set of speed
+// measurements (issue 6; docs/benchmarks.md), without Google Benchmark:
+//
+//  1. Per-step costs, for every team size N of the sweep (teams from the formation
+//     generator, bench/fixture.h, the same set-up as the Google Benchmark suite):
+//       plant_derivative  one plant_derivative(), rigid cables, every cable taut
+//       rk4_step          one RK4 step of the hybrid integrator (dt of the scenario, 1 ms)
+//       reference_sample  one ReferenceGenerator::sample() (the scenario's formation)
+//       controller_step   one controller_step() (the scenario's variant and gains)
+//       control_period    one zero-order-hold control period of the closed loop
+//     Each is timed in `kBatches` batches of equal size on the thread's CPU clock (so other
+//     processes on a shared machine inflate it less than wall time); the median batch is
+//     reported per operation, and the minimum beside it.
+//  2. Whole flights through simulate() with no trajectory (what `run --summary-only` does),
+//     wall clock, set-up included: the built-in scenario and the generated teams; simulated
+//     seconds per wall second (a run that crosses a constraint stops there: `completed`).
+//
+// Prints a table, or with --json one JSON document with the machine (CPU model, cores,
+// compiler, build flags, load average), the method and every figure.
+#include <sys/utsname.h>
+#include <time.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "../../bench/fixture.h"
+#include "commands.h"
+#include "cotrans/version.h"
+#include "io/scenario_yaml.h"
+
+namespace cotrans::cli {
+
+const char* builtin_scenario_name();
+const char* builtin_scenario_yaml();
+
+namespace {
+
+using nlohmann::json;
+constexpr int kBatches = 5;
+
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+struct StepStat {
+  std::string name;
+  int N = 0;
+  double median_ns = 0.0, min_ns = 0.0;
+  long ops = 0;  ///< operations per batch
+};
+
+// Times op() in kBatches batches of n operations, n chosen so that one batch takes about
+// budget / kBatches of CPU time.
+StepStat time_step(const std::string& name, int N, double budget, const std::function<void()>& op) {
+  long n = 1;
+  for (;;) {  // calibration: double n until a batch is long enough to time
+    const double t0 = thread_cpu_seconds();
+    for (long k = 0; k < n; ++k) op();
+    const double dt = thread_cpu_seconds() - t0;
+    if (dt >= budget / kBatches / 8 || n >= (1L << 30)) {
+      const double per_op = std::max(dt / static_cast<double>(n), 1e-10);
+      n = std::max<long>(1, static_cast<long>(budget / kBatches / per_op));
+      break;
+    }
+    n *= 2;
+  }
+  std::vector<double> per_op;
+  for (int b = 0; b < kBatches; ++b) {
+    const double t0 = thread_cpu_seconds();
+    for (long k = 0; k < n; ++k) op();
+    per_op.push_back((thread_cpu_seconds() - t0) / static_cast<double>(n) * 1e9);
+  }
+  std::sort(per_op.begin(), per_op.end());
+  return {name, N, per_op[kBatches / 2], per_op.front(), n};
+}
+
+struct FlightStat {
+  std::string scenario;
+  int N = 0;
+  double duration = 0.0;
+  bench::FlightTiming timing;
+};
+
+std::string read_first(const char* path, const char* key) {
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(key, 0) == 0) {
+      const auto colon = line.find(':');
+      if (colon != std::string::npos) {
+        std::string v = line.substr(colon + 1);
+        v.erase(0, v.find_first_not_of(" \t"));
+        return v;
+      }
+    }
+  }
+  return "unknown";
+}
+
+json machine_info() {
+  json m;
+  m["cpu_model"] = read_first("/proc/cpuinfo", "model name");
+  m["logical_cores"] = std::thread::hardware_concurrency();
+  utsname u{};
+  m["kernel"] = uname(&u) == 0 ? fmt::format("{} {}", u.sysname, u.release) : "unknown";
+#if defined(__clang__)
+  m["compiler"] = fmt::format("clang {}", __clang_version__);
+#elif defined(__GNUC__)
+  m["compiler"] = fmt::format("gcc {}", __VERSION__);
+#else
+  m["compiler"] = "unknown";
+#endif
+  json b;
+#if defined(__OPTIMIZE__)
+  b["optimized"] = true;
+#else
+  b["optimized"] = false;
+#endif
+#if defined(NDEBUG)
+  b["ndebug"] = true;
+#else
+  b["ndebug"] = false;
+#endif
+#if defined(__AVX2__)
+  b["avx2"] = true;  // e.g. -march=native (COTRANS_NATIVE) on an AVX2 machine
+#else
+  b["avx2"] = false;
+#endif
+#if defined(__FAST_MATH__)
+  b["fast_math"] = true;
+#else
+  b["fast_math"] = false;
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+  b["sanitizers"] = true;
+#else
+  b["sanitizers"] = false;
+#endif
+  b["build_type"] = b["optimized"].get<bool>() && b["ndebug"].get<bool>() ? "Release" : "Debug";
+  m["build"] = b;
+  std::ifstream la("/proc/loadavg");
+  double l1 = -1, l5 = -1, l15 = -1;
+  la >> l1 >> l5 >> l15;
+  m["load_average"] = {l1, l5, l15};
+  return m;
+}
+
+// Least-squares slope of log(cost) over log(N): cost ~ N^exponent.
+double fit_exponent(const std::vector<std::pair<int, double>>& pts) {
+  if (pts.size() < 2) return std::nan("");
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (const auto& [N, c] : pts) {
+    const double x = std::log(static_cast<double>(N)), y = std::log(c);
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+  }
+  const double n = static_cast<double>(pts.size());
+  return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+}
+
+json nan_to_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+}  // namespace
+
+int cmd_bench(const BenchOptions& opt) {
+  const double budget = opt.quick ? 0.01 : 0.25;       // CPU seconds per per-step figure
+  const double team_flight = opt.quick ? 0.1 : 10.0;   // simulated seconds per team flight
+  std::vector<int> sizes = opt.sizes;
+  if (sizes.empty()) sizes = opt.quick ? std::vector<int>{3, 4, 8} : bench::team_sizes();
+  for (int N : sizes) {
+    if (N < 3) {
+      std::fprintf(stderr, "cotrans bench: --sizes: every N must be >= 3 (got %d)\n", N);
+      return kExitBadInput;
+    }
+  }
+
+  const auto wall0 = std::chrono::steady_clock::now();
+  std::vector<StepStat> steps;
+  std::vector<FlightStat> flights;
+  std::vector<std::string> notes;
+  try {
+    // 1. Per-step costs.
+    for (int N : sizes) {
+      if (!opt.json) std::fprintf(stderr, "cotrans bench: N = %d ...\n", N);
+      const bench::Team team = bench::make_team(N);
+      if (team.payload.rfind("box", 0) != 0)
+        notes.push_back(fmt::format("N = {}: payload {} (the default box is too small)", N,
+                                    team.payload));
+      const Model& model = team.scenario.model;
+      {
+        PlantWorkspace ws(model);
+        PlantOutput out(N);
+        steps.push_back(time_step("plant_derivative", N, budget, [&] {
+          plant_derivative(model, team.state0, team.hover, ws, out);
+        }));
+      }
+      {
+        IntegratorSettings s = team.scenario.integrator;
+        s.kind = IntegratorKind::kRk4;
+        Integrator integ(model, s);
+        State st = team.state0;
+        long k = 0;
+        steps.push_back(time_step("rk4_step", N, budget, [&] {
+          if (++k % 1000 == 0) st = team.state0;  // stay near the reference
+          integ.advance(st, team.hover, st.t + s.dt);
+        }));
+      }
+      {
+        ReferenceSample ref = team.gen->make_sample();
+        const double* xf = bench::filter_state_or_null(team);
+        long k = 0;
+        steps.push_back(time_step("reference_sample", N, budget, [&] {
+          team.gen->sample(1e-3 * static_cast<double>(k++ % 40000), ref, nullptr, xf);
+        }));
+      }
+      {
+        bench::ControlFixture c(team, team.scenario.controller.variant,
+                                bench::perturbed(team.state0, 1));
+        steps.push_back(time_step("controller_step", N, budget, [&] { c.step(); }));
+      }
+      {
+        bench::ClosedLoop loop(team);
+        steps.push_back(time_step("control_period", N, budget, [&] { loop.period(); }));
+      }
+    }
+
+    // 2. Whole flights.
+    {
+      Scenario sc;
+      if (auto err = io::load_scenario_string(builtin_scenario_yaml(),
+                                              std::string(builtin_scenario_name()) + ".yaml", sc)) {
+        std::fprintf(stderr, "cotrans bench: built-in scenario: %s\n", err->to_string().c_str());
+        return kExitBadInput;
+      }
+      if (opt.quick) sc.duration = std::min(sc.duration, 1.0);
+      flights.push_back({builtin_scenario_name(), sc.model.num_uavs(), sc.duration,
+                         bench::time_flight(sc)});
+    }
+    for (int N : sizes) {
+      if (!opt.json) std::fprintf(stderr, "cotrans bench: flight N = %d ...\n", N);
+      const bench::Team team = bench::make_team(N, bench::FormationKind::kBalanced, team_flight);
+      flights.push_back({fmt::format("team-{}", N), N, team_flight,
+                         bench::time_flight(team.scenario)});
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "cotrans bench: %s\n", e.what());
+    return kExitNumericalFailure;
+  }
+  const double total_wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+
+  // Scaling: cost ~ N^p per measurement, fitted over the sizes measured.
+  std::vector<std::string> names = {"plant_derivative", "rk4_step", "reference_sample",
+                                    "controller_step", "control_period"};
+  json scaling = json::object();
+  for (const auto& n : names) {
+    std::vector<std::pair<int, double>> pts;
+    for (const auto& s : steps)
+      if (s.name == n) pts.emplace_back(s.N, s.median_ns);
+    scaling[n] = nan_to_null(fit_exponent(pts));
+  }
+
+  if (opt.json) {
+    json j;
+    j["schema_version"] = 1;
+    j["tool"] = "cotrans bench";
+    j["version"] = kVersion;
+    j["commit"] = kGitCommit;
+    j["quick"] = opt.quick;
+    j["machine"] = machine_info();
+    j["method"] = {
+        {"steps", fmt::format("thread CPU time, median (and minimum) of {} equal batches of "
+                              "about {} s each, per operation [ns]",
+                              kBatches, budget / kBatches)},
+        {"flights", "wall time of one simulate() call with no trajectory sink (set-up "
+                    "included); real_time_factor = simulated_s / wall_s"},
+        {"scaling", "least-squares exponent p of median_ns ~ N^p over the sizes measured"}};
+    j["sizes"] = sizes;
+    json js = json::array();
+    for (const auto& s : steps)
+      js.push_back({{"name", s.name}, {"N", s.N}, {"median_ns", s.median_ns},
+                    {"min_ns", s.min_ns}, {"per_second", 1e9 / s.median_ns},
+                    {"ops_per_batch", s.ops}});
+    j["steps"] = js;
+    json jf = json::array();
+    for (const auto& f : flights)
+      jf.push_back({{"scenario", f.scenario},
+                    {"N", f.N},
+                    {"duration_s", f.duration},
+                    {"simulated_s", f.timing.simulated},
+                    {"wall_s", f.timing.wall},
+                    {"real_time_factor", f.timing.real_time_factor()},
+                    {"completed", f.timing.completed},
+                    {"constraints_held", f.timing.constraints_held},
+                    {"numerical_failure", f.timing.numerical_failure},
+                    {"control_steps", f.timing.control_steps},
+                    {"integration_steps", f.timing.integration_steps}});
+    j["flights"] = jf;
+    j["scaling_exponent"] = scaling;
+    j["notes"] = notes;
+    j["total_wall_s"] = total_wall;
+    std::printf("%s\n", j.dump(2).c_str());
+    return kExitOk;
+  }
+
+  const json m = machine_info();
+  std::printf("cotrans bench%s: %s, %u logical cores, %s, %s build; load average %.2f\n",
+              opt.quick ? " --quick" : "", m["cpu_model"].get<std::string>().c_str(),
+              m["logical_cores"].get<unsigned>(), m["compiler"].get<std::string>().c_str(),
+              m["build"]["build_type"].get<std::string>().c_str(),
+              m["load_average"][0].get<double>());
+  std::printf("\nper-step cost [ns, thread CPU time, median of %d batches]\n", kBatches);
+  std::printf("%5s %12s %12s %12s %12s %12s %12s\n", "N", "plant_deriv", "rk4_step",
+              "reference", "controller", "period", "period x RT");
+  for (int N : sizes) {
+    auto get = [&](const std::string& n) {
+      for (const auto& s : steps)
+        if (s.N == N && s.name == n) return s.median_ns;
+      return std::nan("");
+    };
+    const double period = get("control_period");
+    std::printf("%5d %12.0f %12.0f %12.0f %12.0f %12.0f %12.1f\n", N, get("plant_derivative"),
+                get("rk4_step"), get("reference_sample"), get("controller_step"), period,
+                1e6 / period);  // 1 ms control period / its cost
+  }
+  std::printf("%5s", "N^p");
+  for (const auto& n : names) {
+    const json& p = scaling[n];
+    std::printf(" %12s", p.is_null() ? "n/a" : fmt::format("{:.2f}", p.get<double>()).c_str());
+  }
+  std::printf("\n\nwhole flights (simulate(), no trajectory; wall time, set-up included)\n");
+  std::printf("%-14s %4s %10s %10s %10s %12s  %s\n", "scenario", "N", "asked [s]", "flown [s]",
+              "wall [s]", "x real time", "result");
+  for (const auto& f : flights)
+    std::printf("%-14s %4d %10.2f %10.3f %10.3f %12.1f  %s\n", f.scenario.c_str(), f.N,
+                f.duration, f.timing.simulated, f.timing.wall, f.timing.real_time_factor(),
+                f.timing.completed ? (f.timing.constraints_held ? "completed, held"
+                                                                : "completed, crossed")
+                   : f.timing.numerical_failure ? "stopped: numerical failure"
+                                                : "stopped: a constraint was crossed");
+  for (const auto& n : notes) std::printf("note: %s\n", n.c_str());
+  std::printf("(the machine may be shared: re-run when it is quiet; %.1f s in total)\n",
+              total_wall);
+  return kExitOk;
+}
+
+}  // namespace cotrans::cli
