@@ -309,9 +309,20 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     const double z_2i_sq = z_2i.squaredNorm();
     const Vec3 n_i = ms.n_i.col(i);                                  // R_L e_i, world
     const Vec3 e_i = R_L.transpose() * n_i;                          // payload-frame e_i
-    double T_cmd = ws.t.segment<3>(3 * i).dot(e_i);                  // T_di e_di^T e_i of (42)
-    if (C5) T_cmd = smooth_floor(T_cmd, 0.0, 0.5);                   // C5: a cable cannot push
-    const Vec3 cable = (1.0 / m_i) * (R_L * (T_cmd * e_i));          // (1/m_i) R_L (T_di e_di^T e_i) e_i
+    const Vec3 t_i = ws.t.segment<3>(3 * i);                         // T_di e_di of (35)
+    const double T_cmd = t_i.dot(e_i);                               // T_di e_di^T e_i of (42)
+    Vec3 cable;
+    if (C5) {
+      // C5: the whole desired cable force R_L t_i, its component along the measured cable
+      // floored smoothly at 0 (a cable cannot push). (42)'s projection onto e_i drops the
+      // part of t_i across the cable, which is how the payload loop asks the UAVs to lead
+      // the payload sideways; without it the payload's feedback reaches the UAVs only
+      // through their tracking of p_di.
+      const Vec3 t_pos = t_i + (smooth_floor(T_cmd, 0.0, 0.5) - T_cmd) * e_i;
+      cable = (1.0 / m_i) * (R_L * t_pos);                           // C5, replaces (42)'s term
+    } else {
+      cable = (1.0 / m_i) * (R_L * (T_cmd * e_i));                   // (1/m_i) R_L (T_di e_di^T e_i) e_i
+    }
     const double kappa_i = C2 ? prm.kappa_i[i] : 1.0;                // C2 (printed: 1)
     // C7: the velocity feedback K_2i z_2i smoothly capped at a_max_i.
     const Vec3 fb_i = C7 ? smooth_cap(Vec3(prm.K_2i[i] * z_2i), prm.a_max_i[i])

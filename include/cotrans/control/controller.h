@@ -90,7 +90,7 @@ struct ControllerParams {
   double use_C2 = 1.0;  ///< C2: weighted barrier cross-terms kappa in (21), (42)
   double use_C3 = 1.0;  ///< C3: rho_hat_mi projected onto [m_i, rho_mi_max_ratio m_i]
   double use_C4 = 1.0;  ///< C4: full p_dot_di feedforward, per-barrier superposition for (38)
-  double use_C5 = 1.0;  ///< C5: tensions t_ref + P+ (w - P t_ref), kept positive (35)
+  double use_C5 = 1.0;  ///< C5: tensions t_ref + P+ (w - P t_ref) (35), whole cable force fed forward (42)
   double use_C6 = 1.0;  ///< C6: attitude command filter and certainty-equivalence torque (56)-(61)
   double use_C7 = 1.0;  ///< C7: smooth speed and braking cap on the feedback of (18), (38)
   double use_C8 = 1.0;  ///< C8: certainty-equivalence payload torque (27)-(31)

@@ -17,9 +17,10 @@
 //  C4 (38): the whole p_dot_di fed forward; every barrier's own rate law superposed
 //     (own tracking and each pair) instead of the joint minimum-norm inverse 1/(E^T E),
 //     which is singular where the gradients cancel (Remark 4).
-//  C5 (35): tensions t_ref + P^+ (w - P t_ref) around the formation's own tensions (same
-//     wrench, the formation's internal force kept), and each commanded cable tension kept
-//     positive (a cable cannot push).
+//  C5 (35), (42): tensions t_ref + P^+ (w - P t_ref) around the formation's own tensions
+//     (same wrench, the formation's internal force kept); the UAV feeds forward the whole
+//     desired cable force R_L t_i, not its projection on the measured cable, with the
+//     along-cable part kept positive (a cable cannot push).
 //  C6 (56)-(61): attitude commands through a second-order command filter (Theta_ci and
 //     its exact derivatives from the filter state, so Theta_dot_di needs no p_ddot_i) and a
 //     certainty-equivalence backstepping torque tau_i = rho_hat_Ji (a_ri - K_4i s_i -
