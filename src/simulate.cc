@@ -16,7 +16,10 @@
 // and advance the formation filter; the monitor is the same. Beyond a crossed constraint the
 // barriers (15), and so the law, are undefined: a stage outside (11)-(13) gets the input and
 // estimate rates of the last evaluation inside them (held, as ZOH holds over its last period),
-// and the run stops at the end of that step like the ZOH run does.
+// and the run stops at the end of that step like the ZOH run does. Next to a bound the
+// barriers make the law unbounded, and an adaptive step (dopri5) can shrink to nothing before
+// the state reaches it: a step-size collapse within kBoundaryBand of a bound is recorded as
+// that constraint's crossing at the last accepted step (Violation::step_collapse).
 #include "cotrans/simulate.h"
 
 #include <algorithm>
@@ -165,18 +168,59 @@ double attitude_error_norm(const Vec3& z) {
   return Vec3(wrap_angle(z.x()), wrap_angle(z.y()), wrap_angle(z.z())).norm();
 }
 
+/// Everything the closed loop needs before its first step that can refuse a scenario, built
+/// in one place for preflight() and simulate(): the model validated, the controller
+/// parameters resolved, the allocation (35) factorised (rank(P), Assumption 4), the
+/// reference generator created. `error` names the cause when the loop cannot start.
+struct LoopSetup {
+  explicit LoopSetup(const Scenario& s);
+  ControllerModel known;
+  ControllerParams params;
+  std::optional<ControllerWorkspace> cws;
+  std::optional<ReferenceGenerator> gen;
+  std::optional<std::string> error;
+};
+
+LoopSetup::LoopSetup(const Scenario& s) : params(s.controller) {
+  if (auto e = validate(s.model); !e.empty()) {
+    error = std::move(e);
+    return;
+  }
+  known = known_parameters(s.model);
+  std::string err;
+  if (!resolve_controller_params(params, known, &err)) {
+    error = fmt::format("controller: {}", err);
+    return;
+  }
+  cws.emplace(known);
+  if (cws->rank_P < 6) {
+    error = fmt::format(
+        "rank(P) = {} < 6 (Assumption 4): the attachment points r_i cannot produce every "
+        "payload force and moment; move them so that not all lie on one line",
+        cws->rank_P);
+    return;
+  }
+  gen = ReferenceGenerator::create(s.reference, formation_geometry(s.model), s.constraints, &err);
+  if (!gen) error = std::move(err);
+}
+
+/// A continuous-mode step failure counts as the crossing of a constraint when the state at
+/// the last accepted step is within this of the bound (d/Omega >= 1 - kBoundaryBand) and the
+/// integrator's step size collapsed (docs/paper-notes.md, "Control modes").
+constexpr double kBoundaryBand = 1e-6;
+
+/// The integrator's message for a step below min_dt (src/integrate.cc); the test
+/// SimulateContinuous.Dopri5StepCollapseAtTheBarrierIsTheCrossing guards the wording.
+bool is_step_collapse(const std::string& integrator_error) {
+  return integrator_error.find("below min_dt") != std::string::npos;
+}
+
 }  // namespace
 
 std::optional<std::string> preflight(const Scenario& s) {
+  const LoopSetup setup(s);
+  if (setup.error) return setup.error;
   const Model& model = s.model;
-  if (auto e = validate(model); !e.empty()) return e;
-  const ControllerModel known = known_parameters(model);
-  ControllerWorkspace ws(known);
-  if (ws.rank_P < 6)
-    return fmt::format(
-        "rank(P) = {} < 6 (Assumption 4): the attachment points r_i cannot produce every "
-        "payload force and moment; move them so that not all lie on one line",
-        ws.rank_P);
   State state = make_initial_state(model, s.initial);
   Measurement meas(model.num_uavs());
   measure(model, state, meas);
@@ -190,14 +234,12 @@ std::optional<std::string> preflight(const Scenario& s) {
   if (auto e = check_att(meas.Theta_L, "payload")) return e;
   for (int i = 0; i < model.num_uavs(); ++i)
     if (auto e = check_att(meas.Theta_i.col(i), fmt::format("quadrotor {}", i + 1))) return e;
-  std::string err;
-  auto gen = ReferenceGenerator::create(s.reference, formation_geometry(model), s.constraints, &err);
-  if (!gen) return err;
-  ReferenceSample ref = gen->make_sample();
-  FilterClock filter(*gen);
+  const ReferenceGenerator& gen = *setup.gen;
+  ReferenceSample ref = gen.make_sample();
+  FilterClock filter(gen);
   ReferenceFault fault;
-  if (!filter.start(0.0, &fault) || !gen->sample(0.0, ref, &fault, filter.state_at(0.0)))
-    return gen->describe(fault);
+  if (!filter.start(0.0, &fault) || !gen.sample(0.0, ref, &fault, filter.state_at(0.0)))
+    return gen.describe(fault);
   const Ratios r = constraint_ratios(model, state.x, ref);
   if (r.payload >= 1.0)
     return fmt::format("the initial payload error d_eL = {:.4g} m already violates (11): "
@@ -221,18 +263,29 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   const Model& model = s.model;
   const int N = model.num_uavs();
   Summary sum;
+  auto wall_time = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  };
 
   // --- set up, everything sized once ---
-  const ControllerModel known = known_parameters(model);
-  ControllerParams params = s.controller;
-  std::string err;
-  resolve_controller_params(params, known, &err);
-  ControllerWorkspace cws(known);
+  // A scenario preflight() would refuse (bad controller parameters, rank(P) < 6, a reference
+  // that cannot be built) never runs: it is reported as a numerical failure at t = 0 with
+  // preflight's message, and nothing is written to the sink.
+  LoopSetup setup(s);
+  if (setup.error) {
+    sum.numerical_failure = fmt::format("cannot start: {}", *setup.error);
+    sum.numerical_failure_time = 0.0;
+    sum.wall_time = wall_time();
+    return sum;
+  }
+  const ControllerModel& known = setup.known;
+  const ControllerParams& params = setup.params;
+  ControllerWorkspace& cws = *setup.cws;
+  const ReferenceGenerator& gen = *setup.gen;
   ControllerOutput cout_(N, estimate_count(params, N));
   Measurement meas(N);
-  auto gen = ReferenceGenerator::create(s.reference, formation_geometry(model), s.constraints, &err);
-  ReferenceSample ref = gen->make_sample();
-  FilterClock filter(*gen);
+  ReferenceSample ref = gen.make_sample();
+  FilterClock filter(gen);
   ReferenceFault fault;
   Integrator integrator(model, s.integrator, estimate_count(params, N));  // aux: estimates (continuous)
   PlantInput input(N);
@@ -242,6 +295,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   measure(model, state, meas);
   Eigen::VectorXd estimates = initial_estimates(params, known, meas);
 
+  const bool zoh = s.simulation.mode == ControlMode::kZoh;
   const double Tc = 1.0 / s.simulation.control_rate;
   const long n_control = std::lround(s.duration * s.simulation.control_rate);
   const long out_every = std::max<long>(1, std::lround(s.simulation.control_rate /
@@ -258,12 +312,15 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   Ratios last_ratios;
   bool have_last = false;
 
+  auto family_stats = [&](ConstraintFamily fam) -> FamilyStats& {
+    return fam == ConstraintFamily::kPayload ? sum.payload
+           : fam == ConstraintFamily::kUav   ? sum.uav
+                                             : sum.separation;
+  };
   // Records a family's ratio; the first crossing ends the run.
   auto record = [&](ConstraintFamily fam, double ratio, double t, std::vector<int> idx,
                     double prev_ratio, double prev_t, bool have_prev) {
-    FamilyStats& f = fam == ConstraintFamily::kPayload ? sum.payload
-                     : fam == ConstraintFamily::kUav   ? sum.uav
-                                                       : sum.separation;
+    FamilyStats& f = family_stats(fam);
     if (ratio > f.worst_ratio) {
       f.worst_ratio = ratio;
       f.worst_time = t;
@@ -287,7 +344,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   bool record_tension = true;
   auto monitor = [&](const State& st, const PlantOutput& po) {
     ++sum.integration_steps;
-    if (!gen->sample(st.t, ref, &fault, filter.state_at(st.t))) return;
+    if (!gen.sample(st.t, ref, &fault, filter.state_at(st.t))) return;
     const Ratios r = constraint_ratios(model, st.x, ref);
     record(ConstraintFamily::kPayload, r.payload, st.t, {}, last_ratios.payload, last_ratio_t,
            have_last);
@@ -310,6 +367,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     stop = true;
   };
 
+  double last_row_t = -std::numeric_limits<double>::infinity();
   auto log_row = [&](const PlantOutput& po) {
     int c = 0;
     row[c++] = state.t;
@@ -351,170 +409,14 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     for (int i = 0; i < N; ++i) slack += state.taut[i] ? 0 : 1;
     row[c++] = slack;
     row[c++] = cout_.deadlock_count;
+    last_row_t = state.t;
     if (sink) sink->row(row.data(), c);
   };
 
-  // The constraints at t = 0 count too (preflight refuses a start outside them).
-  if (filter.start(0.0, &fault) && gen->sample(0.0, ref, &fault, filter.state_at(0.0))) {
-    --sum.integration_steps;
-    record_tension = false;
-    monitor(state, integrator.evaluate(state, input));
-    record_tension = true;
-  }
-
-  // --- continuous mode: the controller inside every derivative evaluation (see the top) ---
-  const bool zoh = s.simulation.mode == ControlMode::kZoh;
-  if (!zoh) {
-    ReferenceSample ref_fb = gen->make_sample();  // the reference at the stage time
-    ReferenceFault fb_fault;
-    PlantInput held_input(N);  // input of the last evaluation inside (11)-(13)
-    Eigen::VectorXd held_estimate_dot = Eigen::VectorXd::Zero(estimates.size());
-    bool have_held = false, fb_reference_failed = false;
-    const char* fb_failure = nullptr;
-    // (t, x, estimates) => (F_i, tau_i, estimate_dot): Section IV at the stage point.
-    const FeedbackFn feedback = [&](double t, const State& st, const Eigen::VectorXd& est_,
-                                    PlantInput& in, Eigen::VectorXd& est_dot) {
-      if (!gen->sample(t, ref_fb, &fb_fault, filter.state_at(t))) {
-        fb_reference_failed = true;
-        return false;
-      }
-      const Ratios r = constraint_ratios(model, st.x, ref_fb);
-      const double worst = std::max({r.payload, r.uav, r.separation});
-      if (worst < 1.0) {
-        measure(model, st, meas);
-        controller_step(params, known, ref_fb, meas, est_, cws, cout_);
-        ++sum.control_steps;
-        if (cout_.ok && cout_.F.allFinite() && cout_.tau.allFinite() &&
-            cout_.estimate_dot.allFinite()) {
-          in.thrust = cout_.F;
-          in.torque = cout_.tau;
-          if (model.rotor_level()) in.rotor_speed = cout_.rotor_speed;
-          est_dot = cout_.estimate_dot;
-          held_input.thrust = in.thrust;
-          held_input.torque = in.torque;
-          held_input.rotor_speed = in.rotor_speed;
-          held_estimate_dot = est_dot;
-          have_held = true;
-          return true;
-        }
-        // The controller's own constraint test may differ from d/Omega < 1 in the last bit.
-        if (cout_.ok || worst < 1.0 - 1e-9) {
-          fb_failure = cout_.ok ? "non-finite command" : cout_.failure;
-          return false;
-        }
-      }
-      if (!have_held) {
-        fb_failure = "the state is outside a constraint before the first control evaluation";
-        return false;
-      }
-      // Beyond a constraint: the last input and estimate rates inside it, held.
-      in.thrust = held_input.thrust;
-      in.torque = held_input.torque;
-      in.rotor_speed = held_input.rotor_speed;
-      est_dot = held_estimate_dot;
-      return true;
-    };
-    auto feedback_error = [&] {
-      std::string why = integrator.error();
-      if (fb_reference_failed) why += ": " + gen->describe(fb_fault);
-      else if (fb_failure) why += fmt::format(": controller: {}", fb_failure);
-      // Next to a bound the barrier terms of (15) grow without limit, and so does the law
-      // (an adaptive step then shrinks to nothing there): say so.
-      const double worst = std::max({last_ratios.payload, last_ratios.uav, last_ratios.separation});
-      if (have_last && worst >= 1.0 - 1e-6) {
-        const char* which = worst == last_ratios.payload ? "payload (11)"
-                            : worst == last_ratios.uav   ? "UAV (12)"
-                                                         : "separation (13)";
-        why += fmt::format("; the state is at the {} constraint boundary (d/Omega = 1 - {:.2g}), "
-                           "where the barrier makes the continuous closed loop singular",
-                           which, 1.0 - worst);
-      }
-      return why;
-    };
-
-    double next_progress = 0.0;
-    for (long k = 0; k <= n_control && !stop; ++k) {
-      const double t = static_cast<double>(k) * Tc;
-      state.t = t;  // exact control-period boundaries (advance_feedback() ends on them)
-      if (!gen->sample(t, ref, &fault, filter.state_at(t))) { fail(t, gen->describe(fault)); break; }
-      // The controller at the logged state: cout_ and meas for the statistics and the row;
-      // the next advance_feedback() reuses this evaluation as its first stage.
-      if (!integrator.evaluate(state, estimates, feedback)) { fail(t, feedback_error()); break; }
-      const PlantOutput& po = integrator.output();
-
-      // Statistics at control-period boundaries (the same as the ZOH loop's below).
-      update_tail(sum.d_eL, cout_.d_eL, t, tail_start);
-      update_tail(sum.d_ei, cout_.d_ei.maxCoeff(), t, tail_start);
-      update_tail(sum.d_eij_abs, cout_.d_eij.size() ? cout_.d_eij.cwiseAbs().maxCoeff() : 0.0,
-                  t, tail_start);
-      update_tail(sum.payload_attitude_error, attitude_error_norm(cout_.z_3L), t, tail_start);
-      double worst_att = 0.0;
-      for (int i = 0; i < N; ++i)
-        worst_att = std::max(worst_att, attitude_error_norm(cout_.z_3i.col(i)));
-      update_tail(sum.uav_attitude_error, worst_att, t, tail_start);
-      sum.max_commanded_thrust = std::max(sum.max_commanded_thrust, cout_.F.maxCoeff());
-      sum.min_commanded_thrust = std::min(sum.min_commanded_thrust, cout_.F.minCoeff());
-      sum.max_applied_thrust = std::max(sum.max_applied_thrust, po.thrust_applied.maxCoeff());
-      bool saturated = false;
-      for (int i = 0; i < N; ++i)
-        saturated =
-            saturated || cout_.F[i] >= model.quadrotors[i].max_thrust || cout_.F[i] < 0.0;
-      if (cout_.deadlock_count > 0) ++sum.deadlock_events;
-      bool upright =
-          std::abs(meas.Theta_L.x()) < M_PI / 2 && std::abs(meas.Theta_L.y()) < M_PI / 2;
-      for (int i = 0; i < N; ++i)
-        upright = upright && std::abs(meas.Theta_i(0, i)) < M_PI / 2 &&
-                  std::abs(meas.Theta_i(1, i)) < M_PI / 2;
-      if (!upright) {
-        ++sum.attitude_assumption_samples;
-        if (!sum.attitude_assumption_first_time) sum.attitude_assumption_first_time = t;
-      }
-      sum.rotor_clamped += cout_.rotor_clamped;
-
-      if (k % out_every == 0) log_row(po);
-      if (k == n_control) { sum.completed = true; break; }
-      if (options.progress && t >= next_progress) {
-        options.progress(t, s.duration);
-        next_progress += options.progress_interval;
-      }
-
-      // Integrate plant and estimates over the period, the controller at every stage.
-      const double t_next = static_cast<double>(k + 1) * Tc;  // the next boundary, exactly
-      if (!integrator.advance_feedback(state, estimates, feedback, t_next, observer)) {
-        fail(state.t, feedback_error());
-        break;
-      }
-      if (!filter.advance(t_next, &fault)) { fail(t, gen->describe(fault)); break; }
-      if (saturated) sum.time_saturated += Tc;
-      if (stop) {
-        // Log the state at the end of the step in which the constraint was crossed, with the
-        // plant input held from the last evaluation inside the constraints.
-        if (gen->sample(state.t, ref, &fault, filter.state_at(state.t)))
-          log_row(integrator.evaluate(state, held_input));
-      }
-    }
-  }
-
-  double next_progress = 0.0;
-  for (long k = 0; zoh && k <= n_control && !stop; ++k) {
-    const double t = static_cast<double>(k) * Tc;
-    state.t = t;  // exact control instants (advance() ends exactly on them)
-    if (!gen->sample(t, ref, &fault, filter.state_at(t))) { fail(t, gen->describe(fault)); break; }
-    measure(model, state, meas);
-    controller_step(params, known, ref, meas, estimates, cws, cout_);
-    if (!cout_.ok || !cout_.F.allFinite() || !cout_.tau.allFinite() ||
-        !cout_.estimate_dot.allFinite()) {
-      fail(t, fmt::format("controller: {}", cout_.ok ? "non-finite command" : cout_.failure));
-      break;
-    }
-    ++sum.control_steps;
-    // Hold the commands.
-    input.thrust = cout_.F;
-    input.torque = cout_.tau;
-    if (model.rotor_level()) input.rotor_speed = cout_.rotor_speed;
-    const PlantOutput& po = integrator.evaluate(state, input);
-
-    // Statistics at control instants.
+  // Statistics at a control instant t, the same in both modes: from the controller output
+  // (cout_) and the measurement (meas) of the evaluation at the state logged at t, and the
+  // plant output po there. Returns whether some thrust command lies outside [0, F_Mi].
+  auto sample_statistics = [&](double t, const PlantOutput& po) {
     update_tail(sum.d_eL, cout_.d_eL, t, tail_start);
     update_tail(sum.d_ei, cout_.d_ei.maxCoeff(), t, tail_start);
     update_tail(sum.d_eij_abs, cout_.d_eij.size() ? cout_.d_eij.cwiseAbs().maxCoeff() : 0.0, t,
@@ -539,28 +441,174 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       if (!sum.attitude_assumption_first_time) sum.attitude_assumption_first_time = t;
     }
     sum.rotor_clamped += cout_.rotor_clamped;
+    return saturated;
+  };
 
-    if (k % out_every == 0) log_row(po);
+  // The constraints at t = 0 count too (preflight refuses a start outside them).
+  if (filter.start(0.0, &fault) && gen.sample(0.0, ref, &fault, filter.state_at(0.0))) {
+    --sum.integration_steps;
+    record_tension = false;
+    monitor(state, integrator.evaluate(state, input));
+    record_tension = true;
+  }
+
+  // --- continuous mode: the controller inside every derivative evaluation (see the top) ---
+  ReferenceSample ref_fb = gen.make_sample();  // the reference at the stage time
+  ReferenceFault fb_fault;
+  PlantInput held_input(N);  // input of the last evaluation inside (11)-(13)
+  Eigen::VectorXd held_estimate_dot = Eigen::VectorXd::Zero(estimates.size());
+  bool have_held = false, fb_reference_failed = false;
+  const char* fb_failure = nullptr;
+  // (t, x, estimates) => (F_i, tau_i, estimate_dot): Section IV at the stage point.
+  const FeedbackFn feedback = [&](double t, const State& st, const Eigen::VectorXd& est_,
+                                  PlantInput& in, Eigen::VectorXd& est_dot) {
+    if (!gen.sample(t, ref_fb, &fb_fault, filter.state_at(t))) {
+      fb_reference_failed = true;
+      return false;
+    }
+    const Ratios r = constraint_ratios(model, st.x, ref_fb);
+    const double worst = std::max({r.payload, r.uav, r.separation});
+    if (worst < 1.0) {
+      measure(model, st, meas);
+      controller_step(params, known, ref_fb, meas, est_, cws, cout_);
+      ++sum.control_steps;
+      if (cout_.ok && cout_.F.allFinite() && cout_.tau.allFinite() &&
+          cout_.estimate_dot.allFinite()) {
+        in.thrust = cout_.F;
+        in.torque = cout_.tau;
+        if (model.rotor_level()) in.rotor_speed = cout_.rotor_speed;
+        est_dot = cout_.estimate_dot;
+        held_input.thrust = in.thrust;
+        held_input.torque = in.torque;
+        held_input.rotor_speed = in.rotor_speed;
+        held_estimate_dot = est_dot;
+        have_held = true;
+        return true;
+      }
+      // The controller's own constraint test may differ from d/Omega < 1 in the last bit.
+      if (cout_.ok || worst < 1.0 - 1e-9) {
+        fb_failure = cout_.ok ? "non-finite command" : cout_.failure;
+        return false;
+      }
+    }
+    if (!have_held) {
+      fb_failure = "the state is outside a constraint before the first control evaluation";
+      return false;
+    }
+    // Beyond a constraint: the last input and estimate rates inside it, held.
+    in.thrust = held_input.thrust;
+    in.torque = held_input.torque;
+    in.rotor_speed = held_input.rotor_speed;
+    est_dot = held_estimate_dot;
+    return true;
+  };
+  auto feedback_error = [&] {
+    std::string why = integrator.error();
+    if (fb_reference_failed) why += ": " + gen.describe(fb_fault);
+    else if (fb_failure) why += fmt::format(": controller: {}", fb_failure);
+    const double worst = std::max({last_ratios.payload, last_ratios.uav, last_ratios.separation});
+    if (have_last && worst >= 1.0 - kBoundaryBand) {
+      const char* which = worst == last_ratios.payload ? "payload (11)"
+                          : worst == last_ratios.uav   ? "UAV (12)"
+                                                       : "separation (13)";
+      why += fmt::format("; the state is at the {} constraint boundary (d/Omega = 1 - {:.2g}), "
+                         "where the barrier makes the continuous closed loop singular",
+                         which, 1.0 - worst);
+    }
+    return why;
+  };
+  // A failed continuous-mode step. Next to a bound the barrier terms of (15), and so the law,
+  // grow without limit and an adaptive step shrinks to nothing there: a step-size collapse
+  // with the last accepted state within kBoundaryBand of a bound is that constraint's
+  // crossing (family, indices, the time of that state), not a numerical failure. Anything
+  // else (a reference or controller fault, a collapse away from the bounds) is one.
+  auto continuous_step_failed = [&] {
+    const double worst = std::max({last_ratios.payload, last_ratios.uav, last_ratios.separation});
+    if (!have_last || worst < 1.0 - kBoundaryBand || fb_reference_failed || fb_failure ||
+        !is_step_collapse(integrator.error())) {
+      fail(state.t, feedback_error());
+      return;
+    }
+    const ConstraintFamily fam = worst == last_ratios.payload ? ConstraintFamily::kPayload
+                                 : worst == last_ratios.uav   ? ConstraintFamily::kUav
+                                                              : ConstraintFamily::kSeparation;
+    std::vector<int> idx;
+    if (fam == ConstraintFamily::kUav) idx = {last_ratios.uav_index + 1};
+    if (fam == ConstraintFamily::kSeparation) idx = {last_ratios.pair_i + 1, last_ratios.pair_j + 1};
+    family_stats(fam).held = false;
+    Violation v{last_ratio_t, fam, std::move(idx), worst};
+    v.step_collapse = true;
+    sum.first_violation = std::move(v);
+    sum.constraints_held = false;
+    stop = true;
+    // The last accepted state, where the law is still defined, ends the trajectory.
+    if (state.t > last_row_t && gen.sample(state.t, ref, &fault, filter.state_at(state.t)) &&
+        integrator.evaluate(state, estimates, feedback))
+      log_row(integrator.output());
+  };
+
+  // --- the loop over control instants t_k = k Tc, both modes ---
+  // ZOH: the controller at t_k, its commands held over [t_k, t_k+1), the estimates by
+  // forward Euler. Continuous: the controller inside every stage, at t_k only re-evaluated
+  // at the logged state (that evaluation is the first stage of the next step).
+  double next_progress = 0.0;
+  for (long k = 0; k <= n_control && !stop; ++k) {
+    const double t = static_cast<double>(k) * Tc;
+    state.t = t;  // exact control instants (advance() and advance_feedback() end on them)
+    if (!gen.sample(t, ref, &fault, filter.state_at(t))) { fail(t, gen.describe(fault)); break; }
+    const PlantOutput* po = nullptr;
+    if (zoh) {
+      measure(model, state, meas);
+      controller_step(params, known, ref, meas, estimates, cws, cout_);
+      if (!cout_.ok || !cout_.F.allFinite() || !cout_.tau.allFinite() ||
+          !cout_.estimate_dot.allFinite()) {
+        fail(t, fmt::format("controller: {}", cout_.ok ? "non-finite command" : cout_.failure));
+        break;
+      }
+      ++sum.control_steps;
+      // Hold the commands.
+      input.thrust = cout_.F;
+      input.torque = cout_.tau;
+      if (model.rotor_level()) input.rotor_speed = cout_.rotor_speed;
+      po = &integrator.evaluate(state, input);
+    } else {
+      // The controller at the logged state: cout_ and meas for the statistics and the row.
+      if (!integrator.evaluate(state, estimates, feedback)) { fail(t, feedback_error()); break; }
+      po = &integrator.output();
+    }
+
+    const bool saturated = sample_statistics(t, *po);
+    if (k % out_every == 0) log_row(*po);
     if (k == n_control) { sum.completed = true; break; }
     if (options.progress && t >= next_progress) {
       options.progress(t, s.duration);
       next_progress += options.progress_interval;
     }
 
-    // Integrate the plant over the control period with the commands held.
-    if (!integrator.advance(state, input, t + Tc, observer)) {
-      fail(state.t, integrator.error());
+    // Integrate over the control period: commands held (ZOH) or the controller at every
+    // stage with the estimates as auxiliary state (continuous).
+    // The period's end: continuous lands on the exact instant (k + 1) Tc, ZOH on t + Tc (the
+    // two can differ in the last bit; each mode keeps the rounding of its recorded results,
+    // and the next instant restarts from k Tc either way).
+    const double t_next = zoh ? t + Tc : static_cast<double>(k + 1) * Tc;
+    if (zoh) {
+      if (!integrator.advance(state, input, t_next, observer)) {
+        fail(state.t, integrator.error());
+        break;
+      }
+    } else if (!integrator.advance_feedback(state, estimates, feedback, t_next, observer)) {
+      continuous_step_failed();
       break;
     }
-    if (!filter.advance(t + Tc, &fault)) { fail(t, gen->describe(fault)); break; }
+    if (!filter.advance(t_next, &fault)) { fail(t, gen.describe(fault)); break; }
     if (saturated) sum.time_saturated += Tc;
-    estimates.noalias() += Tc * cout_.estimate_dot;  // forward Euler over the period
+    if (zoh) estimates.noalias() += Tc * cout_.estimate_dot;  // forward Euler over the period
     if (stop) {
       // Log the state at the end of the period in which the constraint was crossed, with
-      // the commands held over that period (the barriers, and so the law, are undefined
-      // beyond the crossing).
-      if (gen->sample(state.t, ref, &fault, filter.state_at(state.t)))
-        log_row(integrator.evaluate(state, input));
+      // the plant input held from the last evaluation inside the constraints (the barriers,
+      // and so the law, are undefined beyond the crossing).
+      if (gen.sample(state.t, ref, &fault, filter.state_at(state.t)))
+        log_row(integrator.evaluate(state, zoh ? input : held_input));
     }
   }
   const auto& st = integrator.stats();
@@ -569,7 +617,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   sum.simulated_time = state.t;
   if (!std::isfinite(sum.min_tension)) sum.min_tension = 0.0;
   if (!std::isfinite(sum.min_commanded_thrust)) sum.min_commanded_thrust = 0.0;
-  sum.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  sum.wall_time = wall_time();
   if (options.progress) options.progress(state.t, s.duration);
   return sum;
 }

@@ -10,18 +10,14 @@
 #include <gtest/gtest.h>
 
 #include "cotrans/simulate.h"
-#include "io/scenario_yaml.h"
+#include "testing/closed_loop.h"
 
 namespace cotrans {
 namespace {
 
-Scenario load_paper_printed() {
-  Scenario s;
-  auto err = io::load_scenario_file(
-      std::string(COTRANS_SOURCE_DIR) + "/scenarios/paper-printed.yaml", s);
-  EXPECT_FALSE(err) << (err ? err->to_string() : "");
-  return s;
-}
+using testing::MemorySink;
+
+Scenario load_paper_printed() { return testing::load_shipped_scenario("paper-printed.yaml"); }
 
 Scenario with_mode(Scenario s, ControlMode mode, double control_rate, double dt) {
   s.simulation.mode = mode;
@@ -29,27 +25,6 @@ Scenario with_mode(Scenario s, ControlMode mode, double control_rate, double dt)
   s.integrator.dt = dt;
   return s;
 }
-
-/// Keeps every row in memory, addressable by column name.
-class MemorySink final : public TrajectorySink {
- public:
-  void begin(const std::vector<std::string>& columns) override { columns_ = columns; }
-  void row(const double* v, int n) override {
-    ASSERT_EQ(n, static_cast<int>(columns_.size()));
-    rows_.emplace_back(v, v + n);
-  }
-  int col(const std::string& name) const {
-    for (std::size_t k = 0; k < columns_.size(); ++k)
-      if (columns_[k] == name) return static_cast<int>(k);
-    ADD_FAILURE() << "no column " << name;
-    return 0;
-  }
-  const std::vector<std::vector<double>>& rows() const { return rows_; }
-
- private:
-  std::vector<std::string> columns_;
-  std::vector<std::vector<double>> rows_;
-};
 
 /// Largest position difference [m] of payload and UAVs between two runs' rows with
 /// t <= t_max (rows are at the same output times).
@@ -68,17 +43,9 @@ double position_gap(const MemorySink& a, const MemorySink& b, int N, double t_ma
   return gap;
 }
 
+/// The largest constraint ratio of one logged row over all families (>= 1: crossed).
 double max_row_ratio(const MemorySink& s, const std::vector<double>& r, int N) {
-  double m = r[s.col("deL")] / r[s.col("OmegaL")];
-  for (int i = 1; i <= N; ++i)
-    m = std::max(m, r[s.col("de" + std::to_string(i))] / r[s.col("Omega" + std::to_string(i))]);
-  for (int i = 1; i <= N; ++i)
-    for (int j = i + 1; j <= N; ++j) {
-      const std::string p = std::to_string(i) + "_" + std::to_string(j);
-      const double d = r[s.col("de" + p)];
-      m = std::max({m, d / r[s.col("OmegaH" + p)], -d / r[s.col("OmegaW" + p)]});
-    }
-  return m;
+  return testing::row_ratios(s, r, N).max();
 }
 
 TEST(SimulateContinuous, PrintedVerdictMatchesZohAtOneKilohertz) {
@@ -154,25 +121,39 @@ TEST(SimulateContinuous, ZohConvergesToContinuousAsTheControlRateGrows) {
   RecordProperty("position_gap_t0.1_1kHz_4kHz", std::to_string(h1) + " " + std::to_string(h4));
 }
 
-TEST(SimulateContinuous, Dopri5StallsAtTheBarrierWhereRk4CrossesIt) {
+TEST(SimulateContinuous, Dopri5StepCollapseAtTheBarrierIsTheCrossing) {
   // GIVEN Section V continuous, once with dopri5 (rtol 1e-8) and once with RK4 at 0.25 ms
   const Scenario base = load_paper_printed();
   Scenario d = with_mode(base, ControlMode::kContinuous, 1000.0, 1e-3);
   d.integrator.kind = IntegratorKind::kDopri5;
   const Scenario r = with_mode(base, ControlMode::kContinuous, 1000.0, 2.5e-4);
   // WHEN both run
-  const Summary sd = simulate(d, nullptr, {});
+  MemorySink sink;
+  const Summary sd = simulate(d, &sink, {});
   const Summary sr = simulate(r, nullptr, {});
   // THEN dopri5's step shrinks to nothing at UAV 3's bound, where the barrier of (15) and so
-  // the law grow without limit (a numerical failure naming that boundary, nothing crossed),
-  // at the time RK4 crosses it (measured 0.7557433 s and 0.7557394 s)
-  ASSERT_TRUE(sd.numerical_failure);
-  EXPECT_NE(sd.numerical_failure->find("UAV (12) constraint boundary"), std::string::npos)
-      << *sd.numerical_failure;
-  EXPECT_FALSE(sd.first_violation);
-  EXPECT_GT(sd.uav.worst_ratio, 1.0 - 1e-6);
+  // the law grow without limit, and that is reported as the crossing of (12) by UAV 3 (not a
+  // numerical failure), at the last accepted state, within 1e-6 of the bound, at the time
+  // RK4 crosses it (measured 0.7557433 s, d/Omega = 1 - 2.2e-10, and 0.7557394 s)
+  EXPECT_FALSE(sd.numerical_failure) << *sd.numerical_failure;
+  ASSERT_TRUE(sd.first_violation);
+  EXPECT_FALSE(sd.constraints_held);
+  EXPECT_EQ(sd.first_violation->family, ConstraintFamily::kUav);
+  EXPECT_EQ(sd.first_violation->indices, std::vector<int>{3});
+  EXPECT_TRUE(sd.first_violation->step_collapse);
+  EXPECT_GE(sd.first_violation->ratio, 1.0 - 1e-6);
+  EXPECT_FALSE(sd.uav.held);
+  EXPECT_NEAR(sd.first_violation->time, sd.simulated_time, 1e-12);
   ASSERT_TRUE(sr.first_violation);
-  EXPECT_NEAR(sd.numerical_failure_time, sr.first_violation->time, 1e-4);
+  EXPECT_FALSE(sr.first_violation->step_collapse);
+  EXPECT_EQ(sr.first_violation->family, ConstraintFamily::kUav);
+  EXPECT_EQ(sr.first_violation->indices, std::vector<int>{3});
+  EXPECT_NEAR(sd.first_violation->time, sr.first_violation->time, 1e-4);
+  // AND the trajectory ends with a row at that last accepted state
+  ASSERT_FALSE(sink.rows().empty());
+  EXPECT_NEAR(sink.rows().back()[0], sd.simulated_time, 1e-12);
+  EXPECT_GE(testing::row_ratios(sink, sink.rows().back(), base.model.num_uavs()).uav,
+            1.0 - 1e-6);
 }
 
 }  // namespace

@@ -8,59 +8,19 @@
 
 #include <gtest/gtest.h>
 
-#include "io/scenario_yaml.h"
+#include "testing/closed_loop.h"
 
 namespace cotrans {
 namespace {
 
-Scenario load(const std::string& name) {
-  Scenario s;
-  auto err = io::load_scenario_file(std::string(COTRANS_SOURCE_DIR) + "/scenarios/" + name, s);
-  EXPECT_FALSE(err) << (err ? err->to_string() : "");
-  return s;
-}
-
-/// Keeps every row in memory, addressable by column name.
-class MemorySink final : public TrajectorySink {
- public:
-  void begin(const std::vector<std::string>& columns) override { columns_ = columns; }
-  void row(const double* v, int n) override {
-    ASSERT_EQ(n, static_cast<int>(columns_.size()));
-    rows_.emplace_back(v, v + n);
-  }
-  int col(const std::string& name) const {
-    for (std::size_t k = 0; k < columns_.size(); ++k)
-      if (columns_[k] == name) return static_cast<int>(k);
-    ADD_FAILURE() << "no column " << name;
-    return 0;
-  }
-  const std::vector<std::vector<double>>& rows() const { return rows_; }
-
- private:
-  std::vector<std::string> columns_;
-  std::vector<std::vector<double>> rows_;
-};
-
-/// Largest constraint ratio per family in one logged row.
-struct RowRatios { double payload, uav, separation; };
-RowRatios row_ratios(const MemorySink& s, const std::vector<double>& r, int N) {
-  RowRatios out{r[s.col("deL")] / r[s.col("OmegaL")], 0.0, 0.0};
-  for (int i = 1; i <= N; ++i)
-    out.uav = std::max(out.uav, r[s.col("de" + std::to_string(i))] /
-                                    r[s.col("Omega" + std::to_string(i))]);
-  for (int i = 1; i <= N; ++i)
-    for (int j = i + 1; j <= N; ++j) {
-      const std::string p = std::to_string(i) + "_" + std::to_string(j);
-      const double d = r[s.col("de" + p)];
-      out.separation = std::max(out.separation, std::max(d / r[s.col("OmegaH" + p)],
-                                                         -d / r[s.col("OmegaW" + p)]));
-    }
-  return out;
-}
+using testing::MemorySink;
+using testing::RowRatios;
+using testing::load_shipped_scenario;
+using testing::row_ratios;
 
 TEST(Simulate, PrintedVerdictAgreesWithTheLoggedSignals) {
   // GIVEN Section V flown by the printed law
-  Scenario s = load("paper-printed.yaml");
+  Scenario s = load_shipped_scenario("paper-printed.yaml");
   ASSERT_FALSE(preflight(s));
   MemorySink sink;
   // WHEN it runs
@@ -89,9 +49,7 @@ TEST(Simulate, PrintedVerdictAgreesWithTheLoggedSignals) {
   EXPECT_EQ(sum.constraints_held, !sum.first_violation.has_value());
   EXPECT_EQ(sum.constraints_held, sum.payload.held && sum.uav.held && sum.separation.held);
   if (sum.first_violation) {
-    const RowRatios last = row_ratios(sink, sink.rows().back(), N);
-    const double m = std::max({last.payload, last.uav, last.separation});
-    EXPECT_GE(m, 1.0);
+    EXPECT_GE(row_ratios(sink, sink.rows().back(), N).max(), 1.0);
     EXPECT_LE(sum.first_violation->time, sum.simulated_time + 1e-12);
     EXPECT_FALSE(sum.completed);
   } else {
@@ -102,7 +60,7 @@ TEST(Simulate, PrintedVerdictAgreesWithTheLoggedSignals) {
 
 TEST(Simulate, PrintedVerdictDoesNotHingeOnNumerics) {
   // GIVEN Section V with the printed law at 1 kHz / RK4 1 ms, and at 2 kHz / 0.5 ms
-  Scenario a = load("paper-printed.yaml");
+  Scenario a = load_shipped_scenario("paper-printed.yaml");
   Scenario b = a;
   b.simulation.control_rate = 2 * a.simulation.control_rate;
   b.simulation.output_rate = a.simulation.output_rate;
@@ -128,7 +86,7 @@ TEST(Simulate, PrintedVerdictDoesNotHingeOnNumerics) {
 
 TEST(Simulate, FunnelClosingTooFastIsReportedWithItsTime) {
   // GIVEN a payload funnel that shrinks to 1 mm within about 0.1 s
-  Scenario s = load("paper-printed.yaml");
+  Scenario s = load_shipped_scenario("paper-printed.yaml");
   s.constraints.payload = BoundSpec{7.8, 0.001, 30.0};
   ASSERT_FALSE(preflight(s));
   // WHEN it runs THEN the crossing is reported, with a time inside the run, as the payload's
@@ -143,7 +101,7 @@ TEST(Simulate, FunnelClosingTooFastIsReportedWithItsTime) {
 
 TEST(Simulate, PreflightRefusesCollinearAttachments) {
   // GIVEN attachment points on one line (rank P < 6, Assumption 4)
-  Scenario s = load("paper-printed.yaml");
+  Scenario s = load_shipped_scenario("paper-printed.yaml");
   for (int i = 0; i < s.model.num_uavs(); ++i)
     s.model.quadrotors[i].attachment = Vec3(0.1 * i, 0.0, 0.0);
   // WHEN checked THEN refused, naming Assumption 4
@@ -154,7 +112,7 @@ TEST(Simulate, PreflightRefusesCollinearAttachments) {
 
 TEST(Simulate, PreflightRefusesAStartOutsideAConstraint) {
   // GIVEN a payload funnel narrower than the initial error (6.1 m)
-  Scenario s = load("paper-printed.yaml");
+  Scenario s = load_shipped_scenario("paper-printed.yaml");
   s.constraints.payload.start = 1.0;
   // WHEN checked THEN refused, naming (11)
   const auto why = preflight(s);
@@ -164,7 +122,7 @@ TEST(Simulate, PreflightRefusesAStartOutsideAConstraint) {
 
 TEST(Simulate, PreflightRefusesAnAttitudeOutsideAssumption5) {
   // GIVEN a UAV pitched beyond pi/2 (built in code: the file loader refuses it itself)
-  Scenario s = load("paper-printed.yaml");
+  Scenario s = load_shipped_scenario("paper-printed.yaml");
   s.initial.uav_euler[1] = Vec3(0.0, 1.7, 0.0);
   // WHEN checked THEN refused, naming Assumption 5
   const auto why = preflight(s);

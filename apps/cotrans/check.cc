@@ -1,5 +1,7 @@
 // `cotrans check SCENARIO`: load and validate a scenario file without running it.
 #include <cstdio>
+#include <string>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -8,14 +10,27 @@
 #include "io/scenario_yaml.h"
 
 namespace cotrans::cli {
+namespace {
+
+/// Prints one message to stderr, ending with exactly one newline whatever its text ends with
+/// (LoadError::to_string() ends without one, after its "fix:" line), so the next message
+/// always starts on a line of its own.
+void print_message(const std::string& text) {
+  std::string_view v = text;
+  while (!v.empty() && v.back() == '\n') v.remove_suffix(1);
+  fmt::print(stderr, "{}\n", v);
+}
+
+}  // namespace
 
 int cmd_check(const CheckOptions& options) {
   Scenario s;
   if (const auto e = io::load_scenario_file(options.scenario, s)) {
-    fmt::print(stderr, "{}\n", e->to_string());
+    print_message(e->to_string());  // the first problem, once
     return kExitBadInput;
   }
-  for (const std::string& w : s.warnings) fmt::print(stderr, "{}: warning: {}\n", options.scenario, w);
+  for (const std::string& w : s.warnings)
+    print_message(fmt::format("{}: warning: {}", options.scenario, w));
   if (options.json) {
     fmt::print("{}\n", io::scenario_to_json(s).dump(2));
     return kExitOk;

@@ -44,6 +44,10 @@ struct Violation {
   ConstraintFamily family = ConstraintFamily::kPayload;
   std::vector<int> indices;  ///< 1-based: {i} or {i, j}; empty for the payload
   double ratio = 0.0;
+  /// Continuous mode only: the integrator's step size collapsed (below min_dt) with the
+  /// state within 1e-6 of this bound, where the barriers make the law unbounded; the
+  /// crossing is recorded at that last accepted state, so `ratio` is then in [1 - 1e-6, 1).
+  bool step_collapse = false;
 };
 
 /// Max of a signal over the whole run and over its last 10 s (nullopt where the run ended
@@ -89,7 +93,11 @@ struct SimulateOptions {
 };
 
 /// Runs the scenario's closed loop. `sink` may be null (summary only).
-/// Precondition: preflight(scenario) returned nothing.
+/// Meant to follow a preflight(scenario) that returned nothing. A scenario that cannot be
+/// set up (invalid model, controller parameters resolve_controller_params rejects,
+/// rank(P) < 6, a reference that cannot be built) does not run: the Summary then has
+/// numerical_failure = "cannot start: " + preflight's message at t = 0, and the sink gets
+/// nothing.
 Summary simulate(const Scenario& scenario, TrajectorySink* sink,
                  const SimulateOptions& options = {});
 

@@ -35,7 +35,8 @@ json summary_to_json(const Summary& s, const Scenario& scenario, bool include_wa
   if (s.first_violation) {
     const auto& v = *s.first_violation;
     j["first_violation"] = {{"time", v.time}, {"family", family_name(v.family)},
-                            {"indices", v.indices}, {"ratio", v.ratio}};
+                            {"indices", v.indices}, {"ratio", v.ratio},
+                            {"step_collapse", v.step_collapse}};
   } else {
     j["first_violation"] = nullptr;
   }
