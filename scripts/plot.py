@@ -312,15 +312,31 @@ def grid(n, cols=None):
     return fig, flat[:n]
 
 
-def title(fig, text, run):
+def figure_3d(figsize):
+    """A figure with one 3-D axes (see setup_3d for its limits and labels)."""
+    fig = plt.figure(figsize=figsize)
+    return fig, fig.add_subplot(projection="3d")
+
+
+def style_panel(ax, ylabel=None, fontsize=7, loc="upper right", ncol=1):
+    """What every time-series panel shares: its y label, a light grid, a small legend."""
+    if ylabel is not None:
+        ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=fontsize, loc=loc, ncol=ncol)
+
+
+def finish(fig, text, run):
+    """Titles the figure (with the scenario's name) and lays it out; returns it."""
     name = run.name()
     fig.suptitle(f"{text}" + (f"  ({name})" if name else ""), fontsize=11)
+    fig.tight_layout()
+    return fig
 
 
 def fig04_initial(run):
     faces, kind = payload_faces(run)
-    fig = plt.figure(figsize=(7, 6.2))
-    ax = fig.add_subplot(projection="3d")
+    fig, ax = figure_3d((7, 6.2))
     pL, R = draw_payload(ax, run, 0, faces)
     pts = [pL]
     arm = arm_length(run)
@@ -346,8 +362,7 @@ def fig05_trajectories(run):
     if not run.has("xL", "yL", "zL"):
         return None
     faces, kind = payload_faces(run)
-    fig = plt.figure(figsize=(8, 7))
-    ax = fig.add_subplot(projection="3d")
+    fig, ax = figure_3d((8, 7))
     c = run.cols
     pts = [np.stack([c["xL"], c["yL"], c["zL"]], 1)]
     v = to_view(pts[0])
@@ -384,13 +399,9 @@ def fig06_tracking(run):
     for ax, (_, d, om, sd, so, col) in zip(axes, members):
         ax.plot(run.t, run.cols[d], color=col, lw=1.3, label=f"${sd}$")
         ax.plot(run.t, run.cols[om], color=BOUND_COLOR, lw=1.0, ls="--", label=f"${so}$")
-        ax.set_ylabel(f"${sd}$ [m]")
         ax.set_ylim(bottom=0)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
-    title(fig, r"Fig. 6: LOS tracking errors $d_{eL}$ with $\Omega_{dHL}$ and $d_{ei}$ with $\Omega_{dHi}$", run)
-    fig.tight_layout()
-    return fig
+        style_panel(ax, f"${sd}$ [m]", fontsize=8)
+    return finish(fig, r"Fig. 6: LOS tracking errors $d_{eL}$ with $\Omega_{dHL}$ and $d_{ei}$ with $\Omega_{dHi}$", run)
 
 
 def fig07_separation(run):
@@ -408,9 +419,7 @@ def fig07_separation(run):
             ax.fill_between(run.t, d.min(0), d.max(0), color="#1f77b4", alpha=0.4, label=r"range of $d_{eij}$")
         ax.plot(run.t, np.min([run.cols[f"OmegaH{i}_{j}"] for i, j in pairs], 0), color=BOUND_COLOR, ls="--", label=r"$\min\ \Omega_{Hij}$")
         ax.plot(run.t, -np.min([run.cols[f"OmegaW{i}_{j}"] for i, j in pairs], 0), color=LOWER_COLOR, ls="--", label=r"$-\min\ \Omega_{Wij}$")
-        ax.set_ylabel(r"$d_{eij}$ [m]")
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
+        style_panel(ax, r"$d_{eij}$ [m]", fontsize=8, loc="best")
     else:
         fig, axes = grid(len(pairs), cols=3 if len(pairs) > 4 else 2)
         for ax, (i, j) in zip(axes, pairs):
@@ -418,12 +427,8 @@ def fig07_separation(run):
             ax.plot(run.t, run.cols[f"OmegaH{i}_{j}"], color=BOUND_COLOR, lw=1.0, ls="--", label=f"$\\Omega_{{H{i}{j}}}$")
             ax.plot(run.t, -run.cols[f"OmegaW{i}_{j}"], color=LOWER_COLOR, lw=1.0, ls="--", label=f"$-\\Omega_{{W{i}{j}}}$")
             ax.axhline(0, color="0.6", lw=0.5)
-            ax.set_ylabel(f"$d_{{e{i}{j}}}$ [m]")
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc="upper right")
-    title(fig, r"Fig. 7: inter-UAV distance errors $d_{eij}$ with $\Omega_{Hij}$ and $-\Omega_{Wij}$", run)
-    fig.tight_layout()
-    return fig
+            style_panel(ax, f"$d_{{e{i}{j}}}$ [m]")
+    return finish(fig, r"Fig. 7: inter-UAV distance errors $d_{eij}$ with $\Omega_{Hij}$ and $-\Omega_{Wij}$", run)
 
 
 def fig08_attitudes(run):
@@ -442,13 +447,9 @@ def fig08_attitudes(run):
             ref = run.col(names[k + 3])
             if ref is not None:
                 ax.plot(run.t, ref, color=col, lw=0.9, ls="--", label=f"${sym}_{{d{s}}}$")
-        ax.set_ylabel(f"$\\Theta_{{{s}}}$ [rad]")
         ax.set_title(label, fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=2, loc="upper right")
-    title(fig, r"Fig. 8: attitudes of the payload and the UAVs (dashed: references)", run)
-    fig.tight_layout()
-    return fig
+        style_panel(ax, f"$\\Theta_{{{s}}}$ [rad]", ncol=2)
+    return finish(fig, r"Fig. 8: attitudes of the payload and the UAVs (dashed: references)", run)
 
 
 def fig09_thrusts(run):
@@ -464,12 +465,8 @@ def fig09_thrusts(run):
         fm = run.quad(i).get("max_thrust")
         if isinstance(fm, (int, float)):
             ax.axhline(fm, color=BOUND_COLOR, lw=1.0, ls=":", label=f"$F_{{M{i}}} = {fm:g}$ N")
-        ax.set_ylabel(f"$F_{{{i}}}$ [N]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
-    title(fig, r"Fig. 9: thrusts $F_i$ with the saturation limit $F_{Mi}$", run)
-    fig.tight_layout()
-    return fig
+        style_panel(ax, f"$F_{{{i}}}$ [N]")
+    return finish(fig, r"Fig. 9: thrusts $F_i$ with the saturation limit $F_{Mi}$", run)
 
 
 def fig10_torques(run):
@@ -483,12 +480,8 @@ def fig10_torques(run):
         for i in run.uavs:
             if run.has(f"tau{a}{i}"):
                 ax.plot(run.t, run.cols[f"tau{a}{i}"], color=uav_color(i), lw=1.0, label=f"${sym} {i}}}$")
-        ax.set_ylabel(f"${sym} i}}$ [N m]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=min(4, run.n), loc="upper right")
-    title(fig, r"Fig. 10: torques $\tau_{\phi i}$, $\tau_{\theta i}$, $\tau_{\psi i}$", run)
-    fig.tight_layout()
-    return fig
+        style_panel(ax, f"${sym} i}}$ [N m]", ncol=min(4, run.n))
+    return finish(fig, r"Fig. 10: torques $\tau_{\phi i}$, $\tau_{\theta i}$, $\tau_{\psi i}$", run)
 
 
 def fig11_tensions(run):
@@ -501,12 +494,8 @@ def fig11_tensions(run):
             ax.plot(run.t, run.cols[f"T{i}"], color=uav_color(i), lw=1.2, label=f"actual $T_{{{i}}}$")
         if run.has(f"Td{i}"):
             ax.plot(run.t, run.cols[f"Td{i}"], color="0.25", lw=0.9, ls="--", label=f"desired $T_{{d{i}}}$")
-        ax.set_ylabel(f"$T_{{{i}}}$ [N]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
-    title(fig, r"Cable tensions $T_i$ (actual) and $T_{di} = \|t_{di}\|$ (desired, eq. (35))", run)
-    fig.tight_layout()
-    return fig
+        style_panel(ax, f"$T_{{{i}}}$ [N]")
+    return finish(fig, r"Cable tensions $T_i$ (actual) and $T_{di} = \|t_{di}\|$ (desired, eq. (35))", run)
 
 
 GREEK = {"delta": r"\delta", "rho": r"\rho", "zeta": r"\zeta", "eta": r"\eta", "sigma": r"\sigma"}
@@ -547,11 +536,8 @@ def fig12_estimates(run):
             ax.set_title("payload estimates", fontsize=9)
         else:
             ax.set_title(hat_label(key if key.endswith("i") else key + "i"), fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=2, loc="best")
-    title(fig, "Adaptive estimates (eqs. (22), (29)-(31), (43)-(44), (60)-(61))", run)
-    fig.tight_layout()
-    return fig
+        style_panel(ax, loc="best", ncol=2)
+    return finish(fig, "Adaptive estimates (eqs. (22), (29)-(31), (43)-(44), (60)-(61))", run)
 
 
 def margins(run):
@@ -589,12 +575,8 @@ def fig13_margins(run):
     ax.axhline(1.0, color=BOUND_COLOR, ls="--", lw=1.0, label="bound (ratio 1)")
     ax.set_ylim(0, max(1.1, min(2.0, max(float(np.nanmax(r)) for r in m.values()) * 1.05)))
     ax.set_xlabel(r"$t$ [s]")
-    ax.set_ylabel(r"$d/\Omega$ [-]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    title(fig, "Normalised constraint margins (below 1: constraint held)", run)
-    fig.tight_layout()
-    return fig
+    style_panel(ax, r"$d/\Omega$ [-]", fontsize=8)
+    return finish(fig, "Normalised constraint margins (below 1: constraint held)", run)
 
 
 FIGURES = [

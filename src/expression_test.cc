@@ -1,10 +1,7 @@
 #include "cotrans/expression.h"
 
 #include <array>
-#include <atomic>
 #include <cmath>
-#include <cstdlib>
-#include <new>
 #include <numbers>
 #include <random>
 #include <string>
@@ -13,24 +10,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-// Counting global allocator: the no-allocation test switches counting on around eval().
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-// noinline: an inlined replacement delete next to a `new` site trips
-// -Wmismatched-new-delete in GCC 12.
-__attribute__((noinline)) void* operator new(std::size_t size) {
-  if (g_counting.load()) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-__attribute__((noinline)) void* operator new[](std::size_t size) { return operator new(size); }
-__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "testing/alloc_guard.h"  // defines the counting allocator: this file only
 
 namespace cotrans {
 namespace {
@@ -298,13 +278,13 @@ TEST(Expression, EvaluationDoesNotAllocate) {
   // GIVEN a parsed expression WHEN evaluated many times THEN no heap allocation happens.
   const Expression e = parse_ok("0.2*t - 0.35 + 3.5*sin(0.15*t)^2 / (1 + t^2) + 2^t");
   std::array<double, Expression::kMaxOrder + 1> d{};
-  g_allocations = 0;
-  g_counting = true;
+  ASSERT_TRUE(testing::allocation_counter_works());
   bool ok = true;
-  for (int i = 0; i < 1000; ++i) ok = ok && e.eval(0.01 * i, Expression::kMaxOrder, d.data()).ok();
-  g_counting = false;
+  const long n = testing::count_allocations([&] {
+    for (int i = 0; i < 1000; ++i) ok = ok && e.eval(0.01 * i, Expression::kMaxOrder, d.data()).ok();
+  });
   EXPECT_TRUE(ok);
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(n, 0);
 }
 
 TEST(Expression, TooManyEvaluationSlotsIsAParseError) {

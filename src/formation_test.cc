@@ -3,13 +3,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <string>
 
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -18,6 +14,7 @@
 #include "cotrans/plant.h"
 #include "cotrans/simulate.h"
 #include "io/scenario_yaml.h"
+#include "testing/temp_dir.h"
 
 namespace cotrans {
 namespace {
@@ -404,15 +401,14 @@ int run(const std::string& command, std::string* out = nullptr) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-TEST(CotransInit, WrittenFileLoadsBackAsTheGeneratedScenario) {
+class CotransInit : public testing::TempDirTest {};
+
+TEST_F(CotransInit, WrittenFileLoadsBackAsTheGeneratedScenario) {
   // GIVEN `cotrans init 5 --out FILE` and `cotrans init 4 --shape prism` (stdout)
   // WHEN the files are loaded with io::load_scenario_file / load_scenario_string
   // THEN each is exactly generate_scenario()'s Scenario (every number round-trips), and
   //      `cotrans check` accepts the file; an existing file is not replaced without --force.
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                                    ("cotrans-init-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string file = (dir / "team5.yaml").string();
+  const std::string file = (dir_ / "team5.yaml").string();
   ASSERT_EQ(run(std::string(COTRANS_CLI) + " init 5 --out " + file), 0);
   Scenario loaded;
   const auto e = io::load_scenario_file(file, loaded);
@@ -431,7 +427,6 @@ TEST(CotransInit, WrittenFileLoadsBackAsTheGeneratedScenario) {
   ASSERT_FALSE(e2.has_value()) << e2->to_string();
   expect_same_scenario(generate_ok(team(4, TeamSpec::Shape::kPrism)), from_stdout);
   EXPECT_EQ(run(std::string(COTRANS_CLI) + " init 2 2>/dev/null"), 2);
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -6,45 +6,14 @@
 // failures, and no heap allocation inside advance_feedback().
 #include "cotrans/integrate.h"
 
-#include <atomic>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
-// ---- Heap-allocation counter. Eigen allocates with malloc, not operator new, so the counter
-// wraps glibc's malloc family (every operator new of libstdc++ goes through malloc too).
-// Under AddressSanitizer, whose runtime owns malloc, nothing is counted and the allocation
-// test is skipped (the plain build proves it).
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-#if defined(__SANITIZE_ADDRESS__)
-#define COTRANS_COUNTS_MALLOC 0
-#else
-#define COTRANS_COUNTS_MALLOC 1
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t count, std::size_t size);
-void* __libc_realloc(void* p, std::size_t size);
-void* malloc(std::size_t size) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t count, std::size_t size) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_calloc(count, size);
-}
-void* realloc(void* p, std::size_t size) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_realloc(p, size);
-}
-}
-#endif
+#include "testing/alloc_guard.h"  // defines the counting allocator: this file only
 
 namespace cotrans {
 namespace {
@@ -55,13 +24,6 @@ std::string sci(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3e", v);
   return buf;
-}
-
-template <class F>
-long count_allocations(F&& f) {
-  const long before = g_allocations.load();
-  f();
-  return g_allocations.load() - before;
 }
 
 Eigen::VectorXd cable_excess(const Model& model, const Eigen::VectorXd& x) {
@@ -665,15 +627,9 @@ TEST(Integrator, SettingsAreValidated) {
 TEST(Integrator, NoHeapAllocationInsideAdvanceOrEvaluate) {
   // GIVEN the release scenario of cable 2 (slack, free flight, event, impulse), an observer
   // (a std::function built once), and a warm-up call for each integrator
-#if !COTRANS_COUNTS_MALLOC
-  GTEST_SKIP() << "malloc belongs to AddressSanitizer here; the plain build counts it";
-#endif
-  static void* volatile sink;
-  ASSERT_GT(count_allocations([] { sink = ::operator new(16); ::operator delete(sink); }), 0);
-  ASSERT_GT(count_allocations([] {  // Eigen's malloc is counted too
-    Eigen::VectorXd v(64);
-    sink = v.data();
-  }), 0);
+  if (!testing::kCountsMalloc)
+    GTEST_SKIP() << "malloc belongs to AddressSanitizer here; the plain build counts it";
+  ASSERT_TRUE(testing::allocation_counter_works());  // operator new and Eigen's malloc
   for (const IntegratorKind kind : {IntegratorKind::kRk4, IntegratorKind::kDopri5}) {
     SCOPED_TRACE(kind == IntegratorKind::kRk4 ? "rk4" : "dopri5");
     HoverTeam h;
@@ -697,7 +653,7 @@ TEST(Integrator, NoHeapAllocationInsideAdvanceOrEvaluate) {
         in.thrust[1] = 1.3 * h.hover[1];
       const double t_next = h.state.t + 0.01;
       bool ok = true;
-      allocations += count_allocations([&] {
+      allocations += testing::count_allocations([&] {
         ok = integ.advance(h.state, in, t_next, obs);
         integ.evaluate(h.state, in);
       });
@@ -992,9 +948,8 @@ TEST(IntegratorFeedback, CableEventsAreLandedOnWithTheFeedbackAndAuxIsContinuous
 TEST(IntegratorFeedback, NoHeapAllocationInsideAdvanceFeedbackOrEvaluate) {
   // GIVEN the release-and-catch feedback of cable 2 (slack, free flight, event, impulse), an
   // auxiliary state, an observer, and a warm-up call, for each integrator
-#if !COTRANS_COUNTS_MALLOC
-  GTEST_SKIP() << "malloc belongs to AddressSanitizer here; the plain build counts it";
-#endif
+  if (!testing::kCountsMalloc)
+    GTEST_SKIP() << "malloc belongs to AddressSanitizer here; the plain build counts it";
   for (const IntegratorKind kind : {IntegratorKind::kRk4, IntegratorKind::kDopri5}) {
     SCOPED_TRACE(kind == IntegratorKind::kRk4 ? "rk4" : "dopri5");
     HoverTeam h;
@@ -1014,7 +969,7 @@ TEST(IntegratorFeedback, NoHeapAllocationInsideAdvanceFeedbackOrEvaluate) {
     while (h.state.t < 0.5 - 1e-12) {
       const double t_next = h.state.t + 0.01;
       bool ok = true;
-      allocations += count_allocations([&] {
+      allocations += testing::count_allocations([&] {
         ok = integ.evaluate(h.state, aux, fb) &&
              integ.advance_feedback(h.state, aux, fb, t_next, obs);
       });

@@ -1,9 +1,6 @@
 #include "cotrans/plant.h"
 
-#include <atomic>
 #include <cmath>
-#include <cstdlib>
-#include <new>
 #include <random>
 #include <vector>
 
@@ -12,49 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "lcp.h"
-
-// ---- Heap-allocation counter. Eigen allocates with malloc, not operator new, so in a normal
-// build the counter wraps glibc's malloc family (libstdc++'s operator new goes through it
-// too). Under AddressSanitizer, whose runtime owns malloc, only operator new is counted.
-namespace {
-std::atomic<long> g_heap_allocations{0};
-}  // namespace
-
-#if defined(__SANITIZE_ADDRESS__)
-__attribute__((noinline)) void* operator new(std::size_t size) {
-  ++g_heap_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-__attribute__((noinline)) void* operator new[](std::size_t size) { return operator new(size); }
-__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-#else
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t count, std::size_t size);
-void* __libc_realloc(void* p, std::size_t size);
-void* __libc_memalign(std::size_t alignment, std::size_t size);
-void* malloc(std::size_t size) noexcept {
-  g_heap_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t count, std::size_t size) noexcept {
-  g_heap_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_calloc(count, size);
-}
-void* realloc(void* p, std::size_t size) noexcept {
-  g_heap_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_realloc(p, size);
-}
-void* aligned_alloc(std::size_t alignment, std::size_t size) noexcept {
-  g_heap_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_memalign(alignment, size);
-}
-}
-#endif
+#include "testing/alloc_guard.h"  // defines the counting allocator: this file only
 
 namespace cotrans {
 namespace {
@@ -683,28 +638,12 @@ TEST(Plant, QuaternionRateIsHalfQTimesOmega) {
   }
 }
 
-template <typename F>
-long count_allocations(F&& f) {
-  const long before = g_heap_allocations.load();
-  f();
-  return g_heap_allocations.load() - before;
-}
-
 TEST(Plant, NoHeapAllocationInDerivativeOrImpulse) {
   // GIVEN workspaces built for N = 4 and N = 16 (rigid, elastic, rotor-level)
   // WHEN plant_derivative, cable_kinematics and resolve_cable_impulses run
-  // THEN no heap allocation happens (the counter replaces global operator new).
-  ASSERT_GT(count_allocations([] {  // the counter works, for std and (normal build) Eigen
-    std::vector<double> v(static_cast<std::size_t>(g_heap_allocations.load() % 3 + 8));
-    v[1] = 1.0;
-    EXPECT_EQ(v[1], 1.0);
-  }), 0);
-#if !defined(__SANITIZE_ADDRESS__)
-  ASSERT_GT(count_allocations([] {
-    Eigen::VectorXd v = Eigen::VectorXd::Constant(17 + g_heap_allocations.load() % 3, 1.0);
-    EXPECT_EQ(v[3], 1.0);
-  }), 0);
-#endif
+  // THEN no heap allocation happens (testing/alloc_guard.h: the counter works, for std and,
+  // in the normal build, Eigen).
+  ASSERT_TRUE(testing::allocation_counter_works());
   std::mt19937 rng(13);
   for (int N : {4, 16}) {
     for (int variant = 0; variant < 3; ++variant) {
@@ -720,7 +659,7 @@ TEST(Plant, NoHeapAllocationInDerivativeOrImpulse) {
       Eigen::VectorXd g(N), gd(N);
       const State s_imp = two_stretching(model);
       State s2 = s_imp;
-      const long n = count_allocations([&] {
+      const long n = testing::count_allocations([&] {
         for (int rep = 0; rep < 3; ++rep) plant_derivative(model, s, in, ws, out);
         cable_kinematics(model, s.x, g, gd);
         resolve_cable_impulses(model, s2, ws);

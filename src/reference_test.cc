@@ -1,10 +1,7 @@
 #include "cotrans/reference.h"
 
-#include <atomic>
 #include <cmath>
-#include <cstdlib>
 #include <functional>
-#include <new>
 #include <random>
 #include <string>
 
@@ -12,25 +9,8 @@
 #include <gtest/gtest.h>
 
 #include "cotrans/control/allocation.h"
-
-// Counting global allocator: the no-allocation test switches counting on around sample().
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-// noinline: an inlined replacement delete next to a `new` site trips
-// -Wmismatched-new-delete in GCC 12.
-__attribute__((noinline)) void* operator new(std::size_t size) {
-  if (g_counting.load()) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-__attribute__((noinline)) void* operator new[](std::size_t size) { return operator new(size); }
-__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "testing/alloc_guard.h"  // defines the counting allocator: this file only
+#include "testing/section_v.h"
 
 namespace cotrans {
 namespace {
@@ -40,8 +20,8 @@ using ::testing::HasSubstr;
 // Section V: four UAVs, cables 2.5 m, attachment points r_1..r_4.
 FormationGeometry section_v_geometry() {
   FormationGeometry g;
-  g.r_i = {Vec3(0.25, -0.2, -0.45), Vec3(-0.5, -0.4, -0.15), Vec3(-0.5, 0.4, 0.15),
-           Vec3(0.5, 0.4, 0.0)};
+  const Eigen::Matrix3Xd r = testing::section_v_r_i();
+  for (int i = 0; i < 4; ++i) g.r_i.push_back(r.col(i));
   g.l_i = {2.5, 2.5, 2.5, 2.5};
   g.m_L = 2.0;
   g.g = 9.81;
@@ -88,6 +68,20 @@ ReferenceSample sample_ok(const ReferenceGenerator& g, double t) {
   ReferenceFault fault;
   EXPECT_TRUE(g.sample(t, s, &fault)) << g.describe(fault);
   return s;
+}
+
+// Checks that 2000 calls of sample() on a sample made once all succeed and make no heap
+// allocation (after checking that the counter can see one).
+void expect_sampling_does_not_allocate(const ReferenceGenerator& g) {
+  ASSERT_TRUE(testing::allocation_counter_works());
+  ReferenceSample s = g.make_sample();
+  ReferenceFault fault;
+  bool ok = true;
+  const long n = testing::count_allocations([&] {
+    for (int k = 0; k < 2000; ++k) ok = g.sample(0.01 * k, s, &fault) && ok;
+  });
+  EXPECT_TRUE(ok);
+  EXPECT_EQ(n, 0);
 }
 
 // For a signal t -> jet (rows x (K+1), column k = k-th derivative): checks each column k+1
@@ -310,15 +304,7 @@ TEST(ReferenceGenerator, SampleDoesNotAllocate) {
   // GIVEN a generator and a sample made once WHEN sample() runs many times THEN no heap
   // allocation happens.
   const ReferenceGenerator g = make(attitude_spec());
-  ReferenceSample s = g.make_sample();
-  ReferenceFault fault;
-  bool ok = true;
-  g_allocations = 0;
-  g_counting = true;
-  for (int k = 0; k < 2000; ++k) ok = g.sample(0.01 * k, s, &fault) && ok;
-  g_counting = false;
-  EXPECT_TRUE(ok);
-  EXPECT_EQ(g_allocations.load(), 0);
+  expect_sampling_does_not_allocate(g);
 }
 
 TEST(ReferenceGenerator, DomainFaultsStopWithAMessageNamingTheKey) {
@@ -513,7 +499,7 @@ ReferenceSpec balanced_attitude_spec(double spread) {
 }
 
 // Section V's J_L, the nominal inertia of the moment tests.
-Mat3 section_v_inertia() { return Vec3(0.095, 0.14, 0.2388).asDiagonal(); }
+Mat3 section_v_inertia() { return testing::section_v_J_L(); }
 
 // The reference wrench [R_dL^T F_ref; M_ref] recomputed from the sample's jets with the
 // rotation.h matrices (independent of the series code): F_ref = m_L (g e_z - p''_dLf),
@@ -766,15 +752,7 @@ TEST(BalancedFormation, SampleDoesNotAllocate) {
   ReferenceSpec spec = balanced_attitude_spec(0.5);
   spec.formation.nominal_inertia = section_v_inertia();
   const ReferenceGenerator g = make(spec);
-  ReferenceSample s = g.make_sample();
-  ReferenceFault fault;
-  bool ok = true;
-  g_allocations = 0;
-  g_counting = true;
-  for (int k = 0; k < 2000; ++k) ok = g.sample(0.01 * k, s, &fault) && ok;
-  g_counting = false;
-  EXPECT_TRUE(ok);
-  EXPECT_EQ(g_allocations.load(), 0);
+  expect_sampling_does_not_allocate(g);
 }
 
 TEST(BalancedFormation, CreateRejectsWhatTheRuleCannotUse) {

@@ -2,15 +2,12 @@
 // exit statuses, messages naming file, key and line, nothing written on bad input, and the
 // replay round trip on the shipped hover example.
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <string>
 
 #include <fmt/format.h>
@@ -18,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include "io/csv.h"
+#include "testing/temp_dir.h"
 
 namespace {
 
@@ -31,24 +29,10 @@ struct Result {
   std::string out, err;
 };
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using cotrans::testing::slurp;
 
-class Cli : public ::testing::Test {
+class Cli : public cotrans::testing::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           fmt::format("cotrans-cli-{}-{}", static_cast<long>(::getpid()),
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   // Runs `cotrans ARGS` with stdout and stderr captured to files.
   Result run(const std::string& args) const {
     const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
@@ -63,16 +47,7 @@ class Cli : public ::testing::Test {
     fs::remove(err);
     return r;
   }
-  fs::path write(const std::string& name, const std::string& text) const {
-    const fs::path p = dir_ / name;
-    std::ofstream(p) << text;
-    return p;
-  }
-  // Files in the temporary folder (the captured streams are removed after each run).
-  int entries() const {
-    return static_cast<int>(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()));
-  }
-  fs::path dir_;
+  // (entries() sees only the test's own files: run() removes the captured streams.)
 };
 
 const std::string kHover = kSource + "/scenarios/example-hover.yaml";

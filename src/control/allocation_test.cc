@@ -6,21 +6,14 @@
 #include <gtest/gtest.h>
 
 #include "cotrans/rotation.h"
+#include "testing/section_v.h"
 
 namespace cotrans {
 namespace {
 
-Eigen::Matrix3Xd section_v_attachments() {
-  Eigen::Matrix3Xd r(3, 4);
-  r << 0.25, -0.5, -0.5, 0.5,
-       -0.2, -0.4, 0.4, 0.4,
-       -0.45, -0.15, 0.15, 0.0;
-  return r;
-}
-
 TEST(Allocation, MatrixIsStackedIdentitiesAndSkews) {
   // GIVEN Section V's attachment points
-  const Eigen::Matrix3Xd r = section_v_attachments();
+  const Eigen::Matrix3Xd r = testing::section_v_r_i();
   // WHEN P of (14) is built
   const Matrix6Xd P = allocation_matrix(r);
   // THEN each 6x3 block is [I; S(r_i)], so P t is the net force and moment of forces t_i
@@ -38,7 +31,7 @@ TEST(Allocation, MatrixIsStackedIdentitiesAndSkews) {
 
 TEST(Allocation, RankIsSixForSectionVAndLessForCollinearPoints) {
   // GIVEN Section V's points, and points all on one line through the centre of mass
-  const Matrix6Xd P = allocation_matrix(section_v_attachments());
+  const Matrix6Xd P = allocation_matrix(testing::section_v_r_i());
   Eigen::Matrix3Xd line(3, 4);
   line << 0.1, 0.2, -0.3, 0.5,
           0.0, 0.0, 0.0, 0.0,
@@ -46,7 +39,7 @@ TEST(Allocation, RankIsSixForSectionVAndLessForCollinearPoints) {
   // WHEN the rank is computed
   // THEN Assumption 4 holds for Section V and fails for the line (no moment about it)
   EXPECT_EQ(allocation_rank(P), 6);
-  EXPECT_EQ(Allocation(section_v_attachments()).rank, 6);
+  EXPECT_EQ(Allocation(testing::section_v_r_i()).rank, 6);
   EXPECT_EQ(allocation_rank(allocation_matrix(line)), 5);
 }
 

@@ -2,56 +2,16 @@
 // measurement, the estimate layout, the dispatch, and zero heap allocation per step.
 #include "cotrans/control/controller.h"
 
-#include <atomic>
 #include <cmath>
-#include <cstdlib>
 #include <map>
-#include <new>
 #include <random>
 #include <set>
 
 #include <gtest/gtest.h>
 
 #include "control/controller_test_util.h"
-
-// --- heap-allocation counter (for the no-allocation test) ---------------------------------
-// Eigen's dynamic matrices allocate through malloc, not operator new, so without
-// AddressSanitizer the malloc family itself is wrapped (libstdc++'s operator new calls
-// malloc as well). Under ASan, which owns malloc, operator new is counted instead.
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-#if defined(__SANITIZE_ADDRESS__)
-// noinline: keeps GCC from pairing the inlined malloc with free (-Wmismatched-new-delete).
-__attribute__((noinline)) void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-__attribute__((noinline)) void* operator new[](std::size_t n) { return operator new(n); }
-__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-#else
-extern "C" {
-void* __libc_malloc(std::size_t n);
-void* __libc_calloc(std::size_t count, std::size_t n);
-void* __libc_realloc(void* p, std::size_t n);
-void* malloc(std::size_t n) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t count, std::size_t n) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_calloc(count, n);
-}
-void* realloc(void* p, std::size_t n) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_realloc(p, n);
-}
-}
-#endif
+#include "testing/alloc_guard.h"  // defines the counting allocator: this file only
+#include "testing/section_v.h"
 
 namespace cotrans {
 namespace {
@@ -134,13 +94,13 @@ TEST(ControllerParams, ForEachVisitsEveryKeyAndRoundTrips) {
 Model section_v_model() {
   Model m;
   m.payload.mass = 2.0;
-  m.payload.inertia = Vec3(0.095, 0.14, 0.2388).asDiagonal();
-  const Vec3 r[4] = {{0.25, -0.2, -0.45}, {-0.5, -0.4, -0.15}, {-0.5, 0.4, 0.15}, {0.5, 0.4, 0.0}};
+  m.payload.inertia = testing::section_v_J_L();
+  const Eigen::Matrix3Xd r = testing::section_v_r_i();
   for (int i = 0; i < 4; ++i) {
     QuadrotorModel q;
     q.mass = 1.0 + 0.1 * i;
     q.inertia = Vec3(0.109, 0.103, 0.0625).asDiagonal();
-    q.attachment = r[i];
+    q.attachment = r.col(i);
     m.quadrotors.push_back(q);
   }
   return m;
@@ -214,9 +174,10 @@ TEST(ControllerMeasure, MakesNoHeapAllocation) {
   Measurement meas(4);
   measure(m, s, meas);
   // WHEN it is measured again THEN nothing is allocated
-  const long before = g_allocations.load();
-  for (int k = 0; k < 10; ++k) measure(m, s, meas);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  ASSERT_TRUE(testing::allocation_counter_works());
+  EXPECT_EQ(testing::count_allocations([&] {
+    for (int k = 0; k < 10; ++k) measure(m, s, meas);
+  }), 0);
 }
 
 TEST(ControllerIndices, PairIndexEnumeratesPairsInOrder) {
@@ -243,26 +204,15 @@ TEST(ControllerStep, MakesNoHeapAllocation) {
   ControllerOutput out(sc.N);
   controller_step(p, sc.model, ref, meas, x, ws, out);  // warm-up
   // WHEN steps are taken
-  const long before = g_allocations.load();
-  for (int k = 0; k < 10; ++k) controller_step(p, sc.model, ref, meas, x, ws, out);
-  const long after = g_allocations.load();
-  // THEN nothing was allocated (and the counter does count: an Eigen vector allocates)
-  EXPECT_EQ(after - before, 0);
+  const long n = testing::count_allocations([&] {
+    for (int k = 0; k < 10; ++k) controller_step(p, sc.model, ref, meas, x, ws, out);
+  });
+  // THEN nothing was allocated (and the counter does count: a std::vector and, outside
+  // AddressSanitizer, an Eigen vector allocate)
+  EXPECT_EQ(n, 0);
   EXPECT_TRUE(out.ok) << out.failure;
   EXPECT_GT(out.rotor_speed.norm(), 0.0);
-  const long c0 = g_allocations.load();
-  auto* v = new std::vector<double>(8);
-  delete v;
-  EXPECT_GE(g_allocations.load() - c0, 1);
-#if !defined(__SANITIZE_ADDRESS__)
-  const long c1 = g_allocations.load();
-  {
-    Eigen::VectorXd big(64);
-    big.setOnes();
-    EXPECT_EQ(big.sum(), 64.0);
-  }
-  EXPECT_GE(g_allocations.load() - c1, 1);
-#endif
+  EXPECT_TRUE(testing::allocation_counter_works());
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include "cotrans/control/controller.h"
 #include "cotrans/reference.h"
+#include "testing/section_v.h"
 
 namespace cotrans::testing {
 
@@ -106,10 +107,7 @@ inline Scenario random_scenario(std::mt19937& rng, double err_scale = 0.3) {
   c.m_i = Eigen::VectorXd::Constant(N, 1.0);
   c.l_i = Eigen::VectorXd::Constant(N, 2.5);
   c.F_Mi = Eigen::VectorXd::Constant(N, 75.0);
-  c.r_i.resize(3, N);
-  c.r_i << 0.25, -0.5, -0.5, 0.5,
-           -0.2, -0.4, 0.4, 0.4,
-           -0.45, -0.15, 0.15, 0.0;
+  c.r_i = section_v_r_i();
   c.rotor_arm = Eigen::VectorXd::Constant(N, 0.2);
   c.rotor_thrust_factor = Eigen::VectorXd::Constant(N, 1e-5);
   c.rotor_drag_factor = Eigen::VectorXd::Constant(N, 1e-7);

@@ -5,16 +5,14 @@
 #include <cstring>
 #include <limits>
 #include <filesystem>
-#include <fstream>
 #include <random>
-#include <sstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include "io/atomic_file.h"
 #include "io/did_you_mean.h"
+#include "testing/temp_dir.h"
 
 namespace cotrans::io {
 namespace {
@@ -23,27 +21,8 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 // A fresh empty folder per test, removed afterwards.
-class TempDir : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           fmt::format("cotrans-csv-{}-{}", static_cast<long>(::getpid()),
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  int entries() const {
-    return static_cast<int>(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()));
-  }
-  static std::string slurp(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  }
-  fs::path dir_;
-};
+class TempDir : public testing::TempDirTest {};
+using testing::slurp;
 
 TEST(CsvParse, ColumnsByNameCommentsAndSpaces) {
   // GIVEN a file with a comment, spaces, CRLF line ends and a blank line

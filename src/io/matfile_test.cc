@@ -1,8 +1,6 @@
 // Tests of trajectory.mat: written by cotrans, read back independently with libmatio.
 #include "io/matfile.h"
 
-#include <unistd.h>
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -15,23 +13,14 @@
 #include <matio.h>
 #endif
 
+#include "testing/temp_dir.h"
+
 namespace cotrans::io {
 namespace {
 
 namespace fs = std::filesystem;
 
-class MatFile : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           fmt::format("cotrans-mat-{}-{}", static_cast<long>(::getpid()),
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
-};
+class MatFile : public testing::TempDirTest {};
 
 // A table shaped like trajectory.csv: time, a payload column, a pair column, an estimate.
 CsvTable sample_table(int rows) {

@@ -1,8 +1,6 @@
 // Tests of the plotting helper: finding plot.py, running it, and the messages when it cannot.
 #include "io/plot.h"
 
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -11,22 +9,15 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "testing/temp_dir.h"
+
 namespace cotrans::io {
 namespace {
 
 namespace fs = std::filesystem;
 
-class Plot : public ::testing::Test {
+class Plot : public testing::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           fmt::format("cotrans-plot-{}-{}", static_cast<long>(::getpid()),
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   // A small run folder: three UAVs hovering around a payload, with every column family.
   void make_run() {
     std::vector<std::string> cols = {"t",   "xL",  "yL",  "zL",  "phiL",   "thetaL",      "psiL",
@@ -65,7 +56,6 @@ class Plot : public ::testing::Test {
                           {"attachment": [-0.2, -0.2, 0], "max_thrust": 30}],
            "obstacles": [{"center": [2, 0], "radius": 0.3, "z": [-4, 0]}]}}})";
   }
-  fs::path dir_;
 };
 
 TEST_F(Plot, ScriptIsFoundInTheSourceTree) {

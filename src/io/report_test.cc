@@ -2,17 +2,16 @@
 // itself is tested in a real browser by report/test/report_browser_test.mjs.
 #include "io/report.h"
 
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+
+#include "testing/temp_dir.h"
 
 namespace cotrans::io {
 namespace {
@@ -20,32 +19,19 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-class Report : public ::testing::Test {
+using testing::slurp;
+using testing::write_file;
+
+class Report : public testing::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           fmt::format("cotrans-report-{}-{}", static_cast<long>(::getpid()),
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  static void put(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
-  static std::string get(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  }
   // A run folder: trajectory.csv of `rows` rows at 100 Hz, and a summary.
   void make_run(int rows, const std::string& summary) {
     std::ofstream csv(dir_ / "trajectory.csv");
     csv << "t,xL,deL,OmegaL,extra\n";
     for (int r = 0; r < rows; ++r)
       csv << fmt::format("{},{},{},{},{}\n", 0.01 * r, std::sin(0.01 * r), 0.1, 7.8, r);
-    if (!summary.empty()) put(dir_ / "summary.json", summary);
+    if (!summary.empty()) write_file(dir_ / "summary.json", summary);
   }
-  fs::path dir_;
 };
 
 TEST_F(Report, DisplayRowsKeepEndsAndStayUnderTheCap) {
@@ -126,14 +112,14 @@ TEST_F(Report, WritesTheTemplateWithTheDataInPlaceOfItsMarker) {
   // GIVEN a run folder and a stand-in template
   make_run(50, R"({"constraints_held": false})");
   const fs::path tpl = dir_ / "tpl.html";
-  put(tpl,
+  write_file(tpl,
       "<html><script id=\"cotrans-data\" "
       "type=\"application/json\">__COTRANS_RUN_DATA__</script></html>");
   // WHEN the report is written
   std::string msg;
   ASSERT_TRUE(write_report(dir_.string(), {tpl.string(), 4000}, &msg)) << msg;
   // THEN report.html is the template with the marker replaced by the run's data
-  const std::string html = get(dir_ / "report.html");
+  const std::string html = slurp(dir_ / "report.html");
   EXPECT_EQ(html.find("__COTRANS_RUN_DATA__"), std::string::npos);
   const std::string head = "<html><script id=\"cotrans-data\" type=\"application/json\">";
   ASSERT_EQ(html.rfind(head, 0), 0u);
@@ -146,13 +132,13 @@ TEST_F(Report, WritesTheTemplateWithTheDataInPlaceOfItsMarker) {
 
 TEST_F(Report, NonFiniteLogValuesBecomeNull) {
   // GIVEN a log with nan and inf entries (a run that failed numerically)
-  put(dir_ / "trajectory.csv", "t,xL\n0,1\n0.01,nan\n0.02,inf\n");
+  write_file(dir_ / "trajectory.csv", "t,xL\n0,1\n0.01,nan\n0.02,inf\n");
   const fs::path tpl = dir_ / "tpl.html";
-  put(tpl, "__COTRANS_RUN_DATA__");
+  write_file(tpl, "__COTRANS_RUN_DATA__");
   // WHEN the report is written THEN they are JSON nulls (JSON has no NaN), the rest is kept
   std::string msg;
   ASSERT_TRUE(write_report(dir_.string(), {tpl.string(), 4000}, &msg)) << msg;
-  const json j = json::parse(get(dir_ / "report.html"));
+  const json j = json::parse(slurp(dir_ / "report.html"));
   EXPECT_EQ(j["series"]["xL"], json::parse("[1, null, null]"));
 }
 
@@ -171,9 +157,9 @@ TEST_F(Report, TemplateWithoutExactlyOneMarkerIsRejected) {
   // GIVEN templates with no marker and with two WHEN used THEN both are refused.
   make_run(5, "{}");
   std::string msg;
-  put(dir_ / "none.html", "<html></html>");
+  write_file(dir_ / "none.html", "<html></html>");
   EXPECT_FALSE(write_report(dir_.string(), {(dir_ / "none.html").string(), 4000}, &msg));
-  put(dir_ / "two.html", "__COTRANS_RUN_DATA__ __COTRANS_RUN_DATA__");
+  write_file(dir_ / "two.html", "__COTRANS_RUN_DATA__ __COTRANS_RUN_DATA__");
   EXPECT_FALSE(write_report(dir_.string(), {(dir_ / "two.html").string(), 4000}, &msg));
   EXPECT_NE(msg.find("exactly one"), std::string::npos) << msg;
 }
@@ -181,7 +167,7 @@ TEST_F(Report, TemplateWithoutExactlyOneMarkerIsRejected) {
 TEST_F(Report, MissingLogIsAnErrorMissingSummaryAWarning) {
   // GIVEN a folder without trajectory.csv WHEN written THEN false, naming the file.
   const fs::path tpl = dir_ / "tpl.html";
-  put(tpl, "__COTRANS_RUN_DATA__");
+  write_file(tpl, "__COTRANS_RUN_DATA__");
   std::string msg;
   EXPECT_FALSE(write_report(dir_.string(), {tpl.string(), 4000}, &msg));
   EXPECT_NE(msg.find("trajectory.csv"), std::string::npos) << msg;
@@ -189,14 +175,14 @@ TEST_F(Report, MissingLogIsAnErrorMissingSummaryAWarning) {
   make_run(5, "");
   EXPECT_TRUE(write_report(dir_.string(), {tpl.string(), 4000}, &msg));
   EXPECT_NE(msg.find("summary.json"), std::string::npos) << msg;
-  EXPECT_TRUE(json::parse(get(dir_ / "report.html"))["summary"].is_null());
+  EXPECT_TRUE(json::parse(slurp(dir_ / "report.html"))["summary"].is_null());
 }
 
 TEST_F(Report, TemplateLookupHonoursTheEnvironmentFirst) {
   // GIVEN $COTRANS_REPORT_TEMPLATE naming an existing file WHEN the template is looked up
   // THEN that file is the first candidate and is found.
   const fs::path tpl = dir_ / "env.html";
-  put(tpl, "__COTRANS_RUN_DATA__");
+  write_file(tpl, "__COTRANS_RUN_DATA__");
   ::setenv("COTRANS_REPORT_TEMPLATE", tpl.c_str(), 1);
   const auto c = report_template_candidates();
   const std::string found = find_report_template();
@@ -215,7 +201,7 @@ TEST_F(Report, BuiltTemplateWhenPresentHasOneMarkerAndNoExternalResources) {
   // GIVEN the template built by CMake (skipped when node/npm were absent at build time)
   const std::string path = find_report_template();
   if (path.empty()) GTEST_SKIP() << "report template not built (node/npm missing)";
-  const std::string html = get(path);
+  const std::string html = slurp(path);
   // THEN it holds exactly one data marker and links no script or style file (that it fetches
   // nothing at all is checked in a real browser, report/test/)
   const std::size_t at = html.find("__COTRANS_RUN_DATA__");
