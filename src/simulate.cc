@@ -114,30 +114,60 @@ Ratios constraint_ratios(const Model& model, const Eigen::VectorXd& x,
 /// The state of the formation's low-pass filter (reference.h), advanced by RK4 once per
 /// control period; between control instants (monitor calls inside a period) it is brought to
 /// the requested time by one RK4 step from the last instant. Inert without a filter.
+///
+/// Each state the clock hands out has a key (the id of the held state it was stepped from,
+/// the time): the state at t_k+1 that the monitor asks for at the end of a period and the
+/// held state after advance(t_k+1) are the same RK4 step from the same state, so they share
+/// a key, and advance() reuses that step instead of computing it again (bit-identical).
 class FilterClock {
  public:
+  /// Identifies a filter state: equal keys, bit-identical states.
+  struct Key {
+    long parent = -1;  ///< id of the held state it was stepped from (negative: a start)
+    double t = std::numeric_limits<double>::quiet_NaN();
+    bool operator==(const Key& o) const { return parent == o.parent && t == o.t; }
+  };
+
   explicit FilterClock(const ReferenceGenerator& gen)
       : f_(gen.filter()), n_(f_ ? f_->state_size() : 0), x_(n_), tmp_(n_), k1_(n_), k2_(n_),
         k3_(n_), k4_(n_), y_(n_) {}
   bool start(double t0, ReferenceFault* fault) {
     t_ = t0;
+    id_ = ++ids_;
+    x_key_ = Key{-id_, t0};
+    y_ok_ = false;
     if (!f_) return true;
     return f_->initial_state(t0, x_.data(), fault) != ReferenceFilter::Start::kFailed;
   }
-  /// Advances the held state to t (one RK4 step).
+  /// Advances the held state to t (one RK4 step, or the step state_at(t) already took).
   bool advance(double t, ReferenceFault* fault) {
-    if (!f_) return true;
-    if (!rk4(t_, x_, t - t_, x_, fault)) return false;
+    const Key k{id_, t};
+    if (f_) {
+      if (y_ok_ && y_key_ == k) {
+        x_.swap(y_);  // the same step from the same state: reuse it
+      } else if (!rk4(t_, x_, t - t_, x_, fault)) {
+        return false;
+      }
+    }
+    y_ok_ = false;
     t_ = t;
+    x_key_ = k;
+    id_ = ++ids_;
     return true;
   }
   /// Filter state at t >= the last advance time, or nullptr without a filter.
   const double* state_at(double t) {
     if (!f_) return nullptr;
     if (t == t_) return x_.data();
-    rk4(t_, x_, t - t_, y_, nullptr);
+    const Key k{id_, t};
+    if (!(y_ok_ && y_key_ == k)) {
+      y_ok_ = rk4(t_, x_, t - t_, y_, nullptr);
+      y_key_ = k;
+    }
     return y_.data();
   }
+  /// The key of state_at(t).
+  Key key_at(double t) const { return t == t_ ? x_key_ : Key{id_, t}; }
 
  private:
   bool rk4(double t, const Eigen::VectorXd& x, double h, Eigen::VectorXd& out,
@@ -155,6 +185,11 @@ class FilterClock {
   const ReferenceFilter* f_;
   int n_;
   double t_ = 0.0;
+  long ids_ = 0;  ///< last id handed out
+  long id_ = 0;   ///< id of the held state x_
+  Key x_key_;     ///< key of x_
+  Key y_key_;     ///< key of y_ (valid when y_ok_)
+  bool y_ok_ = false;
   Eigen::VectorXd x_, tmp_, k1_, k2_, k3_, k4_, y_;
 };
 
@@ -339,12 +374,24 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       stop = true;
     }
   };
+  // The reference at time t into ref, reused when ref already holds the sample at the same
+  // time from the same filter state (the monitor's sample at the end of a period is the next
+  // control instant's).
+  FilterClock::Key ref_key;
+  bool ref_valid = false;
+  auto sample_ref = [&](double t) {
+    const FilterClock::Key k = filter.key_at(t);
+    if (ref_valid && ref_key == k) return true;
+    ref_valid = gen.sample(t, ref, &fault, filter.state_at(t));
+    ref_key = k;
+    return ref_valid;
+  };
   // The t = 0 check below runs before the first control instant (zero inputs), so its
   // tensions are not the flight's: only the constraints are recorded there.
   bool record_tension = true;
   auto monitor = [&](const State& st, const PlantOutput& po) {
     ++sum.integration_steps;
-    if (!gen.sample(st.t, ref, &fault, filter.state_at(st.t))) return;
+    if (!sample_ref(st.t)) return;
     const Ratios r = constraint_ratios(model, st.x, ref);
     record(ConstraintFamily::kPayload, r.payload, st.t, {}, last_ratios.payload, last_ratio_t,
            have_last);
@@ -445,7 +492,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   };
 
   // The constraints at t = 0 count too (preflight refuses a start outside them).
-  if (filter.start(0.0, &fault) && gen.sample(0.0, ref, &fault, filter.state_at(0.0))) {
+  if (filter.start(0.0, &fault) && sample_ref(0.0)) {
     --sum.integration_steps;
     record_tension = false;
     monitor(state, integrator.evaluate(state, input));
@@ -542,7 +589,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     sum.constraints_held = false;
     stop = true;
     // The last accepted state, where the law is still defined, ends the trajectory.
-    if (state.t > last_row_t && gen.sample(state.t, ref, &fault, filter.state_at(state.t)) &&
+    if (state.t > last_row_t && sample_ref(state.t) &&
         integrator.evaluate(state, estimates, feedback))
       log_row(integrator.output());
   };
@@ -555,7 +602,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   for (long k = 0; k <= n_control && !stop; ++k) {
     const double t = static_cast<double>(k) * Tc;
     state.t = t;  // exact control instants (advance() and advance_feedback() end on them)
-    if (!gen.sample(t, ref, &fault, filter.state_at(t))) { fail(t, gen.describe(fault)); break; }
+    if (!sample_ref(t)) { fail(t, gen.describe(fault)); break; }
     const PlantOutput* po = nullptr;
     if (zoh) {
       measure(model, state, meas);
@@ -607,7 +654,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       // Log the state at the end of the period in which the constraint was crossed, with
       // the plant input held from the last evaluation inside the constraints (the barriers,
       // and so the law, are undefined beyond the crossing).
-      if (gen.sample(state.t, ref, &fault, filter.state_at(state.t)))
+      if (sample_ref(state.t))
         log_row(integrator.evaluate(state, zoh ? input : held_input));
     }
   }
