@@ -40,6 +40,11 @@ if(COTRANS_SANITIZE)
 endif()
 if(COTRANS_NATIVE)
   add_compile_options(-march=native)
+  # GCC 12's own AVX-512 intrinsics headers, reached from Eigen's matrix products, raise
+  # -Wmaybe-uninitialized false positives under -march=native (docs/benchmarks.md).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 
 # Git commit for provenance in summary.json.
