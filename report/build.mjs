@@ -32,6 +32,7 @@ const result = await esbuild.build({
   outdir: 'out',
   nodePaths: [modules],
   legalComments: 'eof',
+  charset: 'ascii',  // non-ASCII as \u escapes: the page stays pure ASCII (see below)
   logLevel: 'warning',
 });
 const text = (ext) => {
@@ -49,6 +50,14 @@ const html = template
 const markers = html.split('__COTRANS_RUN_DATA__').length - 1;
 if (markers !== 1) {
   console.error(`build.mjs: expected one __COTRANS_RUN_DATA__ marker in the template, found ${markers}`);
+  process.exit(1);
+}
+// Pure ASCII: the browser then decodes the page (megabytes of inlined run data) on its fast
+// path; one byte above 127 anywhere makes it decode and tokenize everything as UTF-16.
+const nonAscii = html.search(/[^\x00-\x7f]/);
+if (nonAscii >= 0) {
+  const line = html.slice(0, nonAscii).split('\n').length;
+  console.error(`build.mjs: the report template must be pure ASCII (use an HTML entity); line ${line}: ${JSON.stringify(html.slice(nonAscii - 20, nonAscii + 20))}`);
   process.exit(1);
 }
 mkdirSync(dirname(out), { recursive: true });

@@ -1,24 +1,33 @@
 // Entry point of the cotrans run report (bundled by build.mjs into report-template.html).
-// Reads the inlined run data, renders the summary, the time series and the 3-D replay, and
-// wires play/pause, speed, the time slider and the plots' time marker together.
+// Reads the inlined run data, renders the summary and the 3-D replay, starts the replay's frame
+// loop, and only then lays out the time series (drawn later, one per idle slot, as they come
+// into view: src/plots.js), so that a long run shows its 3-D view and plays at once.
+// Wires play/pause, speed, the time slider and the plots' time marker together.
 // window.cotransReport exposes the state for the browser test (report/test/).
 import 'uplot/dist/uPlot.min.css';
 import { loadRunData } from './data.js';
-import { renderSummary } from './summary.js';
-import { renderPlots } from './plots.js';
+import { renderSummary, verdictLine } from './summary.js';
+import { renderPlots, whenIdle } from './plots.js';
 import { Replay, TENSION_GRADIENT_CSS } from './replay.js';
 
 function $(id) { return document.getElementById(id); }
 
 function start() {
   const t0 = performance.now();
+  performance.mark('cotrans:start');
   const data = loadRunData();
+  performance.mark('cotrans:data');
   const name = data.summary && (data.summary.scenario_name || (data.summary.provenance && data.summary.provenance.name));
   $('run-title').textContent = `cotrans run report${name ? ` — ${name}` : ''}`;
   document.title = name ? `cotrans: ${name}` : 'cotrans run report';
+  const verdict = verdictLine(data.summary);
+  $('run-verdict').textContent = verdict.text;
+  $('run-verdict').className = `headline ${verdict.cls}`;
   renderSummary($('summary'), data);
+  performance.mark('cotrans:summary');
 
   const replay = new Replay($('replay-view'), data);
+  performance.mark('cotrans:replay');
   const slider = $('time-slider');
   const readout = $('time-readout');
   const playBtn = $('play');
@@ -38,6 +47,8 @@ function start() {
   let playing = false;
   let simTime = data.n ? data.t[0] : 0;
   let lastWall = 0;
+  let frames = 0;
+  let firstFrameAt = null;  // when the first frame with the 3-D view was out (the next frame began)
   const tEnd = data.n ? data.t[data.n - 1] : 0;
 
   // Shows output sample k; the replay clock jumps there unless playback keeps its own.
@@ -64,10 +75,12 @@ function start() {
   });
 
   const frame = (now) => {
+    if (frames < 2 && ++frames === 2) firstFrameAt = performance.now();
     if (playing) {
       const speed = Number(speedSel.value) || 1;
-      simTime += (now - lastWall) / 1000 * speed;
-      lastWall = now;
+      // A frame's time stamp can precede the click that started playback: never step back.
+      simTime += Math.max(0, now - lastWall) / 1000 * speed;
+      lastWall = Math.max(lastWall, now);
       if (simTime >= tEnd) { simTime = tEnd; show(data.n - 1); setPlaying(false); }
       else { const k = data.indexAt(simTime); if (k !== replay.index) show(k, false, true); }
     }
@@ -77,11 +90,23 @@ function start() {
 
   show(0);
   replay.render();
+  performance.mark('cotrans:render');
   requestAnimationFrame(frame);
 
-  // Plots are laid out now and drawn as they scroll into view.
-  plots = renderPlots($('plots'), data, (t) => show(data.indexAt(t)));
-  plots.setTime(simTime);
+  // The time series come after the first frame with the 3-D view: their layout (placeholders)
+  // in the first idle slot after that frame, each plot drawn later when it nears the viewport.
+  let plotsFailed = null;
+  requestAnimationFrame(() => whenIdle(() => {
+    try {
+      plots = renderPlots($('plots'), data, (t) => show(data.indexAt(t)));
+      plots.setTime(data.t[replay.index] ?? 0);
+      performance.mark('cotrans:plots');
+    } catch (err) {
+      plotsFailed = err;
+      $('plots').textContent = `The time series could not be shown: ${err.message}`;
+      throw err;
+    }
+  }, 300));
 
   window.cotransReport = {
     ready: true,
@@ -91,12 +116,15 @@ function start() {
     samples: data.n,
     tEnd,
     payloadKind: replay.payloadKind,
+    softwareRenderer: replay.software,
+    get firstFrameAt() { return firstFrameAt; },
     get index() { return replay.index; },
     get time() { return simTime; },
     get playing() { return playing; },
     get renderCount() { return replay.renderCount; },
-    plotCount: plots.count,
-    get plotsBuilt() { return plots.built; },
+    get plotsLaidOut() { return plots !== null || plotsFailed !== null; },
+    get plotCount() { return plots ? plots.count : 0; },
+    get plotsBuilt() { return plots ? plots.built : 0; },
     setIndex: (k) => show(k),
     play: () => setPlaying(true),
     pause: () => setPlaying(false),

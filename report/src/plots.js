@@ -153,8 +153,16 @@ export function plotSpecs(data) {
   return specs;
 }
 
-/// Lays out every plot in `container` and builds each one (uPlot) when it first comes near
-/// the viewport, so that a long run opens at once. Returns a controller with setTime(t).
+/// Schedules `fn` when the page is idle (at the latest after `timeout` ms), so that a plot is
+/// drawn between two replay frames rather than inside one.
+export const whenIdle = typeof window.requestIdleCallback === 'function'
+  ? (fn, timeout) => window.requestIdleCallback(fn, { timeout })
+  : (fn) => window.setTimeout(fn, 16);
+
+/// Lays out every plot in `container` as a placeholder of its final size, and draws each one
+/// (uPlot) once it comes near the viewport, one plot per idle slot, so that neither opening a
+/// long run nor scrolling through the plots holds up the 3-D replay. Returns a controller with
+/// setTime(t) (the replay-time marker), `count` and `built`.
 export function renderPlots(container, data, onPick) {
   const specs = plotSpecs(data);
   const plots = [];
@@ -186,24 +194,34 @@ export function renderPlots(container, data, onPick) {
     const p = { u, marker };
     plots.push(p);
     marker.style.left = `${u.valToPos(time, 'x')}px`;
+    box.classList.remove('pending');
     box.dataset.built = 'true';
   };
 
+  // Boxes near the viewport wait here, in page order, and are drawn one per idle slot.
+  const queue = [];
+  let pumping = false;
+  const pump = () => {
+    const next = queue.shift();
+    if (next) build(next.spec, next.box);
+    if (queue.length) whenIdle(pump, 200); else pumping = false;
+  };
   const pending = new Map();
   const io = new IntersectionObserver((entries) => {
     for (const e of entries) {
       if (!e.isIntersecting || !pending.has(e.target)) continue;
-      const spec = pending.get(e.target);
+      queue.push({ spec: pending.get(e.target), box: e.target });
       pending.delete(e.target);
       io.unobserve(e.target);
-      build(spec, e.target);
     }
-  }, { rootMargin: '400px 0px' });
+    if (queue.length && !pumping) { pumping = true; whenIdle(pump, 200); }
+  }, { rootMargin: '600px 0px' });
   for (const spec of specs) {
     const box = document.createElement('div');
-    box.className = 'plot';
+    box.className = 'plot pending';
     box.id = `plot-${spec.id}`;
-    box.append(Object.assign(document.createElement('div'), { className: 'plot-title', textContent: spec.title }));
+    box.append(Object.assign(document.createElement('div'), { className: 'plot-title', textContent: spec.title }),
+      Object.assign(document.createElement('div'), { className: 'plot-wait', textContent: 'drawn when scrolled into view…' }));
     container.append(box);
     pending.set(box, spec);
     io.observe(box);

@@ -91,12 +91,21 @@ function hull2d(p) {
   return lower.slice(0, -1).concat(upper.slice(0, -1));
 }
 
+/// An opaque surface. It is flagged transparent (at opacity 1) like the translucent ones, so that
+/// every mesh of the scene shares one shader program: three compiles opaque and transparent
+/// materials into different programs, and on a software rasteriser each program costs about a
+/// tenth of a second before the first frame. Depth writes stay on, so it still hides what is
+/// behind it.
+function solid(color) {
+  return new THREE.MeshLambertMaterial({ color, transparent: true, opacity: 1 });
+}
+
 /// A quadrotor: plus-frame arms (rotors front, right, rear, left, as in Remark 8), four
 /// rotor discs and a body; size from the arm length.
 function makeQuadrotor(color, arm) {
   const g = new THREE.Group();
-  const mat = new THREE.MeshLambertMaterial({ color });
-  const dark = new THREE.MeshLambertMaterial({ color: '#333333' });
+  const mat = solid(color);
+  const dark = solid('#333333');
   for (const ang of [0, Math.PI / 2]) {
     const a = new THREE.Mesh(new THREE.BoxGeometry(2 * arm, 0.03, 0.02), dark);
     a.rotation.z = ang;
@@ -115,18 +124,103 @@ function makeQuadrotor(color, arm) {
   return g;
 }
 
-function polyline(data, names, material, step = 1) {
+/// Positions [x0, y0, z0, x1, ...] of columns (x, y, z) every `step` samples, nulls skipped.
+function columnPositions(data, names, step = 1) {
   const [cx, cy, cz] = names.map((n) => data.col(n));
   if (!cx || !cy || !cz) return null;
-  const pts = [];
+  const out = new Float32Array(3 * Math.ceil(data.n / step));
+  let m = 0;
   for (let k = 0; k < data.n; k += step) {
-    if (cx[k] === null || cy[k] === null || cz[k] === null) continue;
-    pts.push(new THREE.Vector3(cx[k], cy[k], cz[k]));
+    const x = cx[k], y = cy[k], z = cz[k];
+    if (x === null || y === null || z === null) continue;
+    out[m++] = x; out[m++] = y; out[m++] = z;
   }
-  const geo = new THREE.BufferGeometry().setFromPoints(pts);
-  const l = new THREE.Line(geo, material);
-  if (material.isLineDashedMaterial) l.computeLineDistances();
-  return l;
+  return out.subarray(0, m);
+}
+
+function lineGeometry(positions) {
+  return new THREE.BufferGeometry().setAttribute('position', new THREE.BufferAttribute(positions, 3));
+}
+
+function polyline(data, names, material, step = 1) {
+  const p = columnPositions(data, names, step);
+  return p ? new THREE.Line(lineGeometry(p), material) : null;
+}
+
+/// A dashed path as separate segments of one plain line material (dash and gap lengths along
+/// the path). Same look as LineDashedMaterial, without its extra shader program: every line of
+/// the scene shares one program, which matters on a software rasteriser (shader compilation
+/// dominates the first frame there).
+function dashedPolyline(data, names, material, dash, gap, step = 1) {
+  const p = columnPositions(data, names, step);
+  if (!p || p.length < 6) return null;
+  const out = [];
+  const period = dash + gap;
+  let l0 = 0;  // arc length at the start of the current segment
+  for (let k = 3; k < p.length; k += 3) {
+    const ax = p[k - 3], ay = p[k - 2], az = p[k - 1];
+    const dx = p[k] - ax, dy = p[k + 1] - ay, dz = p[k + 2] - az;
+    const len = Math.hypot(dx, dy, dz);
+    const l1 = l0 + len;
+    // Dash j covers arc length [j * period, j * period + dash]; emit its part on this segment.
+    for (let j = Math.floor(l0 / period); len > 0 && j * period < l1; ++j) {
+      const s0 = Math.max(l0, j * period), s1 = Math.min(l1, j * period + dash);
+      if (s1 <= s0) continue;
+      const f0 = (s0 - l0) / len, f1 = (s1 - l0) / len;
+      out.push(ax + f0 * dx, ay + f0 * dy, az + f0 * dz, ax + f1 * dx, ay + f1 * dy, az + f1 * dz);
+    }
+    l0 = l1;
+  }
+  return out.length ? new THREE.LineSegments(lineGeometry(new Float32Array(out)), material) : null;
+}
+
+/// Line segments [a0, b0, a1, b1, ...] in one colour.
+function segments(points, color) {
+  return new THREE.LineSegments(new THREE.BufferGeometry().setFromPoints(points), new THREE.LineBasicMaterial({ color }));
+}
+
+/// Axes of length `len` at the origin, x red, y green, z blue (as three's AxesHelper, but
+/// with the scene's one line program instead of a vertex-colour one).
+function axes(len) {
+  const g = new THREE.Group();
+  const o = new THREE.Vector3();
+  g.add(segments([o, new THREE.Vector3(len, 0, 0)], '#ff0000'));
+  g.add(segments([o, new THREE.Vector3(0, len, 0)], '#00ff00'));
+  g.add(segments([o, new THREE.Vector3(0, 0, len)], '#0000ff'));
+  return g;
+}
+
+/// A square grid in three's xz plane (size, divisions), centre lines darker, as GridHelper.
+function grid(size, divisions, centreColor, lineColor) {
+  const half = size / 2, stepSize = size / divisions;
+  const centre = [], lines = [];
+  for (let k = 0; k <= divisions; ++k) {
+    const c = -half + k * stepSize;
+    const dst = Math.abs(c) < 1e-9 * size ? centre : lines;
+    dst.push(new THREE.Vector3(-half, 0, c), new THREE.Vector3(half, 0, c));
+    dst.push(new THREE.Vector3(c, 0, -half), new THREE.Vector3(c, 0, half));
+  }
+  const g = new THREE.Group();
+  if (lines.length) g.add(segments(lines, lineColor));
+  if (centre.length) g.add(segments(centre, centreColor));
+  return g;
+}
+
+/// A canvas of w x h device pixels with its WebGL2 context: multisampled unless the browser
+/// reports a major performance caveat (a software rasteriser such as SwiftShader), where
+/// multisampling costs far more than it gives. The size is set before the context exists:
+/// resizing a live WebGL canvas reallocates its drawing buffers.
+function makeCanvas(w, h) {
+  const attrs = { alpha: false, depth: true, stencil: false, premultipliedAlpha: true,
+    preserveDrawingBuffer: false, powerPreference: 'default' };
+  const canvas = () => Object.assign(document.createElement('canvas'), { width: w, height: h });
+  let c = canvas();
+  const fast = c.getContext('webgl2', { ...attrs, antialias: true, failIfMajorPerformanceCaveat: true });
+  if (fast) return { canvas: c, gl: fast, software: false };
+  let gl = c.getContext('webgl2', { ...attrs, antialias: false });
+  if (!gl) { c = canvas(); gl = c.getContext('webgl2', { ...attrs, antialias: false }); }  // a fresh canvas, in case
+  if (!gl) throw new Error('WebGL 2 is not available in this browser: the 3-D replay cannot be shown');
+  return { canvas: c, gl, software: true };
 }
 
 function finite(v) { return v !== null && v !== undefined && Number.isFinite(v); }
@@ -140,11 +234,16 @@ export class Replay {
     this.needsRender = true;
 
     const scenario = data.scenario();
-    this.renderer = new THREE.WebGLRenderer({ antialias: true });
-    this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
+    // The canvas comes with its final size (three then works in device pixels: its pixel
+    // ratio stays 1, see resize()).
+    this.pixelRatio = Math.min(2, window.devicePixelRatio || 1);
+    const [w0, h0] = this.viewSize();
+    const { canvas, gl, software } = makeCanvas(Math.round(w0 * this.pixelRatio), Math.round(h0 * this.pixelRatio));
+    canvas.id = 'replay-canvas';
+    container.append(canvas);
+    this.software = software;
+    this.renderer = new THREE.WebGLRenderer({ canvas, context: gl });
     this.renderer.setClearColor('#f4f6f8');
-    container.append(this.renderer.domElement);
-    this.renderer.domElement.id = 'replay-canvas';
 
     this.scene = new THREE.Scene();
     this.scene.add(new THREE.HemisphereLight('#ffffff', '#888888', 1.6));
@@ -155,7 +254,7 @@ export class Replay {
     this.world = new THREE.Group();
     this.world.rotation.x = Math.PI / 2;  // W (z down) -> three (y up), see header
     this.scene.add(this.world);
-    this.world.add(new THREE.AxesHelper(1.0));  // x red, y green, z (down) blue
+    this.world.add(axes(1.0));  // x red, y green, z (down) blue
 
     const N = data.numUavs;
     const quads = Array.isArray(scenario.quadrotors) ? scenario.quadrotors : [];
@@ -172,7 +271,7 @@ export class Replay {
       new THREE.LineBasicMaterial({ color: PAYLOAD_COLOR })));
     const dot = new THREE.SphereGeometry(0.04, 12, 8);
     this.attach.forEach((r, k) => {
-      const s = new THREE.Mesh(dot, new THREE.MeshLambertMaterial({ color: uavColor(k + 1) }));
+      const s = new THREE.Mesh(dot, solid(uavColor(k + 1)));
       s.position.copy(r);
       this.payload.add(s);
     });
@@ -204,21 +303,21 @@ export class Replay {
     // Paths: references dashed, actual paths solid and revealed up to the current time.
     const step = Math.max(1, Math.floor(data.n / 2000));
     this.trails = [];
-    const ref = polyline(data, ['xdL', 'ydL', 'zdL'], new THREE.LineDashedMaterial({ color: '#000000', dashSize: 0.25, gapSize: 0.15 }), step);
+    const ref = dashedPolyline(data, ['xdL', 'ydL', 'zdL'], new THREE.LineBasicMaterial({ color: '#000000' }), 0.25, 0.15, step);
     if (ref) this.world.add(ref);
     const pl = polyline(data, ['xL', 'yL', 'zL'], new THREE.LineBasicMaterial({ color: PAYLOAD_COLOR }));
     if (pl) { this.world.add(pl); this.trails.push(pl); }
     for (let i = 1; i <= N; ++i) {
-      const r = polyline(data, [`xd${i}`, `yd${i}`, `zd${i}`], new THREE.LineDashedMaterial({ color: uavColor(i), dashSize: 0.25, gapSize: 0.15 }), step);
+      const r = dashedPolyline(data, [`xd${i}`, `yd${i}`, `zd${i}`], new THREE.LineBasicMaterial({ color: uavColor(i) }), 0.25, 0.15, step);
       if (r) this.world.add(r);
       const a = polyline(data, [`x${i}`, `y${i}`, `z${i}`], new THREE.LineBasicMaterial({ color: uavColor(i) }));
       if (a) { this.world.add(a); this.trails.push(a); }
     }
-    // Desired positions now: translucent spheres.
+    // Desired positions now: translucent spheres (Lambert, like every mesh: one mesh program).
     this.refMarkers = [];
     const ghost = new THREE.SphereGeometry(0.07, 12, 8);
     for (let i = 0; i <= N; ++i) {
-      const m = new THREE.Mesh(ghost, new THREE.MeshBasicMaterial({
+      const m = new THREE.Mesh(ghost, new THREE.MeshLambertMaterial({
         color: i === 0 ? '#000000' : uavColor(i), transparent: true, opacity: 0.45 }));
       this.world.add(m);
       this.refMarkers.push(m);
@@ -230,9 +329,9 @@ export class Replay {
     const size = box.getSize(new THREE.Vector3());
     const centre = box.getCenter(new THREE.Vector3());
     const span = Math.max(size.x, size.y, size.z, 1);
-    const grid = new THREE.GridHelper(Math.ceil(span * 1.4), Math.ceil(span * 1.4), '#b8c0c8', '#dde2e6');
-    grid.position.set(centre.x, box.min.y - 0.05 * span, centre.z);
-    this.scene.add(grid);
+    const ground = grid(Math.ceil(span * 1.4), Math.ceil(span * 1.4), '#b8c0c8', '#dde2e6');
+    ground.position.set(centre.x, box.min.y - 0.05 * span, centre.z);
+    this.scene.add(ground);
 
     // Obstacles: vertical cylinders, centre [x, y], radius, z range.
     this.obstacles = [];
@@ -273,12 +372,19 @@ export class Replay {
     return Number.isFinite(lo) ? [lo - 1, hi + 1] : [-1, 1];
   }
 
+  viewSize() {
+    return [Math.max(200, this.container.clientWidth), Math.max(200, this.container.clientHeight)];
+  }
+
   resize() {
-    const w = Math.max(200, this.container.clientWidth), h = Math.max(200, this.container.clientHeight);
-    if (w === this.width && h === this.height) return;  // a resize reallocates the drawing buffer
+    const [w, h] = this.viewSize();
+    if (w === this.width && h === this.height) return;
     this.width = w;
     this.height = h;
-    this.renderer.setSize(w, h, false);
+    // A resize reallocates the drawing buffers: only when the size in device pixels changes.
+    const cw = Math.round(w * this.pixelRatio), ch = Math.round(h * this.pixelRatio);
+    const canvas = this.renderer.domElement;
+    if (canvas.width !== cw || canvas.height !== ch) this.renderer.setSize(cw, ch, false);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this.needsRender = true;

@@ -70,6 +70,55 @@ function leaves(obj, prefix) {
   return out;
 }
 
+const VARIANTS = {
+  corrected: 'the corrected design (issue 4)',
+  printed: 'Section IV exactly as printed in the paper',
+};
+
+/// The corrections C1-C9 switched off (use_Ck = 0) in a corrected run, e.g. ['C3', 'C7'].
+function correctionsOff(controller) {
+  if (!controller || typeof controller !== 'object') return [];
+  return Object.keys(controller).filter((k) => /^use_C\d+$/.test(k) && Number(controller[k]) === 0)
+    .map((k) => k.slice(4)).sort((a, b) => Number(a.slice(1)) - Number(b.slice(1)));
+}
+
+/// "Controller: corrected (the corrected design (issue 4))", with the switched-off corrections.
+function controllerLine(s) {
+  const path = 'provenance.scenario.controller.variant';
+  const variant = getPath(s, path);
+  const line = el('div', { class: 'controller' }, 'Controller: ');
+  if (variant === undefined || variant === null) {
+    line.append('n/a (the summary does not hold the resolved scenario)');
+    return line;
+  }
+  line.append(el('span', { 'data-key': path, class: 'variant' }, formatValue(variant)));
+  if (VARIANTS[variant]) line.append(` — ${VARIANTS[variant]}`);
+  const off = variant === 'corrected' ? correctionsOff(getPath(s, 'provenance.scenario.controller')) : [];
+  if (off.length) line.append(`, with ${off.join(', ')} switched off (the printed equation instead)`);
+  return line;
+}
+
+/// One line for the page header: the verdict, the first violation and the controller variant.
+export function verdictLine(s) {
+  if (!s) return { text: 'summary.json was not found: no verdict', cls: 'na' };
+  const held = s.constraints_held;
+  const parts = [held === true ? 'All constraints held' : held === false ? 'A constraint was violated' : 'Verdict n/a'];
+  const fv = s.first_violation;
+  if (fv && typeof fv === 'object') {
+    parts[0] += ` (first: ${formatValue(fv.family)} ${formatValue(fv.indices)} at t = ${formatValue(fv.time)} s)`;
+  }
+  if (s.numerical_failure && typeof s.numerical_failure === 'object') {
+    parts.push(`numerical failure at t = ${formatValue(s.numerical_failure.time)} s`);
+  }
+  const variant = getPath(s, 'provenance.scenario.controller.variant');
+  if (typeof variant === 'string') {
+    const off = variant === 'corrected' ? correctionsOff(getPath(s, 'provenance.scenario.controller')) : [];
+    parts.push(`${variant} controller${off.length ? ` (${off.join(', ')} off)` : ''}`);
+  }
+  if (typeof s.simulated_time === 'number') parts.push(`${formatValue(s.simulated_time)} s simulated`);
+  return { text: parts.join(' · '), cls: held === true ? 'pass' : held === false ? 'fail' : 'na' };
+}
+
 export function renderSummary(container, data) {
   const s = data.summary;
   container.textContent = '';
@@ -99,6 +148,7 @@ export function renderSummary(container, data) {
   if (s.completed === false && !(fv && typeof fv === 'object') && !(nf && typeof nf === 'object')) {
     banner.append(el('div', {}, 'The run stopped before its end time.'));
   }
+  banner.append(controllerLine(s));
   container.append(banner);
 
   // Constraint families.
@@ -151,6 +201,8 @@ export function renderSummary(container, data) {
   const runRows = [
     el('tr', {}, el('td', {}, 'scenario'), valueCell(s, pick(s, 'scenario_name', 'provenance.name'))),
     el('tr', {}, el('td', {}, 'scenario file'), valueCell(s, 'provenance.source')),
+    el('tr', {}, el('td', {}, 'controller variant'), valueCell(s, 'provenance.scenario.controller.variant')),
+    el('tr', {}, el('td', {}, 'simulation mode'), valueCell(s, 'provenance.scenario.simulation.mode')),
     el('tr', {}, el('td', {}, 'completed'), valueCell(s, 'completed')),
     el('tr', {}, el('td', {}, 'simulated time'), valueCell(s, 'simulated_time', 's')),
     el('tr', {}, el('td', {}, 'wall time'), valueCell(s, 'wall_time', 's')),

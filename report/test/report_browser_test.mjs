@@ -41,6 +41,15 @@ if (!existsSync(reportPath) || !existsSync(summaryPath)) {
   finish();
 }
 const summary = JSON.parse(readFileSync(summaryPath, 'utf8'));
+
+// GIVEN the written report WHEN its bytes are scanned THEN there is none above 127: the page
+// (template and inlined data) is pure ASCII, which keeps the browser on its fast decoding path.
+{
+  const bytes = readFileSync(reportPath);
+  const at = bytes.findIndex((b) => b > 127);
+  check('report.html is pure ASCII', at < 0,
+    at < 0 ? `${(bytes.length / 1e6).toFixed(1)} MB` : `byte ${at}: ${JSON.stringify(bytes.subarray(Math.max(0, at - 30), at + 10).toString('latin1'))}`);
+}
 const reportUrl = pathToFileURL(reportPath).href;
 
 /// Pixels of a PNG screenshot that differ from `bg` (or, with `other`, from that image).
@@ -118,16 +127,24 @@ try {
     samples: window.cotransReport.samples, numUavs: window.cotransReport.numUavs,
     plots: window.cotransReport.plotCount, readyAt: window.cotransReport.readyAt,
   }));
-  const playAt = await page.evaluate(() => new Promise((resolve) => {
-    const k0 = window.cotransReport.index;
+  const opened = await page.evaluate(() => new Promise((resolve) => {
+    const r = window.cotransReport;
+    const k0 = r.index;
     document.getElementById('play').click();
-    const poll = () => (window.cotransReport.index !== k0 ? resolve(performance.now()) : requestAnimationFrame(poll));
+    const poll = () => (r.index !== k0
+      ? resolve({ at: performance.now(), firstFrameAt: r.firstFrameAt, plotsBuilt: r.plotsBuilt, software: r.softwareRenderer,
+        marks: performance.getEntriesByType('mark').filter((m) => m.name.startsWith('cotrans:'))
+          .map((m) => `${m.name.slice(8)} ${m.startTime.toFixed(0)}`).join(', ') })
+      : requestAnimationFrame(poll));
     poll();
   }));
+  const playAt = opened.at;
   await page.evaluate(() => window.cotransReport.pause());
   check('opens and plays in time', playAt <= maxOpenMs,
-    `ready ${info.readyAt.toFixed(0)} ms, first played frame ${playAt.toFixed(0)} ms after navigation start ` +
-    `(limit ${maxOpenMs}; ${Date.now() - t0} ms wall incl. browser), ${info.samples} samples, N = ${info.numUavs}`);
+    `ready ${info.readyAt.toFixed(0)} ms, first frame out ${opened.firstFrameAt == null ? 'n/a' : opened.firstFrameAt.toFixed(0)} ms, ` +
+    `first played frame ${playAt.toFixed(0)} ms after navigation start ` +
+    `(limit ${maxOpenMs}; ${Date.now() - t0} ms wall incl. browser), ${info.samples} samples, N = ${info.numUavs}, ` +
+    `${opened.plotsBuilt} plots drawn by then, ${opened.software ? 'software' : 'hardware'} WebGL; marks [ms]: ${opened.marks}`);
 
   // GIVEN the opened report WHEN its 3-D canvas is captured THEN it is not blank: many pixels
   // differ from the clear colour and many colours are present.
@@ -210,6 +227,20 @@ try {
   const missing = required.filter((alts) => !alts.some((k) => keys.has(k))).map((alts) => alts.join('|'));
   check('summary numbers equal summary.json', wrong.length === 0 && missing.length === 0,
     `${shown.length} values compared${wrong.length ? `; wrong: ${wrong.slice(0, 5).join('; ')}` : ''}${missing.length ? `; missing: ${missing.join(', ')}` : ''}`);
+  // GIVEN summary.json WHEN the page header and the verdict are read THEN they state the verdict
+  // (held / the first violation) and the controller variant that flew.
+  const head = await page.$$eval('#run-verdict', (els) => (els.length ? els[0].textContent : ''));
+  const variant = getPath(summary, 'provenance.scenario.controller.variant');
+  const shownVariant = await page.$$eval('#summary .verdict [data-key="provenance.scenario.controller.variant"]',
+    (els) => els.map((e) => e.textContent));
+  const fv = summary.first_violation;
+  const headOk = (summary.constraints_held === true ? head.startsWith('All constraints held')
+    : summary.constraints_held === false ? head.startsWith('A constraint was violated') : true) &&
+    (!fv || head.includes(`first: ${fv.family}`)) && (typeof variant !== 'string' || head.includes(`${variant} controller`));
+  check('verdict and controller variant shown', headOk &&
+    (typeof variant !== 'string' || (shownVariant.length === 1 && shownVariant[0] === variant)),
+    `header "${head}"; verdict box variant ${JSON.stringify(shownVariant)}; summary.json variant ${JSON.stringify(variant)}`);
+
   const scen = await page.$eval('details.scenario pre', (e) => e.textContent);
   check('scenario shown', scen === JSON.stringify(getPath(summary, 'provenance.scenario') ?? 'n/a', null, 2) ||
     (scen === 'n/a' && getPath(summary, 'provenance.scenario') === undefined));

@@ -33,8 +33,15 @@ bool slurp(const fs::path& p, std::string* out) {
   return true;
 }
 
+// JSON text, pure ASCII (non-ASCII as \u escapes, invalid UTF-8 replaced): an all-ASCII page
+// takes the browser's fast decoding path (report/build.mjs keeps the template ASCII too).
+template <class Json>
+std::string ascii_dump(const Json& j) {
+  return j.dump(-1, ' ', /*ensure_ascii=*/true, nlohmann::json::error_handler_t::replace);
+}
+
 // JSON text of a string (quotes and escapes), via nlohmann for correctness.
-std::string quoted(const std::string& s) { return nlohmann::json(s).dump(); }
+std::string quoted(const std::string& s) { return ascii_dump(nlohmann::json(s)); }
 
 // The executable's folder (/proc/self/exe), or "" when unknown.
 fs::path executable_dir() {
@@ -89,7 +96,7 @@ std::string report_data_json(const CsvTable& table, const std::string& summary_j
     if (j.is_discarded()) {
       if (warning) *warning = "summary.json is not valid JSON; the report shows no summary";
     } else {
-      summary = j.dump();
+      summary = ascii_dump(j);
     }
   }
 

@@ -9,7 +9,9 @@
 //    "decimation": {"stride": k, "source_rows": n, "shown_rows": m}}
 // Rows are decimated for display only (every k-th row, plus the last); trajectory.csv and
 // trajectory.mat keep every row. Every '<' in the JSON is written as \u003c so that no text
-// of the data can close the <script> element that holds it.
+// of the data can close the <script> element that holds it, and the JSON is pure ASCII
+// (non-ASCII as \uXXXX escapes), like the template: the browser decodes an all-ASCII page on
+// its fast path.
 //
 // The template is looked for, in order: ReportOptions::template_path; $COTRANS_REPORT_TEMPLATE;
 // <executable>/../share/cotrans/report-template.html (an installed tree); the build tree
