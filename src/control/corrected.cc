@@ -418,20 +418,9 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     }
     out.tau.col(i) = tau_i;
 
-    // --- Remark 8: rotor speeds ---
-    if (mdl.rotor_level) {
-      const Eigen::Vector4d w2 = rotor_speeds_squared(ta.F, tau_i, mdl.rotor_arm[i],
-                                                      mdl.rotor_thrust_factor[i],
-                                                      mdl.rotor_drag_factor[i]);  // Remark 8
-      for (int k = 0; k < 4; ++k) {
-        if (w2[k] < 0.0) ++out.rotor_clamped;
-        out.rotor_speed(k, i) = std::sqrt(std::max(0.0, w2[k]));
-      }
-    }
+    if (mdl.rotor_level) rotor_level_output(mdl, i, ta.F, tau_i, out);  // Remark 8
   }
-
-  if (!out.F.allFinite() || !out.tau.allFinite() || !out.estimate_dot.allFinite())
-    fail("non-finite controller output");
+  check_finite(out);
 }
 
 }  // namespace cotrans

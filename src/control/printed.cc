@@ -297,6 +297,22 @@ Vec3 printed_uav_attitude(const ControllerParams& prm, int i, const Vec3& Theta_
   return tau_i;
 }
 
+void rotor_level_output(const ControllerModel& mdl, int i, double F, const Vec3& tau,
+                        ControllerOutput& out) {
+  const Eigen::Vector4d w2 = rotor_speeds_squared(F, tau, mdl.rotor_arm[i],
+                                                  mdl.rotor_thrust_factor[i],
+                                                  mdl.rotor_drag_factor[i]);  // Remark 8
+  for (int k = 0; k < 4; ++k) {
+    if (w2[k] < 0.0) ++out.rotor_clamped;
+    out.rotor_speed(k, i) = std::sqrt(std::max(0.0, w2[k]));
+  }
+}
+
+void check_finite(ControllerOutput& out) {
+  if (!out.F.allFinite() || !out.tau.allFinite() || !out.estimate_dot.allFinite())
+    set_failure(out, "non-finite controller output");
+}
+
 void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
                   const ReferenceSample& ref, const Measurement& ms,
                   const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
@@ -402,20 +418,9 @@ void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
     // --- Steps 8-9: attitude ---
     const Vec3 tau_i = printed_uav_attitude(prm, i, Theta_di, ms, est, out);  // Eq. (58)
 
-    // --- Remark 8: rotor speeds ---
-    if (mdl.rotor_level) {
-      const Eigen::Vector4d w2 = rotor_speeds_squared(ta.F, tau_i, mdl.rotor_arm[i],
-                                                      mdl.rotor_thrust_factor[i],
-                                                      mdl.rotor_drag_factor[i]);  // Remark 8
-      for (int k = 0; k < 4; ++k) {
-        if (w2[k] < 0.0) ++out.rotor_clamped;
-        out.rotor_speed(k, i) = std::sqrt(std::max(0.0, w2[k]));
-      }
-    }
+    if (mdl.rotor_level) rotor_level_output(mdl, i, ta.F, tau_i, out);  // Remark 8
   }
-
-  if (!out.F.allFinite() || !out.tau.allFinite() || !out.estimate_dot.allFinite())
-    fail("non-finite controller output");
+  check_finite(out);
 }
 
 }  // namespace cotrans

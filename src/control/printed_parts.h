@@ -52,4 +52,12 @@ Vec3 printed_uav_attitude(const ControllerParams& prm, int i, const Vec3& Theta_
                           const Measurement& ms, const Eigen::VectorXd& est,
                           ControllerOutput& out);
 
+/// Remark 8 for vehicle i: rotor speeds from (F, tau) into out.rotor_speed, counting the
+/// rotors whose squared speed came out negative (set to 0) in out.rotor_clamped.
+void rotor_level_output(const ControllerModel& mdl, int i, double F, const Vec3& tau,
+                        ControllerOutput& out);
+
+/// Fails the step if a command or an estimate derivative is not finite.
+void check_finite(ControllerOutput& out);
+
 }  // namespace cotrans
