@@ -67,8 +67,27 @@ target_include_directories(cotrans_lib PUBLIC
 target_link_libraries(cotrans_lib PUBLIC Eigen3::Eigen Boost::headers
   PRIVATE cotrans_warnings yaml-cpp fmt::fmt nlohmann_json::nlohmann_json)
 if(MATIO_FOUND)
-  target_link_libraries(cotrans_lib PRIVATE PkgConfig::MATIO)
-  target_compile_definitions(cotrans_lib PRIVATE COTRANS_HAVE_MATIO=1)
+  # libmatio is opened on first use (dlopen), not linked: HDF5, libcurl and their TLS and
+  # Kerberos libraries behind it cost every cotrans process ~18 ms of CPU before main()
+  # (docs/benchmarks.md, "Process start-up"). Its header gives the types; the run-time
+  # library is found by its soname, read here from the library the build would link.
+  find_library(COTRANS_MATIO_LIBRARY NAMES matio HINTS ${MATIO_LIBRARY_DIRS})
+  set(COTRANS_MATIO_SONAME "")
+  if(COTRANS_MATIO_LIBRARY AND CMAKE_OBJDUMP)
+    execute_process(COMMAND ${CMAKE_OBJDUMP} -p ${COTRANS_MATIO_LIBRARY}
+      OUTPUT_VARIABLE _cotrans_matio_dump ERROR_QUIET)
+    if(_cotrans_matio_dump MATCHES "SONAME +([^ \t\r\n]+)")
+      set(COTRANS_MATIO_SONAME "${CMAKE_MATCH_1}")
+    endif()
+  endif()
+  if(NOT COTRANS_MATIO_SONAME)
+    set(COTRANS_MATIO_SONAME "libmatio.so")
+  endif()
+  message(STATUS "cotrans: libmatio loaded at run time as ${COTRANS_MATIO_SONAME}")
+  target_include_directories(cotrans_lib PRIVATE ${MATIO_INCLUDE_DIRS})
+  target_link_libraries(cotrans_lib PRIVATE ${CMAKE_DL_LIBS})
+  target_compile_definitions(cotrans_lib PRIVATE COTRANS_HAVE_MATIO=1
+    COTRANS_MATIO_SONAME="${COTRANS_MATIO_SONAME}")
 endif()
 target_compile_definitions(cotrans_lib PUBLIC
   COTRANS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

@@ -11,14 +11,63 @@
 #include <fmt/format.h>
 
 #ifdef COTRANS_HAVE_MATIO
+#include <dlfcn.h>
 #include <matio.h>
+
+#include <mutex>
 #endif
 
 namespace cotrans::io {
 
+#ifdef COTRANS_HAVE_MATIO
+namespace {
+
+// libmatio, opened on first use (CMakeLists.txt says why it is not linked): the five
+// functions write_mat_file calls, with the types of <matio.h>.
+struct Matio {
+  decltype(&Mat_CreateVer) CreateVer = nullptr;
+  decltype(&Mat_VarCreate) VarCreate = nullptr;
+  decltype(&Mat_VarWrite) VarWrite = nullptr;
+  decltype(&Mat_VarFree) VarFree = nullptr;
+  decltype(&Mat_Close) Close = nullptr;
+  std::string error;  ///< why it could not be loaded (empty: loaded)
+};
+
+template <class F>
+bool resolve(void* lib, const char* name, F& f, std::string& error) {
+  f = reinterpret_cast<F>(::dlsym(lib, name));
+  if (!f) error = fmt::format("{} has no symbol {}", COTRANS_MATIO_SONAME, name);
+  return f != nullptr;
+}
+
+const Matio& matio() {
+  static Matio m;
+  static std::once_flag once;
+  std::call_once(once, [] {
+    void* lib = ::dlopen(COTRANS_MATIO_SONAME, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+      const char* why = ::dlerror();
+      m.error = fmt::format("cannot load {} ({}); install it (apt-get install libmatio-dev)",
+                            COTRANS_MATIO_SONAME, why ? why : "not found");
+      return;
+    }
+    // Never closed: the library stays for the life of the process. The chain stops at
+    // the first missing symbol, which m.error then names.
+    (void)(resolve(lib, "Mat_CreateVer", m.CreateVer, m.error) &&
+           resolve(lib, "Mat_VarCreate", m.VarCreate, m.error) &&
+           resolve(lib, "Mat_VarWrite", m.VarWrite, m.error) &&
+           resolve(lib, "Mat_VarFree", m.VarFree, m.error) &&
+           resolve(lib, "Mat_Close", m.Close, m.error));
+  });
+  return m;
+}
+
+}  // namespace
+#endif
+
 bool matfile_supported() {
 #ifdef COTRANS_HAVE_MATIO
-  return true;
+  return matio().error.empty();
 #else
   return false;
 #endif
@@ -43,6 +92,11 @@ bool write_mat_file(const std::string& path, const CsvTable& table, std::string*
         "(apt-get install libmatio-dev, then rebuild)";
   return false;
 #else
+  const Matio& lib = matio();
+  if (!lib.error.empty()) {
+    if (message) *message = "trajectory.mat not written: " + lib.error;
+    return false;
+  }
   namespace fs = std::filesystem;
   const fs::path target(path);
   const fs::path temp =
@@ -54,7 +108,7 @@ bool write_mat_file(const std::string& path, const CsvTable& table, std::string*
     return false;
   };
 
-  mat_t* mat = Mat_CreateVer(temp.c_str(), nullptr, MAT_FT_MAT5);
+  mat_t* mat = lib.CreateVer(temp.c_str(), nullptr, MAT_FT_MAT5);
   if (!mat) return fail("cannot create the file");
 
   const std::size_t rows = static_cast<std::size_t>(table.num_rows());
@@ -72,21 +126,21 @@ bool write_mat_file(const std::string& path, const CsvTable& table, std::string*
 
     for (std::size_t r = 0; r < rows; ++r) column[r] = table.values[r * cols + c];
     std::size_t dims[2] = {rows, 1};
-    matvar_t* var = Mat_VarCreate(name.c_str(), MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, column.data(),
+    matvar_t* var = lib.VarCreate(name.c_str(), MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, column.data(),
                                   MAT_F_DONT_COPY_DATA);
     if (!var) {
-      Mat_Close(mat);
+      lib.Close(mat);
       return fail(fmt::format("cannot create variable {}", name));
     }
-    int rc = Mat_VarWrite(mat, var, MAT_COMPRESSION_ZLIB);
-    if (rc != 0) rc = Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE);  // matio without zlib
-    Mat_VarFree(var);
+    int rc = lib.VarWrite(mat, var, MAT_COMPRESSION_ZLIB);
+    if (rc != 0) rc = lib.VarWrite(mat, var, MAT_COMPRESSION_NONE);  // matio without zlib
+    lib.VarFree(var);
     if (rc != 0) {
-      Mat_Close(mat);
+      lib.Close(mat);
       return fail(fmt::format("cannot write variable {}", name));
     }
   }
-  if (Mat_Close(mat) != 0) return fail("cannot close the file");
+  if (lib.Close(mat) != 0) return fail("cannot close the file");
   std::error_code ec;
   fs::rename(temp, target, ec);
   if (ec) return fail(ec.message());
