@@ -25,6 +25,8 @@
 #include <utility>
 #include <vector>
 
+#include <time.h>
+
 #include <Eigen/Core>
 
 #include "cotrans/control/controller.h"
@@ -88,26 +90,17 @@ inline Team make_team(int N, FormationKind kind = FormationKind::kBalanced,
   } else if (kind == FormationKind::kLookahead) {
     spec.formation.rule = FormationRule::kLookahead;
   }
+  // `cotrans init N`'s team: N > 8 gets its larger prism payload (formation.h).
+  scale_payload_to_team(spec);
   std::string err;
   std::optional<Scenario> sc = generate_scenario(spec, &err);
-  // The generator's default box (1 x 0.8 m) has too short a rim for N >= 16 at its clearance
-  // (0.6 m): such teams get a regular N-gon prism whose circumradius grows until the funnel
-  // rule accepts the formation (first try: neighbours 0.9 m apart on the rim).
-  if (!sc) {
-    spec.shape = TeamSpec::Shape::kPrism;
-    spec.prism_radius = std::max(0.5, 0.45 / std::sin(3.141592653589793 / N));
-    for (int attempt = 0; attempt < 12; ++attempt) {
-      sc = generate_scenario(spec, &err);
-      if (sc) break;
-      spec.prism_radius *= 1.2;
-    }
-  }
   if (!sc) throw std::runtime_error("generate_scenario(N = " + std::to_string(N) + "): " + err);
   Team team(N);
   team.scenario = std::move(*sc);
   team.payload = spec.shape == TeamSpec::Shape::kBox
                      ? std::string("box 1 x 0.8 x 0.4 m")
-                     : "prism, circumradius " + std::to_string(spec.prism_radius).substr(0, 5) + " m";
+                     : "prism, circumradius " + std::to_string(spec.prism_radius).substr(0, 5) +
+                           " m, " + std::to_string(spec.payload_mass).substr(0, 4) + " kg";
   if (duration > 0.0) team.scenario.duration = duration;
   const Scenario& s = team.scenario;
   team.gen = ReferenceGenerator::create(s.reference, formation_geometry(s.model), s.constraints,
@@ -288,20 +281,31 @@ class ClosedLoop {
   long k_ = 0, restarts_ = 0, monitor_samples_ = 0;
 };
 
-/// Wall time of a whole simulate() call (no trajectory sink: summary only).
+/// CPU time of the calling thread [s] (other processes on a shared machine do not add to it).
+inline double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+/// Wall and CPU time of a whole simulate() call (no trajectory sink: summary only).
 struct FlightTiming {
   double simulated = 0.0;  ///< simulated seconds actually flown (a crossing stops the run)
   double wall = 0.0;       ///< seconds, the whole simulate() call, set-up included
+  double cpu = 0.0;        ///< the calling thread's CPU seconds over the same span
   long control_steps = 0, integration_steps = 0;
   bool completed = false, constraints_held = false;
   bool numerical_failure = false;  ///< the run stopped on a numerical failure
   double real_time_factor() const { return wall > 0.0 ? simulated / wall : 0.0; }
+  double cpu_real_time_factor() const { return cpu > 0.0 ? simulated / cpu : 0.0; }
 };
 inline FlightTiming time_flight(const Scenario& s) {
+  const double c0 = thread_cpu_seconds();
   const auto t0 = std::chrono::steady_clock::now();
   const Summary sum = simulate(s, nullptr);
   const auto t1 = std::chrono::steady_clock::now();
   FlightTiming f;
+  f.cpu = thread_cpu_seconds() - c0;
   f.simulated = sum.simulated_time;
   f.wall = std::chrono::duration<double>(t1 - t0).count();
   f.control_steps = sum.control_steps;

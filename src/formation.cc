@@ -363,4 +363,16 @@ std::optional<Scenario> generate_scenario(const TeamSpec& spec, std::string* err
   return s;
 }
 
+void scale_payload_to_team(TeamSpec& spec) {
+  if (spec.num_uavs <= 8) return;
+  const double pi = 3.14159265358979323846;
+  const double s = spec.formation.spread;
+  const double lean = spec.cable_length * s / std::sqrt(1.0 + s * s);
+  const double ring = 0.75 / std::sin(pi / spec.num_uavs);  // UAV ring radius, 1.5 m chords
+  spec.shape = TeamSpec::Shape::kPrism;
+  spec.prism_sides = 0;
+  spec.prism_radius = std::max(spec.prism_radius, ring - lean);
+  spec.payload_mass *= spec.num_uavs / 8.0;
+}
+
 }  // namespace cotrans

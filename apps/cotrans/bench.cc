@@ -12,18 +12,24 @@
 //     processes on a shared machine inflate it less than wall time); the median batch is
 //     reported per operation, and the minimum beside it.
 //  2. Whole flights through simulate() with no trajectory (what `run --summary-only` does),
-//     wall clock, set-up included: the built-in scenario and the generated teams; simulated
-//     seconds per wall second (a run that crosses a constraint stops there: `completed`).
+//     set-up included: the built-in scenario and the generated teams; simulated seconds per
+//     wall second and per CPU second of the thread (a run that crosses a constraint stops
+//     there: `completed`).
+//  3. A replay as `cotrans replay` does it: 5 s of the N = 4 team's hover inputs, one input
+//     row per RK4 step of 1e-4 s (50 000 steps), every state row written as CSV to a real
+//     file in the temporary directory (removed afterwards).
 //
 // Prints a table, or with --json one JSON document with the machine (CPU model, cores,
 // compiler, build flags, load average), the method and every figure.
 #include <sys/utsname.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <string>
@@ -36,6 +42,8 @@
 #include "../../bench/fixture.h"
 #include "commands.h"
 #include "cotrans/version.h"
+#include "io/csv.h"
+#include "io/replay.h"
 #include "io/scenario_yaml.h"
 
 namespace cotrans::cli {
@@ -48,11 +56,7 @@ namespace {
 using nlohmann::json;
 constexpr int kBatches = 5;
 
-double thread_cpu_seconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
+using bench::thread_cpu_seconds;
 
 struct StepStat {
   std::string name;
@@ -172,6 +176,53 @@ double fit_exponent(const std::vector<std::pair<int, double>>& pts) {
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
 
+// Section 3 of the header: `cotrans replay` of `duration` seconds at step dt, the inputs
+// being the team's hover thrusts with one row per step, the CSV written to `path`.
+bench::FlightTiming time_replay(const bench::Team& team, double duration, double dt,
+                                const std::string& path) {
+  const Model& model = team.scenario.model;
+  const int N = model.num_uavs();
+  io::CsvTable table;
+  table.source = "(cotrans bench: hover inputs)";
+  table.columns.push_back("t");
+  for (const std::string& c : io::replay_input_columns(model)) table.columns.push_back(c);
+  const long rows = std::lround(duration / dt) + 1;
+  table.values.reserve(static_cast<std::size_t>(rows) * table.columns.size());
+  for (long k = 0; k < rows; ++k) {
+    table.values.push_back(static_cast<double>(k) * dt);
+    for (int i = 0; i < N; ++i) {
+      table.values.push_back(team.hover.thrust[i]);
+      for (int a = 0; a < 3; ++a) table.values.push_back(team.hover.torque(a, i));
+    }
+    table.lines.push_back(static_cast<int>(k) + 2);
+  }
+  io::ReplayInputLayout layout;
+  if (const auto e = io::check_replay_inputs(model, table, layout))
+    throw std::runtime_error("replay inputs: " + e->to_string());
+  IntegratorSettings settings = team.scenario.integrator;
+  settings.kind = IntegratorKind::kRk4;
+  settings.dt = dt;
+  const double c0 = thread_cpu_seconds();
+  const auto t0 = std::chrono::steady_clock::now();
+  io::CsvWriter writer(path, io::replay_columns(N));
+  const io::ReplayResult r = io::run_replay(team.scenario, settings, table, layout,
+                                            [&](const double* row) { writer.row(row); });
+  const bool written = writer.commit();
+  const auto t1 = std::chrono::steady_clock::now();
+  bench::FlightTiming f;
+  f.cpu = thread_cpu_seconds() - c0;
+  f.wall = std::chrono::duration<double>(t1 - t0).count();
+  f.simulated = r.ok ? duration : r.failure_time;
+  f.integration_steps = r.stats.steps;
+  f.completed = r.ok && written;
+  f.constraints_held = f.completed;
+  f.numerical_failure = !r.ok;
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
+  if (!written) throw std::runtime_error("replay: " + path + ": " + writer.error());
+  return f;
+}
+
 json nan_to_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 }  // namespace
@@ -191,6 +242,7 @@ int cmd_bench(const BenchOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   std::vector<StepStat> steps;
   std::vector<FlightStat> flights;
+  std::vector<FlightStat> replays;
   std::vector<std::string> notes;
   try {
     // 1. Per-step costs.
@@ -198,7 +250,7 @@ int cmd_bench(const BenchOptions& opt) {
       if (!opt.json) std::fprintf(stderr, "cotrans bench: N = %d ...\n", N);
       const bench::Team team = bench::make_team(N);
       if (team.payload.rfind("box", 0) != 0)
-        notes.push_back(fmt::format("N = {}: payload {} (the default box is too small)", N,
+        notes.push_back(fmt::format("N = {}: payload {} (cotrans init's payload for N > 8)", N,
                                     team.payload));
       const Model& model = team.scenario.model;
       {
@@ -256,6 +308,16 @@ int cmd_bench(const BenchOptions& opt) {
       flights.push_back({fmt::format("team-{}", N), N, team_flight,
                          bench::time_flight(team.scenario)});
     }
+    {
+      if (!opt.json) std::fprintf(stderr, "cotrans bench: replay ...\n");
+      const bench::Team team = bench::make_team(4);
+      const double duration = opt.quick ? 0.05 : 5.0;
+      const std::string path =
+          (std::filesystem::temp_directory_path() /
+           fmt::format("cotrans-bench-replay-{}.csv", static_cast<long>(::getpid())))
+              .string();
+      replays.push_back({"replay-team-4", 4, duration, time_replay(team, duration, 1e-4, path)});
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "cotrans bench: %s\n", e.what());
     return kExitNumericalFailure;
@@ -296,20 +358,27 @@ int cmd_bench(const BenchOptions& opt) {
                     {"min_ns", s.min_ns}, {"per_second", 1e9 / s.median_ns},
                     {"ops_per_batch", s.ops}});
     j["steps"] = js;
+    auto flight_json = [](const FlightStat& f) {
+      return json{{"scenario", f.scenario},
+                  {"N", f.N},
+                  {"duration_s", f.duration},
+                  {"simulated_s", f.timing.simulated},
+                  {"wall_s", f.timing.wall},
+                  {"cpu_s", f.timing.cpu},
+                  {"real_time_factor", f.timing.real_time_factor()},
+                  {"cpu_real_time_factor", f.timing.cpu_real_time_factor()},
+                  {"completed", f.timing.completed},
+                  {"constraints_held", f.timing.constraints_held},
+                  {"numerical_failure", f.timing.numerical_failure},
+                  {"control_steps", f.timing.control_steps},
+                  {"integration_steps", f.timing.integration_steps}};
+    };
     json jf = json::array();
-    for (const auto& f : flights)
-      jf.push_back({{"scenario", f.scenario},
-                    {"N", f.N},
-                    {"duration_s", f.duration},
-                    {"simulated_s", f.timing.simulated},
-                    {"wall_s", f.timing.wall},
-                    {"real_time_factor", f.timing.real_time_factor()},
-                    {"completed", f.timing.completed},
-                    {"constraints_held", f.timing.constraints_held},
-                    {"numerical_failure", f.timing.numerical_failure},
-                    {"control_steps", f.timing.control_steps},
-                    {"integration_steps", f.timing.integration_steps}});
+    for (const auto& f : flights) jf.push_back(flight_json(f));
     j["flights"] = jf;
+    json jr = json::array();
+    for (const auto& f : replays) jr.push_back(flight_json(f));
+    j["replays"] = jr;
     j["scaling_exponent"] = scaling;
     j["notes"] = notes;
     j["total_wall_s"] = total_wall;
@@ -342,16 +411,26 @@ int cmd_bench(const BenchOptions& opt) {
     const json& p = scaling[n];
     std::printf(" %12s", p.is_null() ? "n/a" : fmt::format("{:.2f}", p.get<double>()).c_str());
   }
-  std::printf("\n\nwhole flights (simulate(), no trajectory; wall time, set-up included)\n");
-  std::printf("%-14s %4s %10s %10s %10s %12s  %s\n", "scenario", "N", "asked [s]", "flown [s]",
-              "wall [s]", "x real time", "result");
+  std::printf("\n\nwhole flights (simulate(), no trajectory; set-up included; x real time by "
+              "wall and by the thread's CPU time)\n");
+  std::printf("%-14s %4s %10s %10s %10s %10s %9s %9s  %s\n", "scenario", "N", "asked [s]",
+              "flown [s]", "wall [s]", "cpu [s]", "x RT wall", "x RT cpu", "result");
   for (const auto& f : flights)
-    std::printf("%-14s %4d %10.2f %10.3f %10.3f %12.1f  %s\n", f.scenario.c_str(), f.N,
-                f.duration, f.timing.simulated, f.timing.wall, f.timing.real_time_factor(),
+    std::printf("%-14s %4d %10.2f %10.3f %10.3f %10.3f %9.1f %9.1f  %s\n", f.scenario.c_str(),
+                f.N, f.duration, f.timing.simulated, f.timing.wall, f.timing.cpu,
+                f.timing.real_time_factor(), f.timing.cpu_real_time_factor(),
                 f.timing.completed ? (f.timing.constraints_held ? "completed, held"
                                                                 : "completed, crossed")
                    : f.timing.numerical_failure ? "stopped: numerical failure"
                                                 : "stopped: a constraint was crossed");
+  std::printf("\nreplay (io::run_replay as `cotrans replay`: hover inputs, one row per 1e-4 s "
+              "RK4 step, CSV written)\n");
+  for (const auto& f : replays)
+    std::printf("%-14s %4d %10.2f %10.3f %10.3f %10.3f %9.1f %9.1f  %ld steps, %s\n",
+                f.scenario.c_str(), f.N, f.duration, f.timing.simulated, f.timing.wall,
+                f.timing.cpu, f.timing.real_time_factor(), f.timing.cpu_real_time_factor(),
+                f.timing.integration_steps,
+                f.timing.completed ? "completed" : "stopped: numerical failure");
   for (const auto& n : notes) std::printf("note: %s\n", n.c_str());
   std::printf("(the machine may be shared: re-run when it is quiet; %.1f s in total)\n",
               total_wall);

@@ -64,11 +64,21 @@ TEST_F(BenchCli, QuickJsonHasTheDocumentedKeys) {
   // AND the built-in scenario and one flight per size were flown
   ASSERT_EQ(j.at("flights").size(), 1 + j.at("sizes").size());
   for (const json& f : j.at("flights")) {
-    for (const char* k : {"scenario", "N", "simulated_s", "wall_s", "real_time_factor",
-                          "completed", "constraints_held"})
+    for (const char* k : {"scenario", "N", "simulated_s", "wall_s", "cpu_s", "real_time_factor",
+                          "cpu_real_time_factor", "completed", "constraints_held"})
       EXPECT_TRUE(f.contains(k)) << k << " in " << f.dump();
     EXPECT_GT(f.at("simulated_s").get<double>(), 0.0);
+    EXPECT_GT(f.at("cpu_s").get<double>(), 0.0);
   }
+  // AND the replay ran to its end, one RK4 step of 1e-4 s per input row, its CSV removed
+  ASSERT_EQ(j.at("replays").size(), 1u);
+  const json& r = j.at("replays").at(0);
+  EXPECT_TRUE(r.at("completed").get<bool>()) << r.dump();
+  EXPECT_NEAR(r.at("simulated_s").get<double>(), 0.05, 1e-12);
+  EXPECT_EQ(r.at("integration_steps").get<long>(), 500);
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::temp_directory_path()))
+    EXPECT_EQ(e.path().filename().string().rfind("cotrans-bench-replay-", 0), std::string::npos)
+        << e.path();
   for (const auto& n : names) EXPECT_TRUE(j.at("scaling_exponent").contains(n)) << n;
 }
 

@@ -175,20 +175,7 @@ int cmd_init(const InitOptions& options) {
   spec.num_uavs = options.num_uavs;
   if (options.shape == "prism") spec.shape = TeamSpec::Shape::kPrism;
   if (options.spread) spec.formation.spread = *options.spread;
-  // Larger teams (N > 8) get a larger payload: a regular N-gon prism whose circumradius
-  // puts neighbouring UAVs (at hover, cables leaning atan(spread) outward) 1.5 m apart,
-  // and a mass of 2 kg x N/8 (every vehicle keeps the N = 8 team's share of the load).
-  // The default 1 x 0.8 m box has room for about 10 vehicles.
-  if (spec.num_uavs > 8) {
-    const double pi = 3.14159265358979323846;
-    const double s = spec.formation.spread;
-    const double lean = spec.cable_length * s / std::sqrt(1.0 + s * s);
-    const double ring = 0.75 / std::sin(pi / spec.num_uavs);  // UAV ring radius
-    spec.shape = TeamSpec::Shape::kPrism;
-    spec.prism_sides = 0;
-    spec.prism_radius = std::max(spec.prism_radius, ring - lean);
-    spec.payload_mass *= spec.num_uavs / 8.0;
-  }
+  scale_payload_to_team(spec);  // N > 8: a larger prism payload (formation.h)
   std::string error;
   const std::optional<Scenario> s = generate_scenario(spec, &error);
   if (!s) {

@@ -135,6 +135,14 @@ bool survey_formation(const Scenario& s, FormationSurvey& out, std::string* erro
 bool choose_funnels(const TeamSpec& spec, const FormationSurvey& survey, ConstraintSpec& out,
                     std::string* error);
 
+/// The payload `cotrans init N` gives a team of more than 8 vehicles (the default 1 x 0.8 m
+/// box has room for about 10): a regular N-gon prism whose circumradius puts neighbouring
+/// UAVs (at hover, cables leaning atan(spread) outward) 1.5 m apart, and a mass of
+/// 2 kg x N / 8 (every vehicle keeps the N = 8 team's share of the load). Reads num_uavs,
+/// formation.spread, cable_length, prism_radius (kept if larger) and payload_mass; does
+/// nothing for N <= 8. The benchmarks use it too, so they fly `cotrans init N`'s teams.
+void scale_payload_to_team(TeamSpec& spec);
+
 /// The whole scenario: model (attachment_points, solid_inertia unless given), drawing shape,
 /// reference (path, balanced formation), controller {variant: corrected} with its default
 /// gains, default simulation settings, initial state (place_on_reference with
