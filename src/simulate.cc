@@ -23,6 +23,7 @@
 #include "cotrans/simulate.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -352,14 +353,19 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
            : fam == ConstraintFamily::kUav   ? sum.uav
                                              : sum.separation;
   };
-  // Records a family's ratio; the first crossing ends the run.
-  auto record = [&](ConstraintFamily fam, double ratio, double t, std::vector<int> idx,
-                    double prev_ratio, double prev_t, bool have_prev) {
+  // Records a family's ratio; the first crossing ends the run. `idx` holds n_idx 1-based
+  // vehicle indices (none for the payload); a vector is made only when one is kept, so the
+  // monitor allocates nothing per step.
+  auto record = [&](ConstraintFamily fam, double ratio, double t, std::array<int, 2> idx_arr,
+                    int n_idx, double prev_ratio, double prev_t, bool have_prev) {
     FamilyStats& f = family_stats(fam);
+    auto idx_vector = [&] { return std::vector<int>(idx_arr.begin(), idx_arr.begin() + n_idx); };
     if (ratio > f.worst_ratio) {
       f.worst_ratio = ratio;
       f.worst_time = t;
-      f.worst_indices = idx;
+      if (static_cast<int>(f.worst_indices.size()) != n_idx ||
+          !std::equal(f.worst_indices.begin(), f.worst_indices.end(), idx_arr.begin()))
+        f.worst_indices = idx_vector();
     }
     if (ratio >= 1.0) {
       f.held = false;
@@ -368,7 +374,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
         double tc = t;
         if (have_prev && prev_ratio < 1.0 && ratio > prev_ratio)
           tc = prev_t + (1.0 - prev_ratio) / (ratio - prev_ratio) * (t - prev_t);
-        sum.first_violation = Violation{tc, fam, std::move(idx), ratio};
+        sum.first_violation = Violation{tc, fam, idx_vector(), ratio};
         sum.constraints_held = false;
       }
       stop = true;
@@ -393,11 +399,11 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     ++sum.integration_steps;
     if (!sample_ref(st.t)) return;
     const Ratios r = constraint_ratios(model, st.x, ref);
-    record(ConstraintFamily::kPayload, r.payload, st.t, {}, last_ratios.payload, last_ratio_t,
-           have_last);
-    record(ConstraintFamily::kUav, r.uav, st.t, {r.uav_index + 1}, last_ratios.uav,
+    record(ConstraintFamily::kPayload, r.payload, st.t, {0, 0}, 0, last_ratios.payload,
            last_ratio_t, have_last);
-    record(ConstraintFamily::kSeparation, r.separation, st.t, {r.pair_i + 1, r.pair_j + 1},
+    record(ConstraintFamily::kUav, r.uav, st.t, {r.uav_index + 1, 0}, 1, last_ratios.uav,
+           last_ratio_t, have_last);
+    record(ConstraintFamily::kSeparation, r.separation, st.t, {r.pair_i + 1, r.pair_j + 1}, 2,
            last_ratios.separation, last_ratio_t, have_last);
     last_ratios = r;
     last_ratio_t = st.t;
@@ -416,6 +422,8 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
 
   double last_row_t = -std::numeric_limits<double>::infinity();
   auto log_row = [&](const PlantOutput& po) {
+    last_row_t = state.t;
+    if (!sink) return;  // --summary-only: no row to fill
     int c = 0;
     row[c++] = state.t;
     for (int k = 0; k <= N; ++k) {
@@ -456,8 +464,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     for (int i = 0; i < N; ++i) slack += state.taut[i] ? 0 : 1;
     row[c++] = slack;
     row[c++] = cout_.deadlock_count;
-    last_row_t = state.t;
-    if (sink) sink->row(row.data(), c);
+    sink->row(row.data(), c);
   };
 
   // Statistics at a control instant t, the same in both modes: from the controller output
@@ -634,10 +641,10 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
 
     // Integrate over the control period: commands held (ZOH) or the controller at every
     // stage with the estimates as auxiliary state (continuous).
-    // The period's end: continuous lands on the exact instant (k + 1) Tc, ZOH on t + Tc (the
-    // two can differ in the last bit; each mode keeps the rounding of its recorded results,
-    // and the next instant restarts from k Tc either way).
-    const double t_next = zoh ? t + Tc : static_cast<double>(k + 1) * Tc;
+    // The period ends on the exact next instant (k + 1) Tc in both modes (not t + Tc, which
+    // differs from it in the last bit for about a third of the periods at Tc = 1 ms): the
+    // monitor's reference sample at the period's end is then always the next instant's.
+    const double t_next = static_cast<double>(k + 1) * Tc;
     if (zoh) {
       if (!integrator.advance(state, input, t_next, observer)) {
         fail(state.t, integrator.error());
