@@ -90,23 +90,27 @@ struct Ratios {
   int uav_index = -1, pair_i = -1, pair_j = -1;
 };
 
-Ratios constraint_ratios(const Model& model, const Eigen::VectorXd& x,
-                         const ReferenceSample& ref) {
+/// `p` is scratch for the N UAV positions (3 x N, sized once by the caller): the O(N^2) pair
+/// loop reads them from there, and divides by no bound.
+Ratios constraint_ratios(const Model& model, const Eigen::VectorXd& x, const ReferenceSample& ref,
+                         Eigen::Matrix3Xd& p) {
   const int N = model.num_uavs();
   Ratios r;
   const auto L = body(x, 0);
   r.payload = (L.p - ref.p_dL.col(0)).norm() / ref.Omega_dHL(0);       // (7), (11)
   for (int i = 0; i < N; ++i) {
-    const double d = (body(x, i + 1).p - ref.p_di[i].col(0)).norm();    // (8)
+    p.col(i) = body(x, i + 1).p;
+    const double d = (p.col(i) - ref.p_di[i].col(0)).norm();            // (8)
     const double ratio = d / ref.Omega_dHi(0);                          // (12)
     if (ratio > r.uav || r.uav_index < 0) { r.uav = ratio; r.uav_index = i; }
   }
+  const double inv_H = 1.0 / ref.Omega_Hij(0), inv_W = 1.0 / ref.Omega_Wij(0);
   for (int i = 0; i < N; ++i)
     for (int j = i + 1; j < N; ++j) {
-      const double d_ij = (body(x, i + 1).p - body(x, j + 1).p).norm();        // (10)
-      const double th = (ref.p_di[i].col(0) - ref.p_di[j].col(0)).norm();      // (9)
+      const double d_ij = (p.col(i) - p.col(j)).norm();                              // (10)
+      const double th = (ref.p_di[i].col(0) - ref.p_di[j].col(0)).norm();            // (9)
       const double d_eij = d_ij - th;
-      const double ratio = std::max(d_eij / ref.Omega_Hij(0), -d_eij / ref.Omega_Wij(0));  // (13)
+      const double ratio = std::max(d_eij * inv_H, -d_eij * inv_W);                 // (13)
       if (ratio > r.separation || r.pair_i < 0) { r.separation = ratio; r.pair_i = i; r.pair_j = j; }
     }
   return r;
@@ -276,7 +280,8 @@ std::optional<std::string> preflight(const Scenario& s) {
   ReferenceFault fault;
   if (!filter.start(0.0, &fault) || !gen.sample(0.0, ref, &fault, filter.state_at(0.0)))
     return gen.describe(fault);
-  const Ratios r = constraint_ratios(model, state.x, ref);
+  Eigen::Matrix3Xd p_scratch(3, model.num_uavs());
+  const Ratios r = constraint_ratios(model, state.x, ref, p_scratch);
   if (r.payload >= 1.0)
     return fmt::format("the initial payload error d_eL = {:.4g} m already violates (11): "
                        "Omega_dHL(0) = {:.4g} m; start closer to the reference or widen "
@@ -395,10 +400,11 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   // The t = 0 check below runs before the first control instant (zero inputs), so its
   // tensions are not the flight's: only the constraints are recorded there.
   bool record_tension = true;
+  Eigen::Matrix3Xd p_uav(3, N);  // constraint_ratios' scratch
   auto monitor = [&](const State& st, const PlantOutput& po) {
     ++sum.integration_steps;
     if (!sample_ref(st.t)) return;
-    const Ratios r = constraint_ratios(model, st.x, ref);
+    const Ratios r = constraint_ratios(model, st.x, ref, p_uav);
     record(ConstraintFamily::kPayload, r.payload, st.t, {0, 0}, 0, last_ratios.payload,
            last_ratio_t, have_last);
     record(ConstraintFamily::kUav, r.uav, st.t, {r.uav_index + 1, 0}, 1, last_ratios.uav,
@@ -520,7 +526,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       fb_reference_failed = true;
       return false;
     }
-    const Ratios r = constraint_ratios(model, st.x, ref_fb);
+    const Ratios r = constraint_ratios(model, st.x, ref_fb, p_uav);
     const double worst = std::max({r.payload, r.uav, r.separation});
     if (worst < 1.0) {
       measure(model, st, meas);
