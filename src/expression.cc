@@ -16,6 +16,19 @@ namespace cotrans {
 //   sqrt: c c = a           tan: c' = (1 + c^2) a'  tanh: c' = (1 - c^2) a'
 //   a^r: a c' = r c a'      (compare the coefficients of t^(k-1) on both sides)
 // ---------------------------------------------------------------------------------------
+namespace {
+// sin and cos of one argument, from one argument reduction where the C library offers it
+// (glibc's sincos returns exactly std::sin and std::cos; issue 6).
+inline void sin_cos(double x, double* s, double* c) {
+#if defined(__GLIBC__)
+  ::sincos(x, s, c);
+#else
+  *s = std::sin(x);
+  *c = std::cos(x);
+#endif
+}
+}  // namespace
+
 namespace taylor {
 
 void mul(const double* a, const double* b, int n, double* c) {
@@ -58,8 +71,7 @@ bool log(const double* a, int n, double* c) {
 }
 
 void sincos(const double* a, int n, double* s, double* c) {
-  s[0] = std::sin(a[0]);
-  c[0] = std::cos(a[0]);
+  sin_cos(a[0], &s[0], &c[0]);
   for (int k = 1; k <= n; ++k) {
     double ss = 0.0, cc = 0.0;
     for (int j = 1; j <= k; ++j) {
@@ -682,6 +694,26 @@ Expression::EvalStatus Expression::eval_taylor(double t, int order, double* out)
   if (order < 0 || order > kMaxOrder) {
     return {Fault::kOrderOutOfRange, 0, static_cast<double>(order)};
   }
+  // Fast pass on sparse series without per-operation finiteness checks; an overflow shows in
+  // the result, and a second, checking pass of the general interpreter then finds the
+  // operation that produced it.
+  const EvalStatus status = run_sparse(t, order, out);
+  if (!status.ok()) return status;
+  for (int k = 0; k <= order; ++k) {
+    if (!std::isfinite(out[k])) {
+      const double bad = out[k];
+      const EvalStatus located = run(t, order, out, true);
+      return located.ok() ? EvalStatus{Fault::kNonFinite, 0, bad} : located;
+    }
+  }
+  return status;
+}
+
+Expression::EvalStatus Expression::eval_taylor_straightforward(double t, int order,
+                                                               double* out) const {
+  if (order < 0 || order > kMaxOrder) {
+    return {Fault::kOrderOutOfRange, 0, static_cast<double>(order)};
+  }
   // Fast pass without per-operation finiteness checks; an overflow shows in the result, and
   // a second, checking pass then finds the operation that produced it.
   const EvalStatus status = run(t, order, out, false);
@@ -859,6 +891,318 @@ Expression::EvalStatus Expression::run(double t, int order, double* out, bool lo
     }
   }
   std::copy(slot[0].data(), slot[0].data() + n + 1, out);
+  return {};
+}
+
+// run() on sparse series (issue 6): slot s holds its coefficients 0..len[s] - 1, the rest
+// being exactly zero and never read (a constant has length 1, t and every affine function of
+// t length 2). Each operation applies run()'s recurrence with the zero terms left out, in
+// the same order, so every coefficient is run()'s to the last bit (up to the sign of a zero);
+// an operation without a sparse form pads its operands with zeros to the full order and
+// calls the same cotrans::taylor function as run(). The domain checks are run()'s, on the
+// same values.
+Expression::EvalStatus Expression::run_sparse(double t, int order, double* out) const {
+  constexpr int W = kMaxOrder + 1;
+  constexpr int kTemps = 3;
+  std::array<std::array<double, W>, kMaxStack + kTemps> slot;
+  std::array<int, kMaxStack> len;
+  double* const t0 = slot[kMaxStack].data();
+  double* const t1 = slot[kMaxStack + 1].data();
+  double* const t2 = slot[kMaxStack + 2].data();
+  if (order == 0) return run_value(t, out);
+  const int n = order;
+  const int full = n + 1;
+  int sp = 0;  // number of occupied slots
+  auto fault = [](Fault f, int column, double arg) { return EvalStatus{f, column, arg}; };
+  // Pads slot s with zeros to the full order (for the operations without a sparse form).
+  auto pad = [&](int s) {
+    double* a = slot[static_cast<size_t>(s)].data();
+    int& l = len[static_cast<size_t>(s)];
+    std::fill(a + l, a + full, 0.0);
+    l = full;
+  };
+  for (const Instr& in : code_) {
+    switch (in.op) {
+      case Op::kConst: {
+        slot[static_cast<size_t>(sp)][0] = in.value;
+        len[static_cast<size_t>(sp++)] = 1;
+        break;
+      }
+      case Op::kT: {
+        double* r = slot[static_cast<size_t>(sp)].data();
+        r[0] = t;
+        if (n >= 1) r[1] = 1.0;
+        len[static_cast<size_t>(sp++)] = std::min(n, 1) + 1;
+        break;
+      }
+      case Op::kNeg: {
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        const int l = len[static_cast<size_t>(sp - 1)];
+        for (int k = 0; k < l; ++k) a[k] = -a[k];
+        break;
+      }
+      case Op::kAdd:
+      case Op::kSub: {
+        double* a = slot[static_cast<size_t>(sp - 2)].data();
+        const double* b = slot[static_cast<size_t>(sp - 1)].data();
+        int& la = len[static_cast<size_t>(sp - 2)];
+        const int lb = len[static_cast<size_t>(sp - 1)];
+        const double s = in.op == Op::kAdd ? 1.0 : -1.0;
+        const int lm = std::min(la, lb);
+        for (int k = 0; k < lm; ++k) a[k] += s * b[k];
+        for (int k = la; k < lb; ++k) a[k] = 0.0 + s * b[k];
+        la = std::max(la, lb);
+        --sp;
+        break;
+      }
+      case Op::kMul: {
+        double* a = slot[static_cast<size_t>(sp - 2)].data();
+        const double* b = slot[static_cast<size_t>(sp - 1)].data();
+        int& la = len[static_cast<size_t>(sp - 2)];
+        const int lb = len[static_cast<size_t>(sp - 1)];
+        const int lc = std::min(la + lb - 1, full);
+        // Cauchy product over the nonzero terms: j < la, k - j < lb (taylor::mul's order).
+        for (int k = 0; k < lc; ++k) {
+          double sum = 0.0;
+          const int j1 = std::min(k, la - 1);
+          for (int j = std::max(0, k - lb + 1); j <= j1; ++j) sum += a[j] * b[k - j];
+          t0[k] = sum;
+        }
+        std::copy(t0, t0 + lc, a);
+        la = lc;
+        --sp;
+        break;
+      }
+      case Op::kDiv:
+      case Op::kPow: {
+        pad(sp - 2);
+        pad(sp - 1);
+        double* a = slot[static_cast<size_t>(sp - 2)].data();
+        const double* b = slot[static_cast<size_t>(sp - 1)].data();
+        if (in.op == Op::kDiv) {
+          if (!taylor::div(a, b, n, t0)) return fault(Fault::kDivisionByZero, in.column, b[0]);
+        } else {
+          // Eq.: a^b = exp(b log a), defined for a > 0.
+          if (!taylor::log(a, n, t1)) return fault(Fault::kPowNonPositiveBase, in.column, a[0]);
+          taylor::mul(t1, b, n, t2);
+          taylor::exp(t2, n, t0);
+        }
+        std::copy(t0, t0 + full, a);
+        --sp;
+        break;
+      }
+      case Op::kAddConst: {
+        slot[static_cast<size_t>(sp - 1)][0] += in.value;
+        break;
+      }
+      case Op::kConstSub: {
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        const int l = len[static_cast<size_t>(sp - 1)];
+        for (int k = 0; k < l; ++k) a[k] = -a[k];
+        a[0] += in.value;
+        break;
+      }
+      case Op::kMulConst: {
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        const int l = len[static_cast<size_t>(sp - 1)];
+        for (int k = 0; k < l; ++k) a[k] *= in.value;
+        break;
+      }
+      case Op::kDivConst: {
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        const int l = len[static_cast<size_t>(sp - 1)];
+        for (int k = 0; k < l; ++k) a[k] /= in.value;
+        break;
+      }
+      case Op::kConstDiv: {
+        pad(sp - 1);
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        std::fill(t1, t1 + full, 0.0);
+        t1[0] = in.value;
+        if (!taylor::div(t1, a, n, t0)) return fault(Fault::kDivisionByZero, in.column, a[0]);
+        std::copy(t0, t0 + full, a);
+        break;
+      }
+      case Op::kPowInt: {
+        pad(sp - 1);
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        if (!taylor::pow_int(a, static_cast<long>(in.value), n, t0, t1, t2)) {
+          return fault(Fault::kDivisionByZero, in.column, a[0]);
+        }
+        std::copy(t0, t0 + full, a);
+        break;
+      }
+      case Op::kPowReal: {
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        if (a[0] < 0.0) return fault(Fault::kPowNegativeBase, in.column, a[0]);
+        if (a[0] == 0.0) {
+          if (n >= 1 || in.value < 0.0) return fault(Fault::kPowZeroBase, in.column, a[0]);
+          a[0] = 0.0;
+          break;
+        }
+        pad(sp - 1);
+        taylor::pow_real(a, in.value, n, t0);
+        std::copy(t0, t0 + full, a);
+        break;
+      }
+      case Op::kSin:
+      case Op::kCos: {
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        int& l = len[static_cast<size_t>(sp - 1)];
+        if (n == 0) {
+          a[0] = in.op == Op::kSin ? std::sin(a[0]) : std::cos(a[0]);
+          break;
+        }
+        if (l == 2) {
+          // Affine argument a0 + a1 dt: taylor::sincos's sums keep their one term j = 1,
+          // s_k = a1 c_(k-1) / k, c_k = -a1 s_(k-1) / k.
+          const double a1 = a[1];
+          sin_cos(a[0], &t0[0], &t1[0]);
+          for (int k = 1; k <= n; ++k) {
+            const double ss = a1 * t1[k - 1], cc = a1 * t0[k - 1];
+            t0[k] = ss / k;
+            t1[k] = -cc / k;
+          }
+        } else {
+          pad(sp - 1);
+          taylor::sincos(a, n, t0, t1);
+        }
+        const double* r = in.op == Op::kSin ? t0 : t1;
+        std::copy(r, r + full, a);
+        l = full;
+        break;
+      }
+      case Op::kTan:
+      case Op::kTanh: {
+        pad(sp - 1);
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        if (in.op == Op::kTan) {
+          taylor::tan(a, n, t0, t1);
+        } else {
+          taylor::tanh(a, n, t0, t1);
+        }
+        std::copy(t0, t0 + full, a);
+        break;
+      }
+      case Op::kExp: {
+        pad(sp - 1);
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        taylor::exp(a, n, t0);
+        std::copy(t0, t0 + full, a);
+        break;
+      }
+      case Op::kLog: {
+        pad(sp - 1);
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        if (!taylor::log(a, n, t0)) return fault(Fault::kLogNonPositive, in.column, a[0]);
+        std::copy(t0, t0 + full, a);
+        break;
+      }
+      case Op::kSqrt: {
+        pad(sp - 1);
+        double* a = slot[static_cast<size_t>(sp - 1)].data();
+        if (!taylor::sqrt(a, n, t0)) {
+          return fault(a[0] < 0.0 ? Fault::kSqrtNegative : Fault::kSqrtZero, in.column, a[0]);
+        }
+        std::copy(t0, t0 + full, a);
+        break;
+      }
+    }
+  }
+  const int l = len[0];
+  std::copy(slot[0].data(), slot[0].data() + l, out);
+  std::fill(out + l, out + full, 0.0);
+  return {};
+}
+
+// run() at order 0, each operation the arithmetic its cotrans::taylor function does on the
+// first coefficient (a quotient a * (1 / b), a^b = exp(log(a) b), an integer power by the
+// same repeated squaring), with run()'s domain checks.
+Expression::EvalStatus Expression::run_value(double t, double* out) const {
+  std::array<double, kMaxStack> v;
+  int sp = 0;
+  auto fault = [](Fault f, int column, double arg) { return EvalStatus{f, column, arg}; };
+  for (const Instr& in : code_) {
+    double& a = v[static_cast<size_t>(sp > 0 ? sp - 1 : 0)];
+    switch (in.op) {
+      case Op::kConst: v[static_cast<size_t>(sp++)] = in.value; break;
+      case Op::kT: v[static_cast<size_t>(sp++)] = t; break;
+      case Op::kNeg: a = -a; break;
+      case Op::kAdd:
+      case Op::kSub:
+      case Op::kMul:
+      case Op::kDiv:
+      case Op::kPow: {
+        double& x = v[static_cast<size_t>(sp - 2)];
+        const double y = a;
+        --sp;
+        if (in.op == Op::kAdd) {
+          x += y;
+        } else if (in.op == Op::kSub) {
+          x += -1.0 * y;
+        } else if (in.op == Op::kMul) {
+          x = 0.0 + x * y;
+        } else if (in.op == Op::kDiv) {
+          if (y == 0.0) return fault(Fault::kDivisionByZero, in.column, y);
+          x = x * (1.0 / y);
+        } else {
+          if (!(x > 0.0)) return fault(Fault::kPowNonPositiveBase, in.column, x);
+          x = std::exp(0.0 + std::log(x) * y);
+        }
+        break;
+      }
+      case Op::kAddConst: a += in.value; break;
+      case Op::kConstSub:
+        a = -a;
+        a += in.value;
+        break;
+      case Op::kMulConst: a *= in.value; break;
+      case Op::kDivConst: a /= in.value; break;
+      case Op::kConstDiv:
+        if (a == 0.0) return fault(Fault::kDivisionByZero, in.column, a);
+        a = in.value * (1.0 / a);
+        break;
+      case Op::kPowInt: {
+        const long k = static_cast<long>(in.value);
+        unsigned long m = k < 0 ? static_cast<unsigned long>(-k) : static_cast<unsigned long>(k);
+        double w = a, c = 1.0;
+        while (m != 0) {
+          if (m & 1UL) c = 0.0 + c * w;
+          m >>= 1;
+          if (m != 0) w = 0.0 + w * w;
+        }
+        if (k < 0) {
+          if (c == 0.0) return fault(Fault::kDivisionByZero, in.column, a);
+          c = 1.0 * (1.0 / c);
+        }
+        a = c;
+        break;
+      }
+      case Op::kPowReal:
+        if (a < 0.0) return fault(Fault::kPowNegativeBase, in.column, a);
+        if (a == 0.0) {
+          if (in.value < 0.0) return fault(Fault::kPowZeroBase, in.column, a);
+          a = 0.0;
+          break;
+        }
+        a = std::pow(a, in.value);
+        break;
+      case Op::kSin: a = std::sin(a); break;
+      case Op::kCos: a = std::cos(a); break;
+      case Op::kTan: a = std::tan(a); break;
+      case Op::kTanh: a = std::tanh(a); break;
+      case Op::kExp: a = std::exp(a); break;
+      case Op::kLog:
+        if (!(a > 0.0)) return fault(Fault::kLogNonPositive, in.column, a);
+        a = std::log(a);
+        break;
+      case Op::kSqrt:
+        if (a < 0.0) return fault(Fault::kSqrtNegative, in.column, a);
+        a = std::sqrt(a);
+        break;
+    }
+  }
+  out[0] = v[0];
   return {};
 }
 

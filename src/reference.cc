@@ -228,41 +228,6 @@ double binomial(int m, int k) {
   return c;
 }
 
-// ---- Fixed-order series arithmetic for the optimised sample() (issue 6). The recurrences
-// and their summation order are those of cotrans::taylor (expression.cc); only the order n
-// is a compile-time constant here, so the loops unroll and nothing is called out of line.
-template <int n>
-inline void mul_n(const double* a, const double* b, double* c) {
-  for (int k = 0; k <= n; ++k) {
-    double s = 0.0;
-    for (int j = 0; j <= k; ++j) s += a[j] * b[k - j];
-    c[k] = s;
-  }
-}
-
-// c = sqrt(a) (taylor::sqrt); a[0] > 0 is the caller's check.
-template <int n>
-inline void sqrt_n(const double* a, double* c) {
-  c[0] = std::sqrt(a[0]);
-  for (int k = 1; k <= n; ++k) {
-    double s = a[k];
-    for (int j = 1; j < k; ++j) s -= c[j] * c[k - j];
-    c[k] = s / (2.0 * c[0]);
-  }
-}
-
-// c = 1 / b (taylor::div with a = 1); b[0] != 0 is the caller's check.
-template <int n>
-inline void reciprocal_n(const double* b, double* c) {
-  const double inv = 1.0 / b[0];
-  c[0] = inv;
-  for (int k = 1; k <= n; ++k) {
-    double s = 0.0;
-    for (int j = 1; j <= k; ++j) s -= b[j] * c[k - j];
-    c[k] = s * inv;
-  }
-}
-
 }  // namespace
 
 // Omega(t) = (start - end) exp(-rate t) + end (Section V), derivative k:
@@ -330,6 +295,54 @@ bool ReferenceFilter::derivative(double t, const double* x, double* xdot,
     da[m_ - 1] = y_m;
   }
   return true;
+}
+
+bool ReferenceFilter::input(double t, double* u, ReferenceFault* fault) const {
+  for (int a = 0; a < 3; ++a) {
+    Series v{};
+    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, 0, v,
+                     ReferenceFault::Signal::kPayloadPosition, a, fault)) {
+      return false;
+    }
+    u[a] = v[0];
+  }
+  return true;
+}
+
+// derivative()'s arithmetic, on the given input.
+void ReferenceFilter::derivative_from_input(const double* u, const double* x,
+                                            double* xdot) const {
+  for (int a = 0; a < 3; ++a) {
+    const double* xa = x + m_ * a;
+    double* da = xdot + m_ * a;
+    for (int k = 0; k + 1 < m_; ++k) da[k] = xa[k + 1];
+    double y_m = b_ * u[a];
+    for (int k = 0; k < m_; ++k) y_m -= a_[static_cast<size_t>(k)] * xa[k];
+    da[m_ - 1] = y_m;
+  }
+}
+
+// output()'s arithmetic, on the given input series.
+void ReferenceFilter::output_from_input(const double* const* u, const double* x,
+                                        FormationJet3& y) const {
+  const int nu = kFormationOrder - m_;  // input derivatives needed (none if negative)
+  Series d[3]{};
+  for (int a = 0; a < 3; ++a) {
+    if (nu >= 0) taylor::to_derivatives(u[a], nu, d[a].data());
+  }
+  // output()'s operations, the three axes side by side (their recurrences overlap).
+  for (int j = 0; j <= kFormationOrder; ++j) {
+    for (int a = 0; a < 3; ++a) {
+      if (j < m_) {
+        y(a, j) = x[m_ * a + j];
+        continue;
+      }
+      // Differentiate the filter ODE j - m times.
+      double v = b_ * d[a][static_cast<size_t>(j - m_)];
+      for (int k = 0; k < m_; ++k) v -= a_[static_cast<size_t>(k)] * y(a, k + j - m_);
+      y(a, j) = v;
+    }
+  }
 }
 
 bool ReferenceFilter::output(double t, const double* x, FormationJet3& y,
@@ -569,6 +582,33 @@ std::optional<ReferenceGenerator> ReferenceGenerator::create(const ReferenceSpec
       for (int c = 0; c < 3; ++c) g.R_dL_const_(a, c) = R0[a][c][0];
   }
 
+  // The constant jets of constant references, evaluated once by the code sample() ran.
+  if (g.attitude_constant_) {
+    for (int a = 0; a < 3; ++a) {
+      Series Th{};
+      if (!eval_series(g.Theta_dL_[static_cast<size_t>(a)], 0.0, kFormationOrder, Th,
+                       ReferenceFault::Signal::kPayloadEuler, a, nullptr)) {
+        g.attitude_constant_ = false;
+      }
+      store(Th, kFormationOrder, g.Theta_dL_const_, a);
+    }
+  }
+  g.psi_is_const_.assign(g.psi_di_.size(), 0);
+  g.psi_const_.assign(g.psi_di_.size(), RefJet1::Zero());
+  for (size_t k = 0; k < g.psi_di_.size(); ++k) {
+    Series y{};
+    if (g.psi_di_[k].is_constant() &&
+        eval_series(g.psi_di_[k], 0.0, kRefOrder, y, ReferenceFault::Signal::kUavYaw,
+                    static_cast<int>(k), nullptr)) {
+      g.psi_is_const_[k] = 1;
+      store(y, kRefOrder, g.psi_const_[k], 0);
+    }
+  }
+  const auto same_bound = [](const BoundSpec& a, const BoundSpec& b) {
+    return a.start == b.start && a.end == b.end && a.rate == b.rate;
+  };
+  g.uav_bound_is_payload_ = same_bound(constraints.uav, constraints.payload);
+
   const std::pair<const BoundSpec*, const char*> bounds[] = {
       {&constraints.payload, "constraints.payload"},
       {&constraints.uav, "constraints.uav"},
@@ -731,8 +771,12 @@ bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
 //    (w_d = 0);
 //  - the balanced rule's allocation (35) multiplies only the kRefOrder + 1 coefficients
 //    that are used, and 1/||t_i|| is the reciprocal series of ||t_i|| (one recurrence)
-//    instead of the power series of ||t_i||^2 to -1/2 (equal to rounding);
-//  - the per-vehicle series arithmetic runs at compile-time order.
+//    instead of the power series of ||t_i||^2 to -1/2 (equal to rounding), both with
+//    products by 1/||t_i||_0 in place of divisions;
+//  - the per-vehicle series arithmetic runs at compile-time order, four cables side by side;
+//  - constant references (Theta_dL, psi_di) are their jets of create(); with the filter,
+//    p_dL is evaluated once, to the order p_di and the filter's output need (the filter takes
+//    its input from it), and equal bounds (Omega_dHL, Omega_dHi) are one exp.
 bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* fault,
                                 const double* filter_state) const {
   using Signal = ReferenceFault::Signal;
@@ -752,19 +796,30 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
   constexpr int nr = kRefOrder;
   constexpr int K = nr + 1;  // coefficients of p_di, e_di, T_di
 
-  // p_dL, Theta_dL to kFormationOrder.
+  // p_dL to kFormationOrder, or with the filter to what p_di and the filter's output need
+  // (the filter makes p_dL_formation); Theta_dL to kFormationOrder, or its constant jet.
+  const int np = filter_ ? std::max(nr, nf - filter_->order()) : nf;
   Series p[3], Theta[3];
   for (int a = 0; a < 3; ++a) {
-    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, nf, p[a], Signal::kPayloadPosition, a,
-                     fault) ||
+    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, np, p[a], Signal::kPayloadPosition, a,
+                     fault)) {
+      return false;
+    }
+    if (!attitude_constant_ &&
         !eval_series(Theta_dL_[static_cast<size_t>(a)], t, nf, Theta[a], Signal::kPayloadEuler,
                      a, fault)) {
       return false;
     }
     store(p[a], nr, out.p_dL, a);
-    store(Theta[a], nr, out.Theta_dL, a);
-    store(Theta[a], nf, out.Theta_dL_formation, a);
+    if (!attitude_constant_) {
+      store(Theta[a], nr, out.Theta_dL, a);
+      store(Theta[a], nf, out.Theta_dL_formation, a);
+    }
     if (!filter_) store(p[a], nf, out.p_dL_formation, a);
+  }
+  if (attitude_constant_) {
+    out.Theta_dL = Theta_dL_const_.leftCols<nr + 1>();
+    out.Theta_dL_formation = Theta_dL_const_;
   }
   if (filter_) {
     if (!filter_state) {
@@ -775,11 +830,16 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
       }
       return false;
     }
-    if (!filter_->output(t, filter_state, out.p_dL_formation, fault)) return false;
+    const double* const u[3] = {p[0].data(), p[1].data(), p[2].data()};
+    filter_->output_from_input(u, filter_state, out.p_dL_formation);
   }
 
   // psi_di.
   for (size_t k = 0; k < psi_di_.size(); ++k) {
+    if (psi_is_const_[k]) {
+      out.psi_di[k] = psi_const_[k];
+      continue;
+    }
     Series y{};
     if (!eval_series(psi_di_[k], t, nr, y, Signal::kUavYaw, static_cast<int>(k), fault)) {
       return false;
@@ -834,61 +894,12 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
     lookahead_direction(p, p_ahead, f.phi, f.hover_distance, nr, e);
   }
 
-  // p_di = p_dL + R(Theta_dL) r_i - l_i e_di (Section V; R by eq. (3)).
-  const double tension_floor = 1e-9 * (1.0 + geometry_.m_L * geometry_.g);
-  for (int i = 0; i < N; ++i) {
+  // p_di = p_dL + R(Theta_dL) r_i - l_i e_di (Section V; R by eq. (3)), T_di, e_di of
+  // vehicle i from its cable direction e.
+  const auto store_vehicle = [&](int i, const Series* e_i) {
     const size_t ui = static_cast<size_t>(i);
     const Vec3& r = geometry_.r_i[ui];
     const double l = geometry_.l_i[ui];
-    if (balanced) {
-      // Eq. (35) (plus t_int): t_i = [P^T (P P^T)^-1]_i [R_dL^T F_ref; M_ref] + t_int,i,
-      // coefficient by coefficient (the map is linear and constant).
-      Eigen::Matrix<double, 3, K> T_i = pinv_i_[ui] * W.leftCols<K>();
-      T_i.col(0) += t_int_.segment<3>(3 * i);
-      Series t_i[3];
-      for (int a = 0; a < 3; ++a) {
-        for (int k = 0; k < K; ++k) t_i[a][k] = T_i(a, k);
-      }
-      Series q{}, sq{};
-      for (int a = 0; a < 3; ++a) {
-        mul_n<nr>(t_i[a].data(), t_i[a].data(), sq.data());
-        for (int k = 0; k < K; ++k) q[k] += sq[k];  // ||t_i||^2
-      }
-      Series T_di{}, inv_T{};
-      const bool has_tension = q[0] > tension_floor * tension_floor;
-      if (has_tension) {
-        sqrt_n<nr>(q.data(), T_di.data());           // T_di = ||t_i||
-        reciprocal_n<nr>(T_di.data(), inv_T.data());  // 1 / ||t_i||
-        for (int a = 0; a < 3; ++a) {
-          Series tw{};
-          if (R_const) {
-            for (int k = 0; k < K; ++k)
-              tw[k] = Rc(a, 0) * t_i[0][k] + Rc(a, 1) * t_i[1][k] + Rc(a, 2) * t_i[2][k];
-          } else {
-            for (int c = 0; c < 3; ++c) {
-              mul_n<nr>(R[a][c].data(), t_i[c].data(), sq.data());
-              for (int k = 0; k < K; ++k) tw[k] += sq[k];  // R_dL t_i
-            }
-          }
-          mul_n<nr>(tw.data(), inv_T.data(), e[a].data());  // e_di = R_dL t_i / ||t_i||, world
-        }
-      }
-      // Guard: the cable must pull, hanging below its UAV (e_di z > 0, z down).
-      if (!has_tension || !(e[2][0] > 0.0)) {
-        if (fault) {
-          *fault = ReferenceFault{};
-          fault->signal = Signal::kFormationCable;
-          fault->index = i;
-          fault->t = t;
-          fault->cable_e_z = has_tension ? e[2][0] : 0.0;
-          fault->cable_tension = std::sqrt(std::max(q[0], 0.0));
-        }
-        return false;
-      }
-      store(T_di, nr, out.T_ref[ui], 0);
-    } else {
-      out.T_ref[ui].setZero();
-    }
     for (int a = 0; a < 3; ++a) {
       Series pi = p[a];
       if (R_const) {
@@ -897,14 +908,129 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
         for (int c = 0; c < 3; ++c)
           for (int k = 0; k < K; ++k) pi[k] += R[a][c][k] * r[c];  // + R r_i
       }
-      for (int k = 0; k < K; ++k) pi[k] -= l * e[a][k];  // - l_i e_di
+      for (int k = 0; k < K; ++k) pi[k] -= l * e_i[a][k];  // - l_i e_di
       store(pi, nr, out.p_di[ui], a);
-      store(e[a], nr, out.e_di[ui], a);
+      store(e_i[a], nr, out.e_di[ui], a);
+    }
+  };
+  if (!balanced) {
+    for (int i = 0; i < N; ++i) {
+      out.T_ref[static_cast<size_t>(i)].setZero();
+      store_vehicle(i, e);
+    }
+  } else {
+    // The balanced rule's per-cable series, kLanes cables at a time side by side (each
+    // lane the same operations in the same order as one cable alone, so the recurrences'
+    // dependency chains of different cables overlap). Lanes past the team repeat its last
+    // cable and are not stored.
+    constexpr int kLanes = 4;
+    using Lanes = std::array<double, kLanes>;
+    const double tension_floor = 1e-9 * (1.0 + geometry_.m_L * geometry_.g);
+    for (int i0 = 0; i0 < N; i0 += kLanes) {
+      const int nl = std::min(kLanes, N - i0);
+      Lanes t_i[3][K];  // t_i[a][k][lane]
+      for (int l = 0; l < kLanes; ++l) {
+        const int i = i0 + std::min(l, nl - 1);
+        const size_t ui = static_cast<size_t>(i);
+        // Eq. (35) (plus t_int): t_i = [P^T (P P^T)^-1]_i [R_dL^T F_ref; M_ref] + t_int,i,
+        // coefficient by coefficient (the map is linear and constant).
+        Eigen::Matrix<double, 3, K> T_i = pinv_i_[ui] * W.leftCols<K>();
+        T_i.col(0) += t_int_.segment<3>(3 * i);
+        for (int a = 0; a < 3; ++a)
+          for (int k = 0; k < K; ++k) t_i[a][k][static_cast<size_t>(l)] = T_i(a, k);
+      }
+      // ||t_i||^2, as the sum over axes of the Cauchy squares.
+      Lanes q[K];
+      for (int k = 0; k < K; ++k) {
+        Lanes qk{};
+        for (int a = 0; a < 3; ++a) {
+          Lanes sq{};
+          for (int j = 0; j <= k; ++j)
+            for (int l = 0; l < kLanes; ++l) sq[l] += t_i[a][j][l] * t_i[a][k - j][l];
+          for (int l = 0; l < kLanes; ++l) qk[l] += sq[l];
+        }
+        q[k] = qk;
+      }
+      // T_di = ||t_i|| and 1 / ||t_i||: taylor::sqrt's and taylor::div's recurrences with
+      // each division by 2 T_di,0 or T_di,0 a product with the one reciprocal (equal to
+      // rounding).
+      Lanes T_di[K], inv_T[K];
+      {
+        Lanes half_inv;
+        for (int l = 0; l < kLanes; ++l) {
+          T_di[0][l] = std::sqrt(q[0][l]);
+          inv_T[0][l] = 1.0 / T_di[0][l];
+          half_inv[l] = 0.5 * inv_T[0][l];
+        }
+        for (int k = 1; k < K; ++k) {
+          Lanes sk = q[k];
+          for (int j = 1; j < k; ++j)
+            for (int l = 0; l < kLanes; ++l) sk[l] -= T_di[j][l] * T_di[k - j][l];
+          for (int l = 0; l < kLanes; ++l) T_di[k][l] = sk[l] * half_inv[l];
+        }
+        for (int k = 1; k < K; ++k) {
+          Lanes sk{};
+          for (int j = 1; j <= k; ++j)
+            for (int l = 0; l < kLanes; ++l) sk[l] -= T_di[j][l] * inv_T[k - j][l];
+          for (int l = 0; l < kLanes; ++l) inv_T[k][l] = sk[l] * inv_T[0][l];
+        }
+      }
+      // e_di = R_dL t_i / ||t_i||, world.
+      Lanes e_l[3][K];
+      for (int a = 0; a < 3; ++a) {
+        Lanes tw[K];
+        for (int k = 0; k < K; ++k) {
+          if (R_const) {
+            for (int l = 0; l < kLanes; ++l)
+              tw[k][l] = Rc(a, 0) * t_i[0][k][l] + Rc(a, 1) * t_i[1][k][l] +
+                         Rc(a, 2) * t_i[2][k][l];
+          } else {
+            Lanes twk{};
+            for (int c = 0; c < 3; ++c) {
+              Lanes sq{};
+              for (int j = 0; j <= k; ++j)
+                for (int l = 0; l < kLanes; ++l) sq[l] += R[a][c][j] * t_i[c][k - j][l];
+              for (int l = 0; l < kLanes; ++l) twk[l] += sq[l];  // R_dL t_i
+            }
+            tw[k] = twk;
+          }
+        }
+        for (int k = 0; k < K; ++k) {
+          Lanes ek{};
+          for (int j = 0; j <= k; ++j)
+            for (int l = 0; l < kLanes; ++l) ek[l] += tw[j][l] * inv_T[k - j][l];
+          e_l[a][k] = ek;
+        }
+      }
+      for (int l = 0; l < nl; ++l) {
+        const int i = i0 + l;
+        const size_t ul = static_cast<size_t>(l);
+        const bool has_tension = q[0][ul] > tension_floor * tension_floor;
+        // Guard: the cable must pull, hanging below its UAV (e_di z > 0, z down).
+        if (!has_tension || !(e_l[2][0][ul] > 0.0)) {
+          if (fault) {
+            *fault = ReferenceFault{};
+            fault->signal = Signal::kFormationCable;
+            fault->index = i;
+            fault->t = t;
+            fault->cable_e_z = has_tension ? e_l[2][0][ul] : 0.0;
+            fault->cable_tension = std::sqrt(std::max(q[0][ul], 0.0));
+          }
+          return false;
+        }
+        Series T{};
+        for (int k = 0; k < K; ++k) {
+          T[k] = T_di[k][ul];
+          for (int a = 0; a < 3; ++a) e[a][k] = e_l[a][k][ul];
+        }
+        store(T, nr, out.T_ref[static_cast<size_t>(i)], 0);
+        store_vehicle(i, e);
+      }
     }
   }
 
   out.Omega_dHL = bound_jet(constraints_.payload, t);
-  out.Omega_dHi = bound_jet(constraints_.uav, t);
+  out.Omega_dHi = uav_bound_is_payload_ ? out.Omega_dHL : bound_jet(constraints_.uav, t);
   out.Omega_Hij = bound_jet(constraints_.separation_upper, t);
   out.Omega_Wij = bound_jet(constraints_.separation_lower, t);
   return true;

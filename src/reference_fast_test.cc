@@ -6,6 +6,8 @@
 // hover blend, the reference moment), equal to 1e-12 relative; and the same faults.
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <random>
 #include <string>
 #include <vector>
@@ -14,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "cotrans/reference.h"
+#include "io/scenario_yaml.h"
 
 namespace cotrans {
 namespace {
@@ -69,6 +72,9 @@ struct Case {
   bool moment = false;   // balanced: a nominal inertia, so M_ref != 0
   bool filter = false;   // balanced: the low-pass filter on p_dL
   bool slow_path = false;  // lookahead: a path slow enough for the hover blend
+  bool constant_yaw = false;   // psi_di constants (their jets made once by create())
+  bool equal_bounds = false;   // constraints.uav == constraints.payload (one exp)
+  bool any_filter_order = false;  // filter order drawn from 1..kMaxFilterOrder, not 4
 };
 
 // A random team of N on a random payload, and a random reference of the kind of the case.
@@ -115,6 +121,15 @@ ReferenceSpec random_spec(Random& r, const Case& c, int N) {
   }
   s.uav_yaw.clear();
   for (int i = 0; i < N; ++i) s.uav_yaw.push_back(fmt::format("{}*sin({}*t)", r.u(0, 1), r.u(0, 1)));
+  if (c.constant_yaw) {
+    // one constant for all, or one per vehicle with one of them varying
+    if (r.u(0.0, 1.0) < 0.5) {
+      s.uav_yaw = {fmt::format("{}", r.u(-1.0, 1.0))};
+    } else {
+      for (int i = 0; i < N; ++i) s.uav_yaw[static_cast<size_t>(i)] = fmt::format("{}", r.u(-1.0, 1.0));
+      s.uav_yaw[1] = fmt::format("{}*t", r.u(-0.1, 0.1));
+    }
+  }
   s.formation.rule = c.rule;
   s.formation.phi = r.u(0.2, 0.5);
   s.formation.lookahead = r.u(1.0, 3.0);
@@ -124,7 +139,7 @@ ReferenceSpec random_spec(Random& r, const Case& c, int N) {
                                                   r.u(0.1, 0.4)).asDiagonal();
   if (c.filter) {
     s.formation.filter_bandwidth = r.u(1.0, 4.0);
-    s.formation.filter_order = 4;
+    s.formation.filter_order = c.any_filter_order ? 1 + static_cast<int>(r.rng() % kMaxFilterOrder) : 4;
   }
   return s;
 }
@@ -149,8 +164,10 @@ TEST_P(ReferenceFast, OptimisedSampleEqualsTheStraightforwardOne) {
     Random r(seed * 7919u + static_cast<unsigned>(c.name.size()));
     const int N = 3 + static_cast<int>(seed % 7);
     std::string err;
+    ConstraintSpec bounds = random_constraints(r);
+    if (c.equal_bounds) bounds.uav = bounds.payload;
     const auto gen = ReferenceGenerator::create(random_spec(r, c, N), random_geometry(r, N),
-                                                random_constraints(r), &err);
+                                                bounds, &err);
     ASSERT_TRUE(gen) << err;
     ReferenceSample fast = gen->make_sample(), ref = gen->make_sample();
     std::vector<double> xf0;  // with the filter: its steady state at a random time
@@ -198,8 +215,121 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"lookahead_constant_attitude", FormationRule::kLookahead},
                       Case{"lookahead_varying_attitude", FormationRule::kLookahead, true},
                       Case{"lookahead_hover_blend", FormationRule::kLookahead, false, false,
-                           false, true}),
+                           false, true},
+                      Case{"balanced_filter_constant_yaw_equal_bounds", FormationRule::kBalanced,
+                           false, false, true, false, true, true},
+                      Case{"balanced_filter_any_order", FormationRule::kBalanced, false, false,
+                           true, false, false, false, true},
+                      Case{"balanced_filter_varying_any_order", FormationRule::kBalanced, true,
+                           true, true, false, true, true, true},
+                      Case{"lookahead_constant_yaw_equal_bounds", FormationRule::kLookahead,
+                           false, false, false, false, true, true}),
     [](const ::testing::TestParamInfo<Case>& i) { return i.param.name; });
+
+// The built-in scenario of `cotrans run` (scenarios/paper.yaml), loaded as the app loads it.
+Scenario paper_scenario() {
+  Scenario sc;
+  std::ifstream in(std::string(COTRANS_SOURCE_DIR) + "/scenarios/paper.yaml");
+  std::stringstream text;
+  text << in.rdbuf();
+  const auto err = io::load_scenario_string(text.str(), "paper.yaml", sc);
+  EXPECT_FALSE(err) << err->to_string();
+  return sc;
+}
+
+TEST(ReferenceFastCheck, PaperScenarioAlongItsFlight) {
+  // GIVEN the paper scenario's generator (balanced, constant attitude and yaw, equal bounds,
+  // the 4th-order filter at 2 rad/s) and its filter started at three times of the flight
+  const Scenario sc = paper_scenario();
+  std::string err;
+  const auto gen = ReferenceGenerator::create(sc.reference, formation_geometry(sc.model),
+                                              sc.constraints, &err);
+  ASSERT_TRUE(gen) << err;
+  const ReferenceFilter* f = gen->filter();
+  ASSERT_NE(f, nullptr);
+  const int ns = f->state_size();
+  ReferenceSample fast = gen->make_sample(), ref = gen->make_sample();
+  double worst = 0.0, worst_filter = 0.0;
+  int compared = 0;
+  for (const double t0 : {0.0, 13.7, 38.0}) {
+    std::vector<double> x(static_cast<size_t>(ns)), tmp(x), k1(x), k2(x), k3(x), k4(x), kk(x);
+    ASSERT_EQ(f->initial_state(t0, x.data()), ReferenceFilter::Start::kSteadyState);
+    const double h = 1e-3;
+    for (int step = 0; step < 1000; ++step) {
+      const double t = t0 + step * h;
+      // WHEN the simulation's RK4 step of the filter is taken by derivative() and by
+      // input() + derivative_from_input(), and the reference is sampled both ways
+      double u[3];
+      const auto stage = [&](double ts, const std::vector<double>& xs, std::vector<double>& k) {
+        ASSERT_TRUE(f->derivative(ts, xs.data(), k.data()));
+        ASSERT_TRUE(f->input(ts, u));
+        f->derivative_from_input(u, xs.data(), kk.data());
+        for (int j = 0; j < ns; ++j) {
+          const size_t uj = static_cast<size_t>(j);
+          worst_filter = std::max(worst_filter, std::fabs(kk[uj] - k[uj]) /
+                                                    std::max(std::fabs(k[uj]), 1e-300));
+        }
+      };
+      stage(t, x, k1);
+      for (int j = 0; j < ns; ++j) tmp[j] = x[j] + 0.5 * h * k1[j];
+      stage(t + 0.5 * h, tmp, k2);
+      for (int j = 0; j < ns; ++j) tmp[j] = x[j] + 0.5 * h * k2[j];
+      stage(t + 0.5 * h, tmp, k3);
+      for (int j = 0; j < ns; ++j) tmp[j] = x[j] + h * k3[j];
+      stage(t + h, tmp, k4);
+      if (step % 50 == 0) {
+        ReferenceFault f1, f2;
+        ASSERT_TRUE(gen->sample(t, fast, &f1, x.data())) << gen->describe(f1);
+        ASSERT_TRUE(gen->sample_straightforward(t, ref, &f2, x.data())) << gen->describe(f2);
+        std::string where;
+        const double e = sample_error(fast, ref, &where);
+        // THEN every signal agrees to 1e-12 relative, and the filter steps bit for bit
+        EXPECT_LE(e, kRelTol) << "t = " << t << ": " << where;
+        worst = std::max(worst, e);
+        ++compared;
+      }
+      for (int j = 0; j < ns; ++j) x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    }
+  }
+  EXPECT_EQ(worst_filter, 0.0);
+  EXPECT_EQ(compared, 60);
+  std::printf("  paper: %d samples, worst relative difference %.3g; filter derivative "
+              "split: worst %.3g\n", compared, worst, worst_filter);
+}
+
+TEST(ReferenceFastCheck, FilterOutputFromInputIsTheOutput) {
+  // GIVEN a filter of each order 1..8 on a random path, at a random steady state
+  for (int m = 1; m <= kMaxFilterOrder; ++m) {
+    Random r(100 + static_cast<unsigned>(m));
+    Case c{"balanced_filter", FormationRule::kBalanced, false, false, true};
+    ReferenceSpec spec = random_spec(r, c, 4);
+    spec.formation.filter_order = m;
+    std::string err;
+    const auto gen = ReferenceGenerator::create(spec, random_geometry(r, 4), ConstraintSpec{}, &err);
+    ASSERT_TRUE(gen) << err;
+    const ReferenceFilter* f = gen->filter();
+    ASSERT_NE(f, nullptr);
+    std::vector<double> x(static_cast<size_t>(f->state_size()));
+    const double t = r.u(0.0, 40.0);
+    ASSERT_NE(f->initial_state(t, x.data()), ReferenceFilter::Start::kFailed);
+    // WHEN the output is made from the state alone and from p_dL's series to order 6
+    double series[3][kFormationOrder + 1];
+    std::vector<Expression> p;
+    for (int a = 0; a < 3; ++a) {
+      p.push_back(*Expression::parse(spec.payload_position[static_cast<size_t>(a)], &err));
+      ASSERT_TRUE(p.back().eval_taylor(t, kFormationOrder, series[a]).ok());
+    }
+    const double* const u[3] = {series[0], series[1], series[2]};
+    FormationJet3 y1, y2;
+    ASSERT_TRUE(f->output(t, x.data(), y1));
+    f->output_from_input(u, x.data(), y2);
+    // THEN the two are the same numbers; and the input is p_dL's value
+    EXPECT_EQ(relative_error(y2, y1), 0.0) << "m = " << m;
+    double v[3];
+    ASSERT_TRUE(f->input(t, v));
+    for (int a = 0; a < 3; ++a) EXPECT_EQ(v[a], series[a][0]);
+  }
+}
 
 TEST(ReferenceFastCheck, TheComparisonDetectsADifference) {
   // GIVEN one generator sampled at t and at t + 1e-9 (a change far below any tolerance a

@@ -204,6 +204,18 @@ class ReferenceFilter {
   /// y and its derivatives 0..kFormationOrder at t from the state x. No allocation.
   bool output(double t, const double* x, FormationJet3& y, ReferenceFault* fault = nullptr) const;
 
+  // The same three calls split at the input p_dL, for a caller that already holds p_dL at t
+  // (issue 6): each gives its counterpart's result bit for bit.
+  /// p_dL(t), the three axes' values (u holds 3 doubles); false on a domain fault.
+  bool input(double t, double* u, ReferenceFault* fault = nullptr) const;
+  /// derivative() with the input u = input(t) given: RK4's two mid-point stages share
+  /// t + h/2, and a step's last stage is the next step's first.
+  void derivative_from_input(const double* u, const double* x, double* xdot) const;
+  /// output() with p_dL's Taylor coefficients at t given, u[a][k] = p_dL,a^(k)(t) / k! for
+  /// k = 0..kFormationOrder - order() (none read when that is negative): coefficients of a
+  /// higher-order evaluation are the same numbers, so the generator's own p_dL serves.
+  void output_from_input(const double* const* u, const double* x, FormationJet3& y) const;
+
  private:
   std::vector<Expression> p_dL_;  ///< 3 axes
   double lambda_;
@@ -276,9 +288,16 @@ class ReferenceGenerator {
   std::vector<Eigen::Matrix<double, 3, 6>> pinv_i_;
   Eigen::VectorXd t_int_;
   // Optimisation of sample() (issue 6): when every Theta_dL expression is a constant,
-  // R(Theta_dL) of eq. (3) is the constant R_dL_const_ (no rotation series).
+  // R(Theta_dL) of eq. (3) is the constant R_dL_const_ (no rotation series), and Theta_dL's
+  // jet is the constant Theta_dL_const_ (evaluated once).
   bool attitude_constant_ = false;
   Mat3 R_dL_const_ = Mat3::Identity();
+  FormationJet3 Theta_dL_const_ = FormationJet3::Zero();
+  // psi_di_[k] is a constant (its jet evaluated once into psi_const_[k]).
+  std::vector<char> psi_is_const_;
+  std::vector<RefJet1> psi_const_;
+  // constraints_.uav equals constraints_.payload: Omega_dHi is Omega_dHL.
+  bool uav_bound_is_payload_ = false;
 };
 
 }  // namespace cotrans
