@@ -15,10 +15,13 @@ Mat3 skew(const Vec3& v) {
 }
 
 // Eq. (3).
+// The angles are read into locals first: std::sin may write errno, so the compiler would
+// reload euler.x() after it and could not merge sin and cos of one angle into one sincos.
 Mat3 rotation_zyx(const Vec3& euler) {
-  const double cf = std::cos(euler.x()), sf = std::sin(euler.x());
-  const double ct = std::cos(euler.y()), st = std::sin(euler.y());
-  const double cp = std::cos(euler.z()), sp = std::sin(euler.z());
+  const double phi = euler.x(), theta = euler.y(), psi = euler.z();
+  const double cf = std::cos(phi), sf = std::sin(phi);
+  const double ct = std::cos(theta), st = std::sin(theta);
+  const double cp = std::cos(psi), sp = std::sin(psi);
   Mat3 R;
   R << ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp,
        ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp,
@@ -77,9 +80,19 @@ Quat quaternion_from_euler(const Vec3& euler) {
 
 double wrap_angle(double a) {
   constexpr double pi = std::numbers::pi;
-  a = std::fmod(a + pi, 2.0 * pi);
-  if (a <= 0.0) a += 2.0 * pi;
-  return a - pi;
+  constexpr double two_pi = 2.0 * pi;
+  double b = a + pi;
+  // fmod(b, 2 pi) without the call where |b| < 4 pi, bit for bit: it is b itself for
+  // |b| < 2 pi, and b -+ 2 pi (exact by Sterbenz' lemma) for 2 pi <= |b| < 4 pi.
+  if (b >= two_pi && b < 2.0 * two_pi) {
+    b -= two_pi;
+  } else if (b <= -two_pi && b > -2.0 * two_pi) {
+    b += two_pi;
+  } else if (!(b > -two_pi && b < two_pi)) {
+    b = std::fmod(b, two_pi);
+  }
+  if (b <= 0.0) b += two_pi;
+  return b - pi;
 }
 
 }  // namespace cotrans

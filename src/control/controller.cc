@@ -481,7 +481,9 @@ ControllerWorkspace::ControllerWorkspace(const ControllerModel& model)
       bracket_dot(Eigen::VectorXd::Zero(model.num_uavs)),
       t_ref(Eigen::VectorXd::Zero(3 * model.num_uavs)),
       f_sep(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
-      f_sep_dot(Eigen::Matrix3Xd::Zero(3, model.num_uavs)) {
+      f_sep_dot(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
+      tilt_max_key(Eigen::VectorXd::Constant(model.num_uavs, kNaN)),
+      tan_tilt_max(Eigen::VectorXd::Zero(model.num_uavs)) {
   const Allocation alloc(model.r_i);
   P = alloc.P;
   rank_P = alloc.rank;

@@ -28,14 +28,20 @@ namespace {
 /// a rational function of d, so the result is smooth at d = 0 (no sqrt(d)) and keeps the
 /// linear gain K there. The funnel-following part is not capped: it is what keeps
 /// d / Omega from growing as Omega shrinks, and it is bounded by |Omega_dot| d^2 / Omega^2.
-template <class T>
-T capped_gain(const T& d, const T& Omega, const T& Omega_dot, double K, double v_max,
-              double a_br) {
-  using std::sqrt;
-  const T funnel = d * Omega_dot / (Omega * Omega);
-  const T k = K * (Omega - d) / Omega;
-  const T q = k * k * d * (v_max * v_max + 2.0 * a_br * d) / (2.0 * a_br * v_max * v_max);
-  return funnel - k / sqrt(1.0 + q);
+/// Evaluated in dual numbers with one division and one square root of its own:
+/// inv_Omega = reciprocal(Omega) is passed in (shared by every vehicle of one family) and
+/// 1/sqrt(1 + q) is formed once and multiplied.
+Dual capped_gain(const Dual& d, const Dual& Omega, const Dual& inv_Omega, const Dual& Omega_dot,
+                 double K, double v_max, double a_br) {
+  const Dual funnel = d * Omega_dot * (inv_Omega * inv_Omega);
+  const Dual k = scaled(K, (Omega - d) * inv_Omega);
+  const double v2 = v_max * v_max;
+  const Dual q = scaled(1.0 / (2.0 * a_br * v2), k * k * d * (v2 + scaled(2.0 * a_br, d)));
+  // 1 / sqrt(1 + q) and its rate -q' / (2 (1 + q)^(3/2)).
+  const double s = std::sqrt(1.0 + q.v);
+  const double inv_s = 1.0 / s;
+  const Dual inv_sqrt(inv_s, -0.5 * q.d * inv_s * inv_s * inv_s);
+  return funnel - k * inv_sqrt;
 }
 
 /// C7: v / sqrt(1 + |v|^2 / c^2), a smooth cap of |v| at c that is ~v for |v| << c and
@@ -73,15 +79,33 @@ struct AttitudeCE {
 AttitudeCE attitude_ce(const EulerKinematics& kin, const Vec3& Theta, const Vec3& w_body,
                        const Vec3& Theta_c, const Vec3& Theta_dot_c, const Vec3& Theta_ddot_c,
                        double K_3, double K_4, double rho) {
+  // The products with Gamma (4), Psi (66) and Psi_dot written out over their non-zero
+  // entries (Gamma's first column is e_1, Psi's first row (1, 0, -s theta), Psi_dot's
+  // first column 0): the same sums as the 3 x 3 products, without the terms that are 0.
+  const Mat3& G = kin.Gamma;
+  const double sf = kin.sf, cf = kin.cf, st = kin.st, ct = kin.ct;
+  auto Psi_times = [&](const Vec3& v) {                            // Eq. (66), Psi v
+    return Vec3(v.x() - st * v.z(), cf * v.y() + (sf * ct) * v.z(),
+                -sf * v.y() + (cf * ct) * v.z());
+  };
   AttitudeCE r;
-  const Vec3 Theta_dot = kin.Gamma * w_body;                        // Eqs. (1)-(2)
+  const Vec3 Theta_dot(w_body.x() + G(0, 1) * w_body.y() + G(0, 2) * w_body.z(),  // (1)-(2)
+                       G(1, 1) * w_body.y() + G(1, 2) * w_body.z(),
+                       G(2, 1) * w_body.y() + G(2, 2) * w_body.z());
   r.z_3 = attitude_error(Theta, Theta_c);                          // z_3 (yaw wrapped)
   const Vec3 alpha = Theta_dot_c - K_3 * r.z_3;                    // (25) / (56) + feedforward
   r.z_4 = Theta_dot - alpha;
   const Vec3 alpha_dot = Theta_ddot_c - K_3 * (Theta_dot - Theta_dot_c);  // exact
-  r.s = kin.Psi * r.z_4;                                           // Eq. (66): w - Psi alpha
-  r.a_r = kin.Psi_dot(Theta_dot) * alpha + kin.Psi * alpha_dot;
-  r.tau = rho * (r.a_r - K_4 * r.s - kin.Gamma.transpose() * r.z_3);
+  r.s = Psi_times(r.z_4);                                          // Eq. (66): w - Psi alpha
+  const double fd = Theta_dot.x(), td = Theta_dot.y();             // Psi_dot alpha:
+  const Vec3 Psi_dot_alpha(-ct * td * alpha.z(),
+                           -sf * fd * alpha.y() + (cf * ct * fd - sf * st * td) * alpha.z(),
+                           -cf * fd * alpha.y() + (-sf * ct * fd - cf * st * td) * alpha.z());
+  r.a_r = Psi_dot_alpha + Psi_times(alpha_dot);
+  const Vec3 Gt_z_3(r.z_3.x(),                                     // Gamma^T z_3
+                    G(0, 1) * r.z_3.x() + G(1, 1) * r.z_3.y() + G(2, 1) * r.z_3.z(),
+                    G(0, 2) * r.z_3.x() + G(1, 2) * r.z_3.y() + G(2, 2) * r.z_3.z());
+  r.tau = rho * (r.a_r - K_4 * r.s - Gt_z_3);
   r.rho_dot_gradient = -r.s.dot(r.a_r);
   return r;
 }
@@ -118,7 +142,8 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
   const Vec3D e_L = p_L - p_dL;                                      // (x_L - x_dL, ...)
   const Dual d_eL = sqrt(e_L.squaredNorm());                         // Eq. (7)
   const Dual gain_L =
-      C7 ? capped_gain(d_eL, Omega_dHL, Omega_dot_dHL, prm.K_1L, prm.v_max_L, prm.a_br_L)  // C7
+      C7 ? capped_gain(d_eL, Omega_dHL, reciprocal(Omega_dHL), Omega_dot_dHL, prm.K_1L,
+                       prm.v_max_L, prm.a_br_L)                                            // C7
          : ubf::alpha_gain(d_eL, Omega_dHL, Omega_dot_dHL, prm.K_1L);                     // (18)
   const Vec3D alpha_pL_D = e_L * gain_L + p_dot_dL;                  // Eq. (18)
   const Vec3 alpha_pL = value(alpha_pL_D);
@@ -173,23 +198,29 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
 
   // ===== Step 5: desired cable tensions ===================================================
   const Mat3 R_dL = rotation_zyx(Theta_dL);                          // R_dL = R(Theta_dL), (3)
+  const Mat3 R_dL_T = R_dL.transpose();
   Vector6d w;
   w.head<3>() = R_dL.transpose() * F_dL;                             // Eq. (35), R_dL^T F_dL
   w.tail<3>() = M_dL;                                                // Eq. (35), M_dL
   if (ws.rank_P != 6) fail("rank(P) < 6 (Assumption 4)");
+  // P (6 x 3N) and P^+ (3N x 6) seen with their fixed dimension, for Eigen's fixed-size
+  // product kernels.
+  const Eigen::Map<const Eigen::Matrix<double, 6, Eigen::Dynamic>> P(ws.P.data(), 6, 3 * N);
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 6>> P_pinv(ws.P_pinv.data(),
+                                                                           3 * N, 6);
   if (C5) {
     // C5: around the formation's tensions t_ref (payload frame): t = t_ref + P^+ (w - P t_ref),
     // the wrench of (35) with the formation's internal force.
     for (int i = 0; i < N; ++i)
       ws.t_ref.segment<3>(3 * i) = ref.T_ref[static_cast<std::size_t>(i)](0) *
-                                   (R_dL.transpose() * ref.e_di[static_cast<std::size_t>(i)].col(0));
+                                   (R_dL_T * ref.e_di[static_cast<std::size_t>(i)].col(0));
     Vector6d w_ref;
-    w_ref.noalias() = ws.P * ws.t_ref;
+    w_ref.noalias() = P * ws.t_ref;
     const Vector6d dw = w - w_ref;
-    ws.t.noalias() = ws.P_pinv * dw;
+    ws.t.noalias() = P_pinv * dw;
     ws.t += ws.t_ref;
   } else {
-    ws.t.noalias() = ws.P_pinv * w;                                  // Eq. (35)
+    ws.t.noalias() = P_pinv * w;                                     // Eq. (35)
   }
   for (int i = 0; i < N; ++i) {
     out.T_d.col(i) = ws.t.segment<3>(3 * i);                         // T_di e_di, payload frame
@@ -206,18 +237,23 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     const Dual Omega_Wij(ref.Omega_Wij(0), ref.Omega_Wij(1));
     const Dual Omega_dot_Wij(ref.Omega_Wij(1), ref.Omega_Wij(2));
     // C4, own tracking: alpha_pi = p_dot_di + e_i g_i (the whole p_dot_di fed forward; the
-    // own barrier's rate law is the same as the payload's (18)).
+    // own barrier's rate law is the same as the payload's (18)). Values and rates in plain
+    // doubles (the dual-number products written out).
+    const double Om = Omega_dHi.v;
+    const Dual inv_Omega_dHi = reciprocal(Omega_dHi);
     for (int i = 0; i < N; ++i) {
-      const Vec3D p_i = make_dual(ms.p_i.col(i), ms.v_i.col(i));
-      const Vec3D p_di = make_dual(ref.p_di[i].col(0), ref.p_di[i].col(1));
-      const Vec3D p_dot_di = make_dual(ref.p_di[i].col(1), ref.p_di[i].col(2));
-      const Vec3D e_i = p_i - p_di;                                  // (x_i - x_di, ...)
-      const Dual d_ei = sqrt(e_i.squaredNorm());                     // Eq. (8)
+      const auto& P_di = ref.p_di[static_cast<std::size_t>(i)];
+      const Vec3 e_i = ms.p_i.col(i) - P_di.col(0);                 // (x_i - x_di, ...)
+      const Vec3 e_dot_i = ms.v_i.col(i) - P_di.col(1);
+      const double d =
+          std::sqrt(e_i.x() * e_i.x() + (e_i.y() * e_i.y() + e_i.z() * e_i.z()));  // Eq. (8)
+      const Dual d_ei(d, d > 0.0 ? e_i.dot(e_dot_i) / d : 0.0);     // Eq. (8) and its rate
       const Dual gain =
-          C7 ? capped_gain(d_ei, Omega_dHi, Omega_dot_dHi, prm.K_ei[i], prm.v_max_i[i],
-                           prm.a_br_i[i])                            // C7
+          C7 ? capped_gain(d_ei, Omega_dHi, inv_Omega_dHi, Omega_dot_dHi, prm.K_ei[i],
+                           prm.v_max_i[i], prm.a_br_i[i])            // C7
              : ubf::alpha_gain(d_ei, Omega_dHi, Omega_dot_dHi, prm.K_ei[i]);
-      Vec3D alpha = e_i * gain + p_dot_di;                           // C4, replaces (38)
+      Vec3 alpha = e_i * gain.v + P_di.col(1);                       // C4, replaces (38)
+      Vec3 alpha_dot = e_dot_i * gain.v + e_i * gain.d + P_di.col(2);
       if (C9) {
         // C9: swing damping. The measured cable direction n_i (UAV -> attachment point
         // a_i = p_L + R_L r_i) and its exact rate from measured velocities
@@ -225,58 +261,74 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
         // at -k_sw times the swing velocity, which damps the pendulum mode of the payload
         // on its cables (zeta ~ k_sw sqrt(g / l_i) / 2).
         const Vec3 r_i = mdl.r_i.col(i);
-        const Vec3D a_i = make_dual(ms.p_L + R_L * r_i, ms.v_L + R_L * ms.w_L.cross(r_i));
-        const Vec3D c_i = a_i - p_i;
-        const Vec3D n_i = c_i / sqrt(c_i.squaredNorm());
-        const Vec3D e_di = make_dual(ref.e_di[i].col(0), ref.e_di[i].col(1));
-        alpha += (n_i - e_di) * Dual(prm.k_sw_i[i] * g);             // C9
+        const Vec3 c_i = ms.p_L + R_L * r_i - ms.p_i.col(i);
+        const Vec3 c_dot_i = ms.v_L + R_L * ms.w_L.cross(r_i) - ms.v_i.col(i);
+        const double inv_c = 1.0 / std::sqrt(c_i.squaredNorm());
+        const Vec3 n_i = c_i * inv_c;
+        const Vec3 n_dot_i = (c_dot_i - n_i * (n_i.dot(c_dot_i))) * inv_c;
+        const auto& e_di = ref.e_di[static_cast<std::size_t>(i)];
+        const double k_sw_g = prm.k_sw_i[i] * g;
+        alpha += (n_i - e_di.col(0)) * k_sw_g;                       // C9
+        alpha_dot += (n_dot_i - e_di.col(1)) * k_sw_g;
       }
-      const Vec3D& alpha_i = alpha;
-      out.alpha_pi.col(i) = value(alpha_i);
-      out.alpha_dot_pi.col(i) = deriv(alpha_i);
+      out.alpha_pi.col(i) = alpha;
+      out.alpha_dot_pi.col(i) = alpha_dot;
       // Own part of E_i (37): eta (d eta / d d) e / d, the gradient of eta_ei^2 / 2.
-      ws.E.col(i) = ubf::eta_deta_dd_over_d(d_ei.v, Omega_dHi.v) * value(e_i);
-      out.d_ei[i] = d_ei.v;
-      out.eta_ei[i] = ubf::upper(d_ei.v, Omega_dHi.v).eta;          // Eq. (15)
-      if (!ubf::inside_upper(d_ei.v, Omega_dHi.v)) fail("UAV tracking constraint (12) crossed");
+      const double gap = Om - d;
+      const double ratio = Om / gap;
+      ws.E.col(i) = (ratio * ratio * ratio) * e_i;                   // ubf::eta_deta_dd_over_d
+      out.d_ei[i] = d;
+      out.eta_ei[i] = Om * d / gap;                                  // Eq. (15)
+      if (!ubf::inside_upper(d, Om)) fail("UAV tracking constraint (12) crossed");
     }
     // C4, each pair: the two-sided barrier's own rate law d_eij_dot = x_des, with
     // eta_dot = -K_eij eta (from (15): x_des = (-K eta - deta/dOmega_H Omega_H_dot -
     // deta/dOmega_W Omega_W_dot) / (deta/dx)), split half to each vehicle along n_ij after
     // what the feedforward already gives (n_ij^T (p_dot_di - p_dot_dj) - vartheta_dot_ij).
+    // Lean form of this O(N^2) loop: with a = Omega_H - x, b = Omega_W + x, D = a b and
+    // HW = Omega_H Omega_W, (15) and its partials (ubf::two_sided) give, multiplied through
+    // by D^2,  x_des = (-K HW x D + x^2 (Omega_W Omega_H_dot b - Omega_H Omega_W_dot a))
+    //                  / (HW (HW + x^2)),
+    // the same quotient with one division; the geometry is in plain doubles (PairGeometry).
     ws.f_sep.setZero();
     ws.f_sep_dot.setZero();
+    const Dual HW = Omega_Hij * Omega_Wij;
+    const Dual W_Hdot = Omega_Wij * Omega_dot_Hij;
+    const Dual H_Wdot = Omega_Hij * Omega_dot_Wij;
     for (int i = 0; i < N; ++i) {
       for (int j = i + 1; j < N; ++j) {
-        const Vec3D r_ij =
-            make_dual(ms.p_i.col(i) - ms.p_i.col(j), ms.v_i.col(i) - ms.v_i.col(j));
-        const Vec3D rd_ij = make_dual(ref.p_di[i].col(0) - ref.p_di[j].col(0),
-                                      ref.p_di[i].col(1) - ref.p_di[j].col(1));
-        const Vec3D rd_dot_ij = make_dual(ref.p_di[i].col(1) - ref.p_di[j].col(1),
-                                          ref.p_di[i].col(2) - ref.p_di[j].col(2));
-        const Dual d_ij = sqrt(r_ij.squaredNorm());                  // Eq. (10)
-        const Dual vartheta_ij = sqrt(rd_ij.squaredNorm());          // Eq. (9)
-        const Dual vartheta_dot_ij = rd_ij.dot(rd_dot_ij) / vartheta_ij;
-        const Dual d_eij = d_ij - vartheta_ij;
-        const auto U = ubf::two_sided(d_eij, Omega_Hij, Omega_Wij);  // Eq. (15), eta_eij
+        const PairGeometry pg(ms, ref, i, j);
+        const Dual d_eij(pg.x(), pg.x_dot());                        // d_ij - vartheta_ij
+        const Dual a = Omega_Hij - d_eij;
+        const Dual b = Omega_Wij + d_eij;
+        const Dual D = a * b;
+        const Dual x2 = d_eij * d_eij;
+        const Dual S = HW * (HW + x2);                               // (d eta / d x) D^2
+        const double inv_DS = 1.0 / (D.v * S.v);                     // 1/D and 1/S at once
+        const double inv_D = S.v * inv_DS;
+        const double inv_S = D.v * inv_DS;
+        const double eta = HW.v * d_eij.v * inv_D;                   // Eq. (15), eta_eij
+        const double deta_dx = S.v * (inv_D * inv_D);
         const double K = 0.5 * (prm.K_eij[i] + prm.K_eij[j]);
-        const Dual x_des = (-K * U.eta - U.deta_dOmegaH * Omega_dot_Hij -
-                            U.deta_dOmegaW * Omega_dot_Wij) / U.deta_dx;
-        const Vec3D n_ij = r_ij / d_ij;
-        const Dual given = n_ij.dot(rd_dot_ij) - vartheta_dot_ij;
-        const Vec3D f = n_ij * (0.5 * (x_des - given));              // C4
-        ws.f_sep.col(i) += value(f);
-        ws.f_sep_dot.col(i) += deriv(f);
-        ws.f_sep.col(j) -= value(f);
-        ws.f_sep_dot.col(j) -= deriv(f);
+        const Dual x_des = (scaled(-K, HW * d_eij * D) + x2 * (W_Hdot * b - H_Wdot * a))
+                           * Dual(inv_S, -S.d * inv_S * inv_S);      // C4, the pair's rate law
+        const Dual given(pg.n.dot(pg.q_dot) - pg.vt_dot,
+                         pg.n_dot.dot(pg.q_dot) + pg.n.dot(pg.q_ddot) - pg.vt_ddot);
+        const Dual h = scaled(0.5, x_des - given);
+        const Vec3 f = pg.n * h.v;                                   // C4
+        const Vec3 f_dot = pg.n_dot * h.v + pg.n * h.d;
+        ws.f_sep.col(i) += f;
+        ws.f_sep_dot.col(i) += f_dot;
+        ws.f_sep.col(j) -= f;
+        ws.f_sep_dot.col(j) -= f_dot;
         // Pair part of E_i: the gradient of eta_eij^2 / 2 with respect to p_i (and -p_j).
-        const Vec3 grad = (U.eta.v * U.deta_dx.v) * value(n_ij);
+        const Vec3 grad = (eta * deta_dx) * pg.n;
         ws.E.col(i) += grad;
         ws.E.col(j) -= grad;
         const int k = pair_index(i, j, N);
         out.d_eij[k] = d_eij.v;
-        out.eta_eij[k] = U.eta.v;
-        out.theta_ij[k] = vartheta_ij.v;
+        out.eta_eij[k] = eta;
+        out.theta_ij[k] = pg.vt;
         if (!ubf::inside_two_sided(d_eij.v, Omega_Hij.v, Omega_Wij.v))
           fail("inter-UAV safety constraint (13) crossed");
       }
@@ -340,10 +392,15 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
       // 0.57 h_max and left heavy payloads' UAVs inward of p_di).
       const double u_min = prm.u_min_i[i] * m_i * g;
       u_i.z() = smooth_floor(u_i.z(), u_min, 0.1 * u_min);
-      const double h_max = std::tan(prm.tilt_max_i[i]) * u_i.z();
+      if (!(ws.tilt_max_key[i] == prm.tilt_max_i[i])) {  // a parameter-only constant, cached
+        ws.tilt_max_key[i] = prm.tilt_max_i[i];
+        ws.tan_tilt_max[i] = std::tan(prm.tilt_max_i[i]);
+      }
+      const double h_max = ws.tan_tilt_max[i] * u_i.z();
       const double x2 = (u_i.x() * u_i.x() + u_i.y() * u_i.y()) / (h_max * h_max);
       const double x8 = (x2 * x2) * (x2 * x2);
-      const double shrink = 1.0 / std::pow(1.0 + x8, 0.125);
+      // (1 + x8)^(1/8) as three square roots (the same function as pow(., 0.125)).
+      const double shrink = 1.0 / std::sqrt(std::sqrt(std::sqrt(1.0 + x8)));
       u_i.x() *= shrink;
       u_i.y() *= shrink;
     } else {
@@ -369,7 +426,8 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     ThrustAttitude ta;
     if (C1) {
       ta.F = u_i.norm();                                             // Eq. (85)
-      const double c = std::cos(psi(0)), s = std::sin(psi(0));
+      const double psi_d = psi(0);  // a local: one sincos (see rotation.cc)
+      const double c = std::cos(psi_d), s = std::sin(psi_d);
       ta.phi_d = std::asin(std::clamp((u_i.x() * s - u_i.y() * c) / ta.F, -1.0, 1.0));  // (86)
       ta.theta_d = std::atan2(u_i.x() * c + u_i.y() * s, u_i.z());  // (87), C1: atan2, u_i3 > 0
     } else {

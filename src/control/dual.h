@@ -48,6 +48,13 @@ inline Dual sqrt(const Dual& a) {
   const double s = std::sqrt(a.v);
   return {s, s > 0.0 ? a.d / (2.0 * s) : 0.0};
 }
+/// 1 / a with its derivative -a' / a^2, one division.
+inline Dual reciprocal(const Dual& a) {
+  const double r = 1.0 / a.v;
+  return {r, -a.d * r * r};
+}
+/// k a for a constant k (the same as Dual(k) * a for finite a, without the 0 * a.v term).
+inline Dual scaled(double k, const Dual& a) { return {k * a.v, k * a.d}; }
 inline Dual abs(const Dual& a) { return a.v < 0.0 ? -a : a; }
 inline Dual abs2(const Dual& a) { return a * a; }
 inline bool isfinite(const Dual& a) { return std::isfinite(a.v) && std::isfinite(a.d); }

@@ -66,10 +66,13 @@ Eigen::Vector4d rotor_speeds_squared(double F, const Vec3& tau, double l, double
 
 EulerKinematics euler_kinematics(const Vec3& Theta) {
   EulerKinematics k;
-  k.sf = std::sin(Theta.x());
-  k.cf = std::cos(Theta.x());
-  k.st = std::sin(Theta.y());
-  k.ct = std::cos(Theta.y());
+  // Angles in locals: one sincos each (std::sin may write errno, which would make the
+  // compiler reload Theta and call sin and cos separately).
+  const double phi = Theta.x(), theta = Theta.y();
+  k.sf = std::sin(phi);
+  k.cf = std::cos(phi);
+  k.st = std::sin(theta);
+  k.ct = std::cos(theta);
   const double tt = k.st / k.ct;
   k.Gamma << 1.0, k.sf * tt, k.cf * tt,      // Eq. (4)
              0.0, k.cf, -k.sf,
@@ -192,39 +195,47 @@ void printed_uav_kinematics(const ControllerParams& prm, const ReferenceSample& 
     out.eta_ei[i] = eta_ei.v;
     if (!ubf::inside_upper(d_ei.v, Omega_dHi.v)) fail("UAV tracking constraint (12) crossed");
   }
-  // Separation terms, each pair once (eta_eij = eta_eji).
+  // Separation terms, each pair once (eta_eij = eta_eji). The O(N^2) loop in lean form:
+  // the geometry in plain doubles (PairGeometry), the barrier (15) and its partials through
+  // 1/((Omega_H - x)(Omega_W + x)) (the same expressions as ubf::two_sided, with one
+  // division instead of eight).
+  const Dual HW = Omega_Hij * Omega_Wij;
   for (int i = 0; i < N; ++i) {
     for (int j = i + 1; j < N; ++j) {
-      const Vec3D r_ij = make_dual(ms.p_i.col(i) - ms.p_i.col(j), ms.v_i.col(i) - ms.v_i.col(j));
-      const Vec3D rd_ij = make_dual(ref.p_di[i].col(0) - ref.p_di[j].col(0),
-                                    ref.p_di[i].col(1) - ref.p_di[j].col(1));
-      const Vec3D rd_dot_ij = make_dual(ref.p_di[i].col(1) - ref.p_di[j].col(1),
-                                        ref.p_di[i].col(2) - ref.p_di[j].col(2));
-      const Dual d_ij = sqrt(r_ij.squaredNorm());                    // Eq. (10)
-      const Dual vartheta_ij = sqrt(rd_ij.squaredNorm());            // Eq. (9)
-      const Dual vartheta_dot_ij = rd_ij.dot(rd_dot_ij) / vartheta_ij;  // (82), vartheta_dot
-      const Dual d_eij = d_ij - vartheta_ij;                         // d_eij = d_ij - vartheta_ij
-      const auto U = ubf::two_sided(d_eij, Omega_Hij, Omega_Wij);    // Eq. (15), eta_eij
-      const Dual zeta_eij = U.deta_dx * vartheta_dot_ij
-                            - (U.deta_dOmegaH * Omega_dot_Hij + U.deta_dOmegaW * Omega_dot_Wij);  // (82)
-      const Dual c = 2.0 * U.eta * U.deta_dx / d_ij;                 // Eq. (37), 2 eta deta/dd / d_ij
-      const Vec3D E_pair = r_ij * c;                                 // (x_i - x_j, ...) term
-      const Dual eta2 = U.eta * U.eta;
-      const Dual eta_zeta = U.eta * zeta_eij;
-      const Dual br_i = -prm.K_eij[i] * eta2 + eta_zeta;             // Eq. (38), pair terms
-      const Dual br_j = -prm.K_eij[j] * eta2 + eta_zeta;             // Eq. (38), pair terms
-      ws.E.col(i) += value(E_pair);
-      ws.E_dot.col(i) += deriv(E_pair);
-      ws.E.col(j) -= value(E_pair);                                  // (x_j - x_i) = -(x_i - x_j)
-      ws.E_dot.col(j) -= deriv(E_pair);
+      const PairGeometry pg(ms, ref, i, j);
+      const Dual d_eij(pg.x(), pg.x_dot());                          // d_eij = d_ij - vartheta_ij
+      const Dual vartheta_dot_ij(pg.vt_dot, pg.vt_ddot);             // (82), vartheta_dot
+      const Dual a = Omega_Hij - d_eij, b = Omega_Wij + d_eij;
+      const Dual iD = reciprocal(a * b);                             // 1 / ((Omega_H - x)(Omega_W + x))
+      const Dual ia = b * iD;                                        // 1 / (Omega_H - x)
+      const Dual ib = a * iD;                                        // 1 / (Omega_W + x)
+      const Dual x2 = d_eij * d_eij;
+      const Dual eta = HW * d_eij * iD;                              // Eq. (15), eta_eij
+      const Dual deta_dx = HW * (HW + x2) * (iD * iD);               // d eta_eij / d d_eij
+      const Dual deta_dOmegaH = -(Omega_Wij * x2 * ia * iD);         // d eta_eij / d Omega_Hij
+      const Dual deta_dOmegaW = Omega_Hij * x2 * ib * iD;            // d eta_eij / d Omega_Wij
+      const Dual zeta_eij = deta_dx * vartheta_dot_ij
+                            - (deta_dOmegaH * Omega_dot_Hij + deta_dOmegaW * Omega_dot_Wij);  // (82)
+      const Dual inv_d(pg.inv_d, -pg.d_dot * pg.inv_d * pg.inv_d);
+      const Dual c = scaled(2.0, eta * deta_dx * inv_d);             // Eq. (37), 2 eta deta/dd / d_ij
+      const Vec3 E_pair = pg.r * c.v;                                // (x_i - x_j, ...) term
+      const Vec3 E_pair_dot = pg.r_dot * c.v + pg.r * c.d;
+      const Dual eta2 = eta * eta;
+      const Dual eta_zeta = eta * zeta_eij;
+      const Dual br_i = scaled(-prm.K_eij[i], eta2) + eta_zeta;      // Eq. (38), pair terms
+      const Dual br_j = scaled(-prm.K_eij[j], eta2) + eta_zeta;      // Eq. (38), pair terms
+      ws.E.col(i) += E_pair;
+      ws.E_dot.col(i) += E_pair_dot;
+      ws.E.col(j) -= E_pair;                                         // (x_j - x_i) = -(x_i - x_j)
+      ws.E_dot.col(j) -= E_pair_dot;
       ws.bracket[i] += br_i.v;
       ws.bracket_dot[i] += br_i.d;
       ws.bracket[j] += br_j.v;
       ws.bracket_dot[j] += br_j.d;
       const int k = pair_index(i, j, N);
       out.d_eij[k] = d_eij.v;
-      out.eta_eij[k] = U.eta.v;
-      out.theta_ij[k] = vartheta_ij.v;
+      out.eta_eij[k] = eta.v;
+      out.theta_ij[k] = pg.vt;
       if (!ubf::inside_two_sided(d_eij.v, Omega_Hij.v, Omega_Wij.v))
         fail("inter-UAV safety constraint (13) crossed");
     }
@@ -372,7 +383,11 @@ void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
   w.head<3>() = R_dL.transpose() * F_dL;                             // Eq. (35), R_dL^T F_dL
   w.tail<3>() = M_dL;                                                // Eq. (35), M_dL
   if (ws.rank_P != 6) fail("rank(P) < 6 (Assumption 4)");
-  ws.t.noalias() = ws.P_pinv * w;                                    // Eq. (35)
+  // P^+ (3N x 6) seen with its fixed column count (Eigen's fixed-size kernel; the same
+  // product as corrected.cc's, so that the corrected law with C5 off is this one bit for bit).
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 6>> P_pinv(ws.P_pinv.data(),
+                                                                           3 * N, 6);
+  ws.t.noalias() = P_pinv * w;                                       // Eq. (35)
   for (int i = 0; i < N; ++i) {
     out.T_d.col(i) = ws.t.segment<3>(3 * i);                         // T_di e_di, payload frame
     out.T_d_norm[i] = out.T_d.col(i).norm();

@@ -285,6 +285,10 @@ struct ControllerWorkspace {
   Eigen::VectorXd bracket, bracket_dot;  ///< bracket of (38) and its derivative (N)
   Eigen::VectorXd t_ref;               ///< corrected: the formation's tensions (3N)
   Eigen::Matrix3Xd f_sep, f_sep_dot;   ///< corrected: separation terms of alpha_pi (3 x N)
+  /// Parameter-only constants, cached per vehicle and keyed by the parameter they come
+  /// from (recomputed whenever it differs, so a workspace reused with other gains stays
+  /// right): tan(tilt_max_i) of C1, for tilt_max_key[i] == tilt_max_i[i] (NaN: not yet).
+  Eigen::VectorXd tilt_max_key, tan_tilt_max;
 };
 
 /// One controller evaluation; dispatches on params.variant.
