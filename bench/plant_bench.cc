@@ -1,6 +1,7 @@
 // The plant (issue 2): one derivative evaluation (eqs. (1)-(2) with the cable tensions), the
 // rigid cables' tension LCP alone, and one RK4 step of the hybrid integrator, for rigid and
 // elastic cables, on the generated teams N = 3..64 held by their hover thrusts.
+#include <Eigen/LU>
 #include <benchmark/benchmark.h>
 
 #include "bench_util.h"
@@ -61,14 +62,27 @@ void rk4_step_bench(benchmark::State& st, CableKind kind) {
 // The tension LCP of the plant (src/lcp.h) alone: the N x N Delassus problem of the hover
 // state ("taut": every tension positive, one pivot), and the same with every second cable
 // pushed to go slack ("mixed": the pivoting exchanges those indices).
-void lcp_bench(benchmark::State& st, bool mixed) {
+// "low_rank": the same problems solved in the low-rank form A = diag(1/m_i) + B' W B that the
+// plant uses for more than kDenseLcpMaxCables cables (src/lcp.h), "dense" by the N x N
+// Cholesky pivots.
+void lcp_bench(benchmark::State& st, bool mixed, bool low_rank) {
   const Team& team = cached_team(static_cast<int>(st.range(0)));
   const Model& model = team.scenario.model;
   const int N = model.num_uavs();
   PlantWorkspace ws(model);
   PlantOutput out(N);
-  plant_derivative(model, team.state0, team.hover, ws, out);  // fills ws.A, ws.b
-  const Eigen::MatrixXd A = ws.A;
+  plant_derivative(model, team.state0, team.hover, ws, out);  // fills ws.n, ws.c_L, ws.b
+  // Low-rank data of the all-taut set (index a = cable a) and the dense matrix it stands for.
+  Eigen::Matrix<double, 6, Eigen::Dynamic> B(6, N);
+  Eigen::VectorXd d(N), m_diag(N);
+  for (int i = 0; i < N; ++i) {
+    B.col(i) << ws.n.col(i), ws.c_L.col(i);
+    d[i] = 1.0 / model.quadrotors[i].mass;
+  }
+  const Eigen::Matrix<double, 6, 6> S0 = ws.lcp_S0;
+  Eigen::MatrixXd A = B.transpose() * S0.inverse() * B;
+  A.diagonal() += d;
+  m_diag = A.diagonal();
   Eigen::VectorXd b = ws.b;
   if (mixed)
     for (int i = 1; i < N; i += 2) b[i] = std::abs(b[i]) + 1.0;
@@ -76,10 +90,15 @@ void lcp_bench(benchmark::State& st, bool mixed) {
   Eigen::MatrixXd chol(N, N);
   Eigen::VectorXi in_free(N), members(N);
   int pivots = 0;
+  const int bound = cotrans::detail::default_lcp_pivot_bound(N);
   AllocationCounter allocs(st);
   for (auto _ : st) {
-    const cotrans::detail::LcpResult r = cotrans::detail::solve_lcp_spd(N, A, b, z, w, chol, y, in_free, members,
-                                                      cotrans::detail::default_lcp_pivot_bound(N));
+    const cotrans::detail::LcpResult r =
+        low_rank ? cotrans::detail::solve_lcp_spd_low_rank(N, d.data(), B.data(), S0.data(),
+                                                           m_diag.data(), b, z, w, y, in_free,
+                                                           members, bound)
+                 : cotrans::detail::solve_lcp_spd(N, A, b, z, w, chol, y, in_free, members,
+                                                  bound);
     pivots = r.pivots;
     benchmark::DoNotOptimize(z.data());
     benchmark::ClobberMemory();
@@ -97,8 +116,12 @@ const bool registered = [] {
   register_sweep("Rk4Step/rigid", [](benchmark::State& s) { rk4_step_bench(s, CableKind::kRigid); });
   register_sweep("Rk4Step/elastic",
                  [](benchmark::State& s) { rk4_step_bench(s, CableKind::kElastic); });
-  register_sweep("LcpSolve/taut", [](benchmark::State& s) { lcp_bench(s, false); });
-  register_sweep("LcpSolve/mixed", [](benchmark::State& s) { lcp_bench(s, true); });
+  register_sweep("LcpSolve/taut", [](benchmark::State& s) { lcp_bench(s, false, false); });
+  register_sweep("LcpSolve/mixed", [](benchmark::State& s) { lcp_bench(s, true, false); });
+  register_sweep("LcpSolve/taut_low_rank",
+                 [](benchmark::State& s) { lcp_bench(s, false, true); });
+  register_sweep("LcpSolve/mixed_low_rank",
+                 [](benchmark::State& s) { lcp_bench(s, true, true); });
   return true;
 }();
 

@@ -245,17 +245,22 @@ struct Integrator::Impl {
     return "feedback failed";
   }
 
+  /// Held input: d/dt of the state at (t, stage.x) into dxdt; fills `out`.
+  void stage_derivative(double t, Eigen::VectorXd& dxdt) {
+    stage.t = t;
+    plant_derivative(model, stage, *input, ws, out);
+    ++stats->derivative_calls;
+    if (!out.lcp_ok) lcp_failed = true;
+    dxdt = out.x_dot;
+  }
+
   /// d/dt of the lane vector y at t into dydt (stage.taut is set per step); fills `out`.
   /// Held input: y = x. Feedback: y = (x, aux), (input, aux') = feedback(t, x, aux) first; a
   /// failed or non-finite feedback is noted in `fault` and makes dydt NaN.
   void derivative(const Eigen::VectorXd& y, double t, Eigen::VectorXd& dydt) {
     if (!feedback) {
       stage.x = y;
-      stage.t = t;
-      plant_derivative(model, stage, *input, ws, out);
-      ++stats->derivative_calls;
-      if (!out.lcp_ok) lcp_failed = true;
-      dydt = out.x_dot;
+      stage_derivative(t, dydt);
       return;
     }
     stage.x = y.head(n);
@@ -297,6 +302,16 @@ struct Integrator::Impl {
   /// Classical RK4 from (x0, k1 = f(x0)) over h into y_out; k2..k4, x_stage are scratch.
   void rk4(double t, double h, Eigen::VectorXd& y_out) {
     Lane& L = *lane;
+    if (!feedback) {  // held input: the stage points are formed in stage.x (no extra copy)
+      stage.x = L.x0 + (0.5 * h) * L.k1;
+      stage_derivative(t + 0.5 * h, L.k2);
+      stage.x = L.x0 + (0.5 * h) * L.k2;
+      stage_derivative(t + 0.5 * h, L.k3);
+      stage.x = L.x0 + h * L.k3;
+      stage_derivative(t + h, L.k4);
+      y_out = L.x0 + (h / 6.0) * (L.k1 + 2.0 * L.k2 + 2.0 * L.k3 + L.k4);
+      return;
+    }
     L.x_stage = L.x0 + (0.5 * h) * L.k1;
     derivative(L.x_stage, t + 0.5 * h, L.k2);
     L.x_stage = L.x0 + (0.5 * h) * L.k2;

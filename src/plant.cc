@@ -48,6 +48,13 @@ PlantWorkspace::PlantWorkspace(const Model& model) {
   n = e_L = c_L = u_L = Eigen::Matrix3Xd::Zero(3, N);
   length = length_rate = accel_free = Eigen::VectorXd::Zero(N);
   lcp_free = lcp_members = Eigen::VectorXi::Zero(N);
+  lcp_B = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, N);
+  lcp_d = lcp_diag = Eigen::VectorXd::Zero(N);
+  lcp_S0.setZero();
+  lcp_S0.topLeftCorner<3, 3>() = model.payload.mass * Mat3::Identity();
+  lcp_S0.bottomRightCorner<3, 3>() = model.payload.inertia;
+  inv_mass = Eigen::VectorXd::Zero(N);
+  for (int i = 0; i < N; ++i) inv_mass[i] = 1.0 / model.quadrotors[i].mass;
   inertia_inv.resize(N + 1);
   inertia_inv[0] = model.payload.inertia.inverse();
   for (int i = 0; i < N; ++i) inertia_inv[i + 1] = model.quadrotors[i].inertia.inverse();
@@ -121,30 +128,52 @@ inline Vec3 body_z_axis(const double* q) {
   return s * Vec3(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), w * w - x * x - y * y + z * z);
 }
 
-/// Per-cable geometry shared by the derivative and the impulse: fills ws.n, ws.length,
-/// ws.length_rate, ws.c_L, ws.u_L for every cable. R_WL and w_W_L are the payload's.
-inline void cable_geometry(const Model& model, const Eigen::VectorXd& x, const Mat3& R_WL,
-                           const Vec3& w_W_L, PlantWorkspace& ws, int i) {
-  const Eigen::Map<const Vec3> p_W_L(x.data()), v_W_L(x.data() + 3);
-  const double* xi = x.data() + kBodyStateSize * (i + 1);
-  const Eigen::Map<const Vec3> p_W_i(xi), v_W_i(xi + 3);
+/// First pass of the cable geometry, every cable: L_i = |d_i| into ws.length and
+/// n_i = d_i / L_i into ws.n (d_i = a_i - p_i). A loop of its own so that the square roots
+/// and reciprocals of the cables overlap instead of stalling each cable's arithmetic.
+inline void cable_directions(const Model& model, const Eigen::VectorXd& x, const Mat3& R_WL,
+                             PlantWorkspace& ws) {
+  const int N = model.num_uavs();
+  const Eigen::Map<const Vec3> p_W_L(x.data());
+  for (int i = 0; i < N; ++i) {
+    const Eigen::Map<const Vec3> p_W_i(x.data() + kBodyStateSize * (i + 1));
+    const Vec3 d = p_W_L + R_WL * model.quadrotors[i].attachment - p_W_i;  // a_i - p_i
+    const double L = d.norm();
+    ws.length[i] = L;
+    Eigen::Map<Vec3>(ws.n.data() + 3 * i) = L > 0.0 ? Vec3(d * (1.0 / L)) : Vec3::UnitZ();
+  }
+}
+
+/// Second pass, cable i (after cable_directions): fills ws.e_L, ws.c_L, ws.u_L, ws.length_rate
+/// and the centripetal part of L_i'' in ws.accel_free. R_WL and w_W_L are the payload's.
+[[gnu::always_inline]] inline void cable_rates(const Model& model, const Eigen::VectorXd& x,
+                                               const Mat3& R_WL, const Vec3& w_W_L,
+                                               PlantWorkspace& ws, int i) {
+  const Eigen::Map<const Vec3> v_W_L(x.data() + 3);
+  const Eigen::Map<const Vec3> v_W_i(x.data() + kBodyStateSize * (i + 1) + 3);
   const Vec3& r_i = model.quadrotors[i].attachment;
   const Vec3 s_W = R_WL * r_i;                                 // R_WL r_i
-  const Vec3 d = p_W_L + s_W - p_W_i;                          // a_i - p_i
-  const double L = d.norm();
-  const Vec3 n_i = L > 0.0 ? Vec3(d / L) : Vec3::UnitZ();      // UAV -> attachment
+  const Eigen::Map<const Vec3> n_i(ws.n.data() + 3 * i);       // UAV -> attachment
+  const double L = ws.length[i];
   const Vec3 d_dot = v_W_L + w_W_L.cross(s_W) - v_W_i;         // a_i' - p_i'
   const Vec3 e_i = R_WL.transpose() * n_i;                     // paper's e_i (payload frame)
   const Vec3 c_i = r_i.cross(e_i);
   const double L_dot = n_i.dot(d_dot);
-  Eigen::Map<Vec3>(ws.n.data() + 3 * i) = n_i;
   Eigen::Map<Vec3>(ws.e_L.data() + 3 * i) = e_i;
   Eigen::Map<Vec3>(ws.c_L.data() + 3 * i) = c_i;
   Eigen::Map<Vec3>(ws.u_L.data() + 3 * i) = ws.inertia_inv[0] * c_i;
-  ws.length[i] = L;
   ws.length_rate[i] = L_dot;
   // Centripetal part of L'' (1*): (|d'|^2 - L'^2) / L, kept in accel_free for the caller.
   ws.accel_free[i] = L > 0.0 ? (d_dot.squaredNorm() - L_dot * L_dot) / L : 0.0;
+}
+
+/// Per-cable geometry shared by the derivative and the impulse: fills ws.n, ws.length,
+/// ws.length_rate, ws.e_L, ws.c_L, ws.u_L and the centripetal part of ws.accel_free for every
+/// cable. R_WL and w_W_L are the payload's.
+inline void cable_geometry(const Model& model, const Eigen::VectorXd& x, const Mat3& R_WL,
+                           const Vec3& w_W_L, PlantWorkspace& ws) {
+  cable_directions(model, x, R_WL, ws);
+  for (int i = 0; i < model.num_uavs(); ++i) cable_rates(model, x, R_WL, w_W_L, ws, i);
 }
 
 /// Delassus matrix (2*) of the cables ws.index[0..m) into the leading m x m block of ws.A.
@@ -169,8 +198,39 @@ inline void build_delassus(const Model& model, int m, PlantWorkspace& ws) {
       A[a + b * ld] = A_ij;
       A[b + a * ld] = A_ij;
     }
-    A[a + a * ld] += 1.0 / model.quadrotors[i].mass;
+    A[a + a * ld] += ws.inv_mass[i];
   }
+}
+
+/// The LCP w = A z + b >= 0, z >= 0, z'w = 0 over the cables ws.index[0..m), A the Delassus
+/// matrix (2*) and b = ws.b: dense (ws.A) for small sets, the low-rank form otherwise.
+/// Solution in ws.T, w in ws.w.
+detail::LcpResult solve_cable_lcp(const Model& model, int m, PlantWorkspace& ws) {
+  if (m <= kDenseLcpMaxCables) {
+    build_delassus(model, m, ws);
+    return detail::solve_lcp_spd(m, ws.A, ws.b, ws.T, ws.w, ws.scratch_mat, ws.scratch_vec,
+                                 ws.lcp_free, ws.lcp_members, ws.lcp_max_pivots);
+  }
+  // (2*): A = diag(1/m_i) + B' blockdiag(I/m_L, J_L^-1) B, column a of B = (n_i; c_i).
+  const double inv_m_L = 1.0 / model.payload.mass;
+  for (int a = 0; a < m; ++a) {
+    const int i = ws.index[a];
+    double* B_a = ws.lcp_B.data() + 6 * a;
+    const double* n_i = ws.n.data() + 3 * i;
+    const double* c_i = ws.c_L.data() + 3 * i;
+    for (int k = 0; k < 3; ++k) {
+      B_a[k] = n_i[k];
+      B_a[3 + k] = c_i[k];
+    }
+    ws.lcp_d[a] = ws.inv_mass[i];
+    const double* u_i = ws.u_L.data() + 3 * i;
+    ws.lcp_diag[a] = ws.inv_mass[i] +
+                     (n_i[0] * n_i[0] + n_i[1] * n_i[1] + n_i[2] * n_i[2]) * inv_m_L +
+                     (c_i[0] * u_i[0] + c_i[1] * u_i[1] + c_i[2] * u_i[2]);  // A_ii of (2*)
+  }
+  return detail::solve_lcp_spd_low_rank(m, ws.lcp_d.data(), ws.lcp_B.data(), ws.lcp_S0.data(),
+                                        ws.lcp_diag.data(), ws.b, ws.T, ws.w, ws.scratch_vec,
+                                        ws.lcp_free, ws.lcp_members, ws.lcp_max_pivots);
 }
 
 }  // namespace
@@ -196,6 +256,7 @@ void plant_derivative(const Model& model, const State& state, const PlantInput& 
 
   // ---- Quadrotors, eq. (1) without the cable force, and the cable geometry.
   const bool rotor_level = model.rotor_level();
+  cable_directions(model, x, R_WL, ws);
   for (int i = 0; i < N; ++i) {
     const QuadrotorModel& quad = model.quadrotors[i];
     const int o = kBodyStateSize * (i + 1);
@@ -206,7 +267,7 @@ void plant_derivative(const Model& model, const State& state, const PlantInput& 
     actuation(model, input, rotor_level, i, F_sat, tau);
     out.thrust_applied[i] = F_sat;
     out.torque_applied.col(i) = tau;
-    const Vec3 thrust_accel = (F_sat / quad.mass) * body_z_axis(xi + 6);  // sat(F) R_i e_z / m_i
+    const Vec3 thrust_accel = (F_sat * ws.inv_mass[i]) * body_z_axis(xi + 6);  // sat(F) R_i e_z / m_i
     const Vec3 a_free = g_W - thrust_accel;  // Eq. (1), first row without T_i
     // Eq. (1), J_i w_i' + S(w_i) J_i w_i = tau_i.
     const Vec3 w_dot_i = ws.inertia_inv[i + 1] * (tau - w_B_i.cross(quad.inertia * w_B_i));
@@ -215,9 +276,9 @@ void plant_derivative(const Model& model, const State& state, const PlantInput& 
     quaternion_rate(xi + 6, w_B_i, xd + o + 6);
     Eigen::Map<Vec3>(xd + o + 10) = w_dot_i;
 
-    cable_geometry(model, x, R_WL, w_W_L, ws, i);
+    cable_rates(model, x, R_WL, w_W_L, ws, i);
     // L_i'' with T = 0, (1*): n.(g e_z - a_free) + c_i.w_L'(T=0) + e_i.(w_L x (w_L x r_i))
-    // + (|d'|^2 - L'^2)/L (the last term is already in accel_free from cable_geometry).
+    // + (|d'|^2 - L'^2)/L (the last term is already in accel_free from cable_rates).
     const Eigen::Map<const Vec3> n_i(ws.n.data() + 3 * i), e_i(ws.e_L.data() + 3 * i),
         c_i(ws.c_L.data() + 3 * i);
     ws.accel_free[i] += n_i.dot(thrust_accel) + c_i.dot(w_dot_L) +
@@ -235,16 +296,13 @@ void plant_derivative(const Model& model, const State& state, const PlantInput& 
       if (state.taut[i]) ws.index[m++] = i;
     }
     if (m > 0) {
-      build_delassus(model, m, ws);
       for (int a = 0; a < m; ++a) {
         const int i = ws.index[a];
         const double g_i = ws.length[i] - model.quadrotors[i].cable_length;
         // w = -(g'' + 2 beta g' + beta^2 g) = A T + b  (Baumgarte-stabilised constraint)
         ws.b[a] = -(ws.accel_free[i] + 2.0 * beta * ws.length_rate[i] + beta * beta * g_i);
       }
-      const detail::LcpResult r =
-          detail::solve_lcp_spd(m, ws.A, ws.b, ws.T, ws.w, ws.scratch_mat, ws.scratch_vec,
-                                ws.lcp_free, ws.lcp_members, ws.lcp_max_pivots);
+      const detail::LcpResult r = solve_cable_lcp(model, m, ws);
       out.lcp_pivots = r.pivots;
       out.lcp_ok = r.ok;  // on failure ws.T is NaN and so is x_dot
       for (int a = 0; a < m; ++a) out.tension[ws.index[a]] = ws.T[a];
@@ -264,7 +322,7 @@ void plant_derivative(const Model& model, const State& state, const PlantInput& 
     const double T_i = out.tension[i];
     if (T_i == 0.0) continue;
     const Eigen::Map<const Vec3> n_i(ws.n.data() + 3 * i);
-    Eigen::Map<Vec3>(xd + kBodyStateSize * (i + 1) + 3) += (T_i / model.quadrotors[i].mass) * n_i;
+    Eigen::Map<Vec3>(xd + kBodyStateSize * (i + 1) + 3) += (T_i * ws.inv_mass[i]) * n_i;
     v_dot_L -= (T_i * inv_m_L) * n_i;
     w_dot_L -= T_i * Eigen::Map<const Vec3>(ws.u_L.data() + 3 * i);
   }
@@ -301,18 +359,15 @@ int resolve_cable_impulses(const Model& model, State& state, PlantWorkspace& ws)
   const Vec3 w_W_L = R_WL * Eigen::Map<const Vec3>(x.data() + 10);
   const double thr = model.cables.slack_threshold;
   int m = 0;
+  cable_geometry(model, x, R_WL, w_W_L, ws);
   for (int i = 0; i < N; ++i) {
-    cable_geometry(model, x, R_WL, w_W_L, ws, i);
     const double g_i = ws.length[i] - model.quadrotors[i].cable_length;
     if (g_i >= -thr && (state.taut[i] || ws.length_rate[i] > 0.0)) ws.index[m++] = i;
   }
   if (m == 0) return 0;
   // Velocity-level LCP: g'+ = g'- - A Lambda; w = -g'+ = A Lambda + b, b = -g'-.
-  build_delassus(model, m, ws);
   for (int a = 0; a < m; ++a) ws.b[a] = -ws.length_rate[ws.index[a]];
-  const detail::LcpResult r =
-      detail::solve_lcp_spd(m, ws.A, ws.b, ws.T, ws.w, ws.scratch_mat, ws.scratch_vec,
-                            ws.lcp_free, ws.lcp_members, ws.lcp_max_pivots);
+  const detail::LcpResult r = solve_cable_lcp(model, m, ws);
   if (!r.ok) return -1;
   const double inv_m_L = 1.0 / model.payload.mass;
   Eigen::Map<Vec3> v_W_L(x.data() + 3), w_L_L(x.data() + 10);

@@ -27,7 +27,7 @@ void normalize_quaternions(Eigen::VectorXd& x) {
   for (int k = 0; k < bodies; ++k) {
     auto q = x.segment<4>(kBodyStateSize * k + 6);
     const double n = q.norm();
-    if (n > 0.0) q /= n;
+    if (n > 0.0) q *= 1.0 / n;  // one division per body
   }
 }
 

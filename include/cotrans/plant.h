@@ -30,7 +30,10 @@ struct PlantInput {
 struct PlantWorkspace {
   explicit PlantWorkspace(const Model& model);
   // (implementation-defined members)
-  Eigen::MatrixXd A;     ///< N x N Delassus matrix of the cable set (leading m x m used)
+  /// N x N Delassus matrix of the cable set (leading m x m used). Formed only when the set
+  /// has m <= kDenseLcpMaxCables cables; larger sets solve the LCP in the low-rank form
+  /// A = diag(1/m_i) + B' W B (lcp_d, lcp_B, lcp_S0 = W^-1 = blockdiag(m_L I, J_L)), O(m).
+  Eigen::MatrixXd A;
   Eigen::VectorXd b, T, w;  ///< LCP data and solution over the cable set (leading m)
   Eigen::MatrixXd scratch_mat;  ///< LCP: Cholesky factor of the free set
   Eigen::VectorXd scratch_vec;  ///< LCP: right-hand side / solution of the free set
@@ -42,9 +45,18 @@ struct PlantWorkspace {
   Eigen::Matrix3Xd u_L;  ///< J_L^-1 (r_i x e_i): payload angular accel. per unit tension
   Eigen::VectorXd accel_free;  ///< L_i'' with every tension zero (N)
   Eigen::VectorXi lcp_free, lcp_members;  ///< LCP scratch (N)
+  Eigen::Matrix<double, 6, Eigen::Dynamic> lcp_B;  ///< column a = (n_i; c_i), i = index[a]
+  Eigen::VectorXd lcp_d;     ///< 1 / m_i of LCP row a (low-rank form)
+  Eigen::VectorXd lcp_diag;  ///< diag(A) of LCP row a (low-rank form)
+  Eigen::Matrix<double, 6, 6> lcp_S0;  ///< W^-1 = blockdiag(m_L I_3, J_L) (low-rank form)
+  Eigen::VectorXd inv_mass;  ///< 1 / m_i per quadrotor (N)
   std::vector<Mat3> inertia_inv;  ///< J^-1 per body: [0] payload, [i] quadrotor i
   int lcp_max_pivots = 0;  ///< fallback bound of the LCP pivoting (set by the ctor)
 };
+
+/// Largest cable set whose tension (and impulse) LCP is solved with the dense N x N Delassus
+/// matrix (ws.A); larger sets use the equivalent low-rank form (same results to rounding).
+inline constexpr int kDenseLcpMaxCables = 6;
 
 /// What the derivative evaluation reports besides x_dot.
 struct PlantOutput {
