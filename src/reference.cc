@@ -391,15 +391,23 @@ ReferenceFilter::Start ReferenceFilter::initial_state(double t0, double* x,
       for (int k = 0; k < m_; ++k) x[m_ * a + k] = d[static_cast<size_t>(k)];
     }
     std::array<double, 3 * kMaxFilterOrder> k1{}, k2{}, k3{}, k4{}, tmp{};
+    // derivative() split at its input (bit for bit the same): the input at t + h/2 serves
+    // both mid-point stages, the one at t + h is the next step's first.
+    std::array<double, 3> u0{}, um{}, u1{};
+    ok = ok && input(ts, u0.data(), nullptr);
     for (long s = 0; s < steps && ok; ++s) {
       const double t = ts + static_cast<double>(s) * h;
-      ok = derivative(t, x, k1.data(), nullptr);
-      for (int i = 0; i < ns && ok; ++i) tmp[static_cast<size_t>(i)] = x[i] + 0.5 * h * k1[static_cast<size_t>(i)];
-      ok = ok && derivative(t + 0.5 * h, tmp.data(), k2.data(), nullptr);
-      for (int i = 0; i < ns && ok; ++i) tmp[static_cast<size_t>(i)] = x[i] + 0.5 * h * k2[static_cast<size_t>(i)];
-      ok = ok && derivative(t + 0.5 * h, tmp.data(), k3.data(), nullptr);
-      for (int i = 0; i < ns && ok; ++i) tmp[static_cast<size_t>(i)] = x[i] + h * k3[static_cast<size_t>(i)];
-      ok = ok && derivative(t + h, tmp.data(), k4.data(), nullptr);
+      if (s > 0 && t != ts + static_cast<double>(s - 1) * h + h) ok = input(t, u0.data(), nullptr);
+      ok = ok && input(t + 0.5 * h, um.data(), nullptr) && input(t + h, u1.data(), nullptr);
+      if (!ok) break;
+      derivative_from_input(u0.data(), x, k1.data());
+      for (int i = 0; i < ns; ++i) tmp[static_cast<size_t>(i)] = x[i] + 0.5 * h * k1[static_cast<size_t>(i)];
+      derivative_from_input(um.data(), tmp.data(), k2.data());
+      for (int i = 0; i < ns; ++i) tmp[static_cast<size_t>(i)] = x[i] + 0.5 * h * k2[static_cast<size_t>(i)];
+      derivative_from_input(um.data(), tmp.data(), k3.data());
+      for (int i = 0; i < ns; ++i) tmp[static_cast<size_t>(i)] = x[i] + h * k3[static_cast<size_t>(i)];
+      derivative_from_input(u1.data(), tmp.data(), k4.data());
+      u0 = u1;
       for (int i = 0; i < ns && ok; ++i) {
         const size_t u = static_cast<size_t>(i);
         x[i] += h / 6.0 * (k1[u] + 2.0 * k2[u] + 2.0 * k3[u] + k4[u]);

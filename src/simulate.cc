@@ -175,17 +175,33 @@ class FilterClock {
   Key key_at(double t) const { return t == t_ ? x_key_ : Key{id_, t}; }
 
  private:
+  // One RK4 step. The input p_dL is evaluated at t + h/2 once for both mid-point stages, and
+  // kept at t + h, where the next step's first stage wants it (ReferenceFilter::input and
+  // derivative_from_input give derivative()'s numbers bit for bit).
   bool rk4(double t, const Eigen::VectorXd& x, double h, Eigen::VectorXd& out,
            ReferenceFault* fault) {
-    bool ok = f_->derivative(t, x.data(), k1_.data(), fault);
+    std::array<double, 3> u0{}, um{}, u1{};
+    bool ok = true;
+    if (u_ok_ && u_t_ == t) {
+      u0 = u_;
+    } else {
+      ok = f_->input(t, u0.data(), fault);
+    }
+    ok = ok && f_->input(t + 0.5 * h, um.data(), fault);
+    ok = ok && f_->input(t + h, u1.data(), fault);
+    if (!ok) return false;
+    u_ = u1;
+    u_t_ = t + h;
+    u_ok_ = true;
+    f_->derivative_from_input(u0.data(), x.data(), k1_.data());
     tmp_ = x + 0.5 * h * k1_;
-    ok = ok && f_->derivative(t + 0.5 * h, tmp_.data(), k2_.data(), fault);
+    f_->derivative_from_input(um.data(), tmp_.data(), k2_.data());
     tmp_ = x + 0.5 * h * k2_;
-    ok = ok && f_->derivative(t + 0.5 * h, tmp_.data(), k3_.data(), fault);
+    f_->derivative_from_input(um.data(), tmp_.data(), k3_.data());
     tmp_ = x + h * k3_;
-    ok = ok && f_->derivative(t + h, tmp_.data(), k4_.data(), fault);
+    f_->derivative_from_input(u1.data(), tmp_.data(), k4_.data());
     out = x + (h / 6.0) * (k1_ + 2.0 * k2_ + 2.0 * k3_ + k4_);
-    return ok;
+    return true;
   }
   const ReferenceFilter* f_;
   int n_;
@@ -196,6 +212,9 @@ class FilterClock {
   Key y_key_;     ///< key of y_ (valid when y_ok_)
   bool y_ok_ = false;
   Eigen::VectorXd x_, tmp_, k1_, k2_, k3_, k4_, y_;
+  std::array<double, 3> u_{};  ///< p_dL at u_t_ (valid when u_ok_)
+  double u_t_ = 0.0;
+  bool u_ok_ = false;
 };
 
 void update_tail(TailStats& s, double value, double t, double tail_start) {
