@@ -482,6 +482,9 @@ ControllerWorkspace::ControllerWorkspace(const ControllerModel& model)
       t_ref(Eigen::VectorXd::Zero(3 * model.num_uavs)),
       f_sep(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
       f_sep_dot(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
+      pair_n(Eigen::Matrix3Xd::Zero(3, num_pairs(model.num_uavs))),
+      pair_n_dot(Eigen::Matrix3Xd::Zero(3, num_pairs(model.num_uavs))),
+      pair_scalar(Eigen::MatrixXd::Zero(num_pairs(model.num_uavs), 8)),
       tilt_max_key(Eigen::VectorXd::Constant(model.num_uavs, kNaN)),
       tan_tilt_max(Eigen::VectorXd::Zero(model.num_uavs)) {
   const Allocation alloc(model.r_i);

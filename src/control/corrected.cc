@@ -295,43 +295,79 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     const Dual HW = Omega_Hij * Omega_Wij;
     const Dual W_Hdot = Omega_Wij * Omega_dot_Hij;
     const Dual H_Wdot = Omega_Hij * Omega_dot_Wij;
-    for (int i = 0; i < N; ++i) {
-      for (int j = i + 1; j < N; ++j) {
+    // Passes over the pairs (scratch in ws.pair_*): pass 1 evaluates each pair's geometry,
+    // pass 2 its barrier scalars (contiguous arrays, no dependence between pairs), pass 3
+    // accumulates the vectors into f_sep, f_sep_dot and E in the same order as one loop
+    // would.
+    const int num_p = num_pairs(N);
+    double* const x_v = ws.pair_scalar.col(0).data();                // d_eij and its rate
+    double* const x_d = ws.pair_scalar.col(1).data();
+    double* const given_v = ws.pair_scalar.col(2).data();            // feedforward's part
+    double* const given_d = ws.pair_scalar.col(3).data();
+    double* const K_p = ws.pair_scalar.col(4).data();                // (K_eij + K_eji) / 2
+    double* const h_v = ws.pair_scalar.col(5).data();                // h and its rate
+    double* const h_d = ws.pair_scalar.col(6).data();
+    double* const g_s = ws.pair_scalar.col(7).data();                // eta_eij deta_eij/dx
+    for (int i = 0, k = 0; i < N; ++i) {
+      for (int j = i + 1; j < N; ++j, ++k) {
         const PairGeometry pg(ms, ref, i, j);
-        const Dual d_eij(pg.x(), pg.x_dot());                        // d_ij - vartheta_ij
-        const Dual a = Omega_Hij - d_eij;
-        const Dual b = Omega_Wij + d_eij;
-        const Dual D = a * b;
-        const Dual x2 = d_eij * d_eij;
-        const Dual S = HW * (HW + x2);                               // (d eta / d x) D^2
-        const double inv_DS = 1.0 / (D.v * S.v);                     // 1/D and 1/S at once
-        const double inv_D = S.v * inv_DS;
-        const double inv_S = D.v * inv_DS;
-        const double eta = HW.v * d_eij.v * inv_D;                   // Eq. (15), eta_eij
-        const double deta_dx = S.v * (inv_D * inv_D);
-        const double K = 0.5 * (prm.K_eij[i] + prm.K_eij[j]);
-        const Dual x_des = (scaled(-K, HW * d_eij * D) + x2 * (W_Hdot * b - H_Wdot * a))
-                           * Dual(inv_S, -S.d * inv_S * inv_S);      // C4, the pair's rate law
-        const Dual given(pg.n.dot(pg.q_dot) - pg.vt_dot,
-                         pg.n_dot.dot(pg.q_dot) + pg.n.dot(pg.q_ddot) - pg.vt_ddot);
-        const Dual h = scaled(0.5, x_des - given);
-        const Vec3 f = pg.n * h.v;                                   // C4
-        const Vec3 f_dot = pg.n_dot * h.v + pg.n * h.d;
-        ws.f_sep.col(i) += f;
-        ws.f_sep_dot.col(i) += f_dot;
+        x_v[k] = pg.x();                                             // d_ij - vartheta_ij
+        x_d[k] = pg.x_dot();
+        given_v[k] = pg.n.dot(pg.q_dot) - pg.vt_dot;
+        given_d[k] = pg.n_dot.dot(pg.q_dot) + pg.n.dot(pg.q_ddot) - pg.vt_ddot;
+        K_p[k] = 0.5 * (prm.K_eij[i] + prm.K_eij[j]);
+        ws.pair_n.col(k) = pg.n;
+        ws.pair_n_dot.col(k) = pg.n_dot;
+        out.theta_ij[k] = pg.vt;
+      }
+    }
+    double* const out_d = out.d_eij.data();
+    double* const out_eta = out.eta_eij.data();
+    bool outside = false;
+    for (int k = 0; k < num_p; ++k) {
+      const Dual d_eij(x_v[k], x_d[k]);                              // d_ij - vartheta_ij
+      const Dual a = Omega_Hij - d_eij;
+      const Dual b = Omega_Wij + d_eij;
+      const Dual D = a * b;
+      const Dual x2 = d_eij * d_eij;
+      const Dual S = HW * (HW + x2);                                 // (d eta / d x) D^2
+      const double inv_DS = 1.0 / (D.v * S.v);                       // 1/D and 1/S at once
+      const double inv_D = S.v * inv_DS;
+      const double inv_S = D.v * inv_DS;
+      const double eta = HW.v * d_eij.v * inv_D;                     // Eq. (15), eta_eij
+      const double deta_dx = S.v * (inv_D * inv_D);
+      const Dual x_des = (scaled(-K_p[k], HW * d_eij * D) + x2 * (W_Hdot * b - H_Wdot * a))
+                         * Dual(inv_S, -S.d * inv_S * inv_S);        // C4, the pair's rate law
+      const Dual h = scaled(0.5, x_des - Dual(given_v[k], given_d[k]));
+      h_v[k] = h.v;
+      h_d[k] = h.d;
+      g_s[k] = eta * deta_dx;
+      out_d[k] = d_eij.v;
+      out_eta[k] = eta;
+      outside = outside | !ubf::inside_two_sided(d_eij.v, Omega_Hij.v, Omega_Wij.v);
+    }
+    if (outside) fail("inter-UAV safety constraint (13) crossed");
+    for (int i = 0, k = 0; i < N; ++i) {
+      // Vehicle i's columns in registers over its row (pairs (i, j > i) touch no other
+      // pair's column i, so the sums are the same as updating the columns in place).
+      Vec3 f_i = ws.f_sep.col(i), f_dot_i = ws.f_sep_dot.col(i), E_i = ws.E.col(i);
+      for (int j = i + 1; j < N; ++j, ++k) {
+        const Vec3 n = ws.pair_n.col(k);
+        const Vec3 n_dot = ws.pair_n_dot.col(k);
+        const Vec3 f = n * h_v[k];                                   // C4
+        const Vec3 f_dot = n_dot * h_v[k] + n * h_d[k];
+        f_i += f;
+        f_dot_i += f_dot;
         ws.f_sep.col(j) -= f;
         ws.f_sep_dot.col(j) -= f_dot;
         // Pair part of E_i: the gradient of eta_eij^2 / 2 with respect to p_i (and -p_j).
-        const Vec3 grad = (eta * deta_dx) * pg.n;
-        ws.E.col(i) += grad;
+        const Vec3 grad = g_s[k] * n;
+        E_i += grad;
         ws.E.col(j) -= grad;
-        const int k = pair_index(i, j, N);
-        out.d_eij[k] = d_eij.v;
-        out.eta_eij[k] = eta;
-        out.theta_ij[k] = pg.vt;
-        if (!ubf::inside_two_sided(d_eij.v, Omega_Hij.v, Omega_Wij.v))
-          fail("inter-UAV safety constraint (13) crossed");
       }
+      ws.f_sep.col(i) = f_i;
+      ws.f_sep_dot.col(i) = f_dot_i;
+      ws.E.col(i) = E_i;
     }
     out.alpha_pi += ws.f_sep;
     out.alpha_dot_pi += ws.f_sep_dot;

@@ -285,6 +285,10 @@ struct ControllerWorkspace {
   Eigen::VectorXd bracket, bracket_dot;  ///< bracket of (38) and its derivative (N)
   Eigen::VectorXd t_ref;               ///< corrected: the formation's tensions (3N)
   Eigen::Matrix3Xd f_sep, f_sep_dot;   ///< corrected: separation terms of alpha_pi (3 x N)
+  /// corrected, per pair k = pair_index(i, j, N): n_ij and its rate (3 x N(N-1)/2), and
+  /// the pair's scalars, one column each (N(N-1)/2 x 8, implementation-defined).
+  Eigen::Matrix3Xd pair_n, pair_n_dot;
+  Eigen::MatrixXd pair_scalar;
   /// Parameter-only constants, cached per vehicle and keyed by the parameter they come
   /// from (recomputed whenever it differs, so a workspace reused with other gains stays
   /// right): tan(tilt_max_i) of C1, for tilt_max_key[i] == tilt_max_i[i] (NaN: not yet).
