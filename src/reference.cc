@@ -384,9 +384,9 @@ ReferenceFilter::Start ReferenceFilter::initial_state(double t0, double* x,
   {
     const double ts = t0 - T;
     for (int a = 0; a < 3 && ok; ++a) {
-      Series d{};
-      ok = eval_series(p_dL_[static_cast<size_t>(a)], ts, m_ - 1, d,
-                       ReferenceFault::Signal::kPayloadPosition, a, nullptr);
+      // Derivatives 0..m-1: up to kMaxFilterOrder coefficients, more than a Series holds.
+      std::array<double, std::max(kW, kMaxFilterOrder)> d{};
+      ok = p_dL_[static_cast<size_t>(a)].eval_taylor(ts, m_ - 1, d.data()).ok();
       taylor::to_derivatives(d.data(), m_ - 1, d.data());
       for (int k = 0; k < m_; ++k) x[m_ * a + k] = d[static_cast<size_t>(k)];
     }
