@@ -15,17 +15,15 @@
 namespace cotrans::bench {
 namespace {
 
-// sample() at times walking along the 40 s flight (1 ms apart, wrapping), so every branch a
-// flight takes is taken.
-void reference_sample_bench(benchmark::State& st, FormationKind kind) {
-  const Team& team = cached_team(static_cast<int>(st.range(0)), kind);
-  ReferenceSample ref = team.gen->make_sample();
-  const double* xf = filter_state_or_null(team);
+// The timed loop of both sample() benchmarks: sample() at times walking along the 40 s
+// flight (1 ms apart, wrapping), so every branch a flight takes is taken.
+void sample_loop(benchmark::State& st, const ReferenceGenerator& gen, const double* xf) {
+  ReferenceSample ref = gen.make_sample();
   long k = 0;
   AllocationCounter allocs(st);
   for (auto _ : st) {
     const double t = 1e-3 * static_cast<double>(k++ % 40000);
-    if (!team.gen->sample(t, ref, nullptr, xf)) {
+    if (!gen.sample(t, ref, nullptr, xf)) {
       st.SkipWithError("sample failed");
       break;
     }
@@ -34,6 +32,11 @@ void reference_sample_bench(benchmark::State& st, FormationKind kind) {
   }
   allocs.finish();
   st.SetItemsProcessed(st.iterations());
+}
+
+void reference_sample_bench(benchmark::State& st, FormationKind kind) {
+  const Team& team = cached_team(static_cast<int>(st.range(0)), kind);
+  sample_loop(st, *team.gen, filter_state_or_null(team));
 }
 
 // The built-in scenario of `cotrans run` (scenarios/paper.yaml, compiled into the binary from
@@ -70,21 +73,7 @@ const PaperReference& paper_reference() {
 // walking along its 40 s flight as above.
 void paper_sample_bench(benchmark::State& st) {
   const PaperReference& p = paper_reference();
-  ReferenceSample ref = p.gen->make_sample();
-  const double* xf = p.filter_state.empty() ? nullptr : p.filter_state.data();
-  long k = 0;
-  AllocationCounter allocs(st);
-  for (auto _ : st) {
-    const double t = 1e-3 * static_cast<double>(k++ % 40000);
-    if (!p.gen->sample(t, ref, nullptr, xf)) {
-      st.SkipWithError("sample failed");
-      break;
-    }
-    benchmark::DoNotOptimize(ref.p_di[0].data());
-    benchmark::ClobberMemory();
-  }
-  allocs.finish();
-  st.SetItemsProcessed(st.iterations());
+  sample_loop(st, *p.gen, p.filter_state.empty() ? nullptr : p.filter_state.data());
 }
 
 // One derivative of the paper scenario's formation filter (ReferenceFilter::derivative).
