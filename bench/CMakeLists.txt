@@ -1,4 +1,4 @@
-# The Google Benchmark suite of issue 6 (docs/benchmarks.md). Built by the top CMakeLists.txt
+# The Google Benchmark suite (docs/benchmarks.md). Built by the top CMakeLists.txt
 # when COTRANS_BUILD_BENCH is ON and Google Benchmark is found (Debian: libbenchmark-dev).
 #   ninja -C build cotrans_bench && build/cotrans_bench [--benchmark_filter=REGEX]
 # fixture.h is shared with `cotrans bench` (apps/cotrans/bench.cc), which needs no library.

@@ -1,5 +1,5 @@
 #pragma once
-// Shared set-up of the performance measurements (issue 6): the Google Benchmark suite in
+// Shared set-up of the performance measurements (docs/benchmarks.md): the Google Benchmark suite in
 // bench/ and the `cotrans bench` subcommand (apps/cotrans/bench.cc) build the same teams and
 // time the same calls, so their figures agree.
 //

@@ -1,6 +1,6 @@
-// The plant (issue 2): one derivative evaluation (eqs. (1)-(2) with the cable tensions), the
-// rigid cables' tension LCP alone, and one RK4 step of the hybrid integrator, for rigid and
-// elastic cables, on the generated teams N = 3..64 held by their hover thrusts.
+// The plant (docs/paper-notes.md, "Plant"): one derivative evaluation (eqs. (1)-(2) with the cable
+// tensions), the rigid cables' tension LCP alone, and one RK4 step of the hybrid integrator, for
+// rigid and elastic cables, on the generated teams N = 3..64 held by their hover thrusts.
 #include <Eigen/LU>
 #include <benchmark/benchmark.h>
 

@@ -1,4 +1,4 @@
-# The HTML report front end (issue 5): npm packages pinned by package-lock.json, bundled by
+# The HTML report front end (docs/outputs.md): npm packages pinned by package-lock.json, bundled by
 # esbuild (build.mjs) into report-template.html in the build tree, which src/io/report.cc
 # fills with a run's data. Without node/npm the build still succeeds; `cotrans run` then
 # says that the report is disabled and writes everything else.

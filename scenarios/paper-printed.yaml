@@ -1,4 +1,5 @@
-# Section V of the paper (shared/paper/adaptive-cooperative-transport.md), exactly as printed,
+# Section V of the paper ("Adaptive Cooperative Load Transportation by a Team of Quadrotors
+# With Multiple Constraint Requirements"), exactly as printed,
 # flown by the controller of Section IV exactly as printed. Units SI, z points down,
 # ZYX Euler angles in rad. The format is described in docs/scenario.md.
 #

@@ -1,5 +1,6 @@
-# Section V of the paper (shared/paper/adaptive-cooperative-transport.md): its payload, team,
-# path, funnels and initial state, flown by the corrected design (issue 4) with the balanced
+# Section V of the paper ("Adaptive Cooperative Load Transportation by a Team of Quadrotors
+# With Multiple Constraint Requirements"): its payload, team, path, funnels and initial
+# state, flown by the corrected design (docs/paper-notes.md, "Corrected design") with the balanced
 # formation. This is what `cotrans run` runs with no arguments (built into the binary).
 # scenarios/paper-printed.yaml is the same flight exactly as printed. Units SI, z points down,
 # ZYX Euler angles in rad. The format is described in docs/scenario.md.
@@ -43,7 +44,7 @@ reference:
   payload_position: ["0.2*t - 0.35", "3.5*sin(0.15*t)", "-0.2*t + 0.01*sin(25*t) - 1.5"]
   payload_euler: ["0", "0", "0"]     # Theta_dL
   uav_yaw: "0"                       # psi_di, every vehicle
-  # The balanced formation (issue 4): cable directions from the allocation of the reference
+  # The balanced formation: cable directions from the allocation of the reference
   # wrench plus an internal force spreading the cables (docs/paper-notes.md), built from the
   # path low-passed at 2 rad/s so that the 0.01 sin(25 t) term does not swing the cables.
   formation: {rule: balanced, spread: 0.3, filter_bandwidth: 2, filter_order: 4}

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Ablation study of the corrected design (issue 4) on the default scenario.
+"""Ablation study of the corrected design (docs/paper-notes.md) on the default scenario.
 
 Runs `cotrans run` on scenarios/paper.yaml with every correction on, then once per
 correction Ck with `use_Ck: 0` under `controller:`, then the reference-side choices
@@ -36,7 +36,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NOTES_BEGIN = "<!-- notes:begin (hand-written; kept by scripts/ablation.py) -->"
 NOTES_END = "<!-- notes:end -->"
 LOOKAHEAD = {"rule": "lookahead", "phi": 0.35, "lookahead": 2}
-TAIL_OBJECTIVE = 0.1  # m: issue 4 asks last-10-s max d_eL, d_ei below this
+TAIL_OBJECTIVE = 0.1  # m: the design aims at last-10-s max d_eL, d_ei below this
 
 
 # ----------------------------------------------------------------------------- scenario edits

@@ -1,6 +1,6 @@
-// Closed-loop evidence for the corrected design beyond Section V (issue 4, "What must be
-// shown"): N = 3 and N = 6, another payload, another path with a moving attitude reference,
-// a heterogeneous team, each flown 40 s with every objective checked; and a deliberately
+// Closed-loop evidence for the corrected design beyond Section V (docs/paper-notes.md,
+// "Beyond Section V"): N = 3 and N = 6, another payload, another path with a moving attitude
+// reference, a heterogeneous team, each flown 40 s with every objective checked; and a deliberately
 // infeasible funnel whose crossing must be detected and reported with its time.
 //
 // The scenarios are built in code by the formation generator (include/cotrans/formation.h),
@@ -63,7 +63,7 @@ void print_summary(const std::string& name, const Summary& r) {
             << " wall=" << r.wall_time << " s\n";
 }
 
-/// Every objective of the issue on one completed flight (see the file comment). `sink`
+/// Every objective of the corrected design on one completed flight (see the file comment). `sink`
 /// holds the logged rows of the same run: they must agree with the Summary.
 void expect_every_objective(const Scenario& s, const Summary& r, const MemorySink& sink) {
   const int N = s.model.num_uavs();
@@ -159,8 +159,8 @@ TEST(CorrectedClosedLoop, SixVehiclesConvergeFromAnOffsetStartAndHoldEveryConstr
   fly_and_check("N=6", s, sink);
   // THEN every objective holds. Can fail: the separation terms of 15 pairs superpose in each
   //      vehicle's alpha_pi (C4); a pair term with the wrong sign or weight, or internal
-  //      forces that fight the formation's, crosses (13) or slackens a cable (issue 4,
-  //      item 11: an earlier design failed N = 6 within 4 s).
+  //      forces that fight the formation's, crosses (13) or slackens a cable (an earlier
+  //      design failed N = 6 within 4 s).
 }
 
 // ---------------------------------------------------------------------------------------
@@ -269,7 +269,7 @@ TEST(CorrectedClosedLoop, HeterogeneousTeamFlownFromItsFileHoldsEveryConstraint)
   //      feedforward scaled by a common m, rho_hat_mi starting at 1 kg below the 1.5 kg
   //      vehicle's projection interval) or one cable length (p_di with a common l) puts
   //      unequal vehicles on the wrong spheres around their attachment points: a steady
-  //      d_ei above 0.1 m, slack or overloaded cables (issue 4, item 11: an earlier design
+  //      d_ei above 0.1 m, slack or overloaded cables (an earlier design
   //      failed unequal vehicles within 4 s).
 }
 

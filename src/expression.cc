@@ -18,7 +18,7 @@ namespace cotrans {
 // ---------------------------------------------------------------------------------------
 namespace {
 // sin and cos of one argument, from one argument reduction where the C library offers it
-// (glibc's sincos returns exactly std::sin and std::cos; issue 6).
+// (glibc's sincos returns exactly std::sin and std::cos; docs/benchmarks.md).
 inline void sin_cos(double x, double* s, double* c) {
 #if defined(__GLIBC__)
   ::sincos(x, s, c);
@@ -842,7 +842,7 @@ Expression::EvalStatus Expression::run(double t, int order, double* out, bool lo
         double* a = slot[static_cast<size_t>(sp - 1)].data();
         if (n == 0) {
           // The value alone (e.g. the formation filter's derivative): one libm call, the
-          // same one taylor::sincos makes for this coefficient (issue 6).
+          // same one taylor::sincos makes for this coefficient (docs/benchmarks.md).
           a[0] = in.op == Op::kSin ? std::sin(a[0]) : std::cos(a[0]);
           break;
         }
@@ -894,8 +894,8 @@ Expression::EvalStatus Expression::run(double t, int order, double* out, bool lo
   return {};
 }
 
-// run() on sparse series (issue 6): slot s holds its coefficients 0..len[s] - 1, the rest
-// being exactly zero and never read (a constant has length 1, t and every affine function of
+// run() on sparse series (docs/benchmarks.md): slot s holds its coefficients 0..len[s] - 1, the
+// rest being exactly zero and never read (a constant has length 1, t and every affine function of
 // t length 2). Each operation applies run()'s recurrence with the zero terms left out, in
 // the same order, so every coefficient is run()'s to the last bit (up to the sign of a zero);
 // an operation without a sparse form pads its operands with zeros to the full order and

@@ -1,4 +1,4 @@
-// The order-0 shortcut of sin and cos in Expression::run (issue 6: the formation filter's
+// The order-0 shortcut of sin and cos in Expression::run (the formation filter's
 // derivative needs values only) against the full series evaluation it skips: the value must
 // be the same double, at random arguments, for nested sin/cos expressions. And the optimised
 // eval_taylor() (sparse series, sin/cos of an affine argument by their one-term recurrence,

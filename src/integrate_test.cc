@@ -1,9 +1,9 @@
-// Tests of the hybrid integrators (issue 2): conservation and its order, cable length while
-// taut, slack release and re-tautening per cable, Zeno robustness, elastic -> rigid
-// convergence, dopri5 against RK4, landing on t_end and on events, failures by name, and no
-// heap allocation inside advance(); the feedback integration (continuous control mode)
-// against an analytic closed loop, bit-for-bit against a held input, stage by stage, its
-// failures, and no heap allocation inside advance_feedback().
+// Tests of the hybrid integrators (docs/paper-notes.md, "Plant — integration and events"):
+// conservation and its order, cable length while taut, slack release and re-tautening per cable,
+// Zeno robustness, elastic -> rigid convergence, dopri5 against RK4, landing on t_end and on
+// events, failures by name, and no heap allocation inside advance(); the feedback integration
+// (continuous control mode) against an analytic closed loop, bit-for-bit against a held input,
+// stage by stage, its failures, and no heap allocation inside advance_feedback().
 #include "cotrans/integrate.h"
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Issue 6: the optimised plant (plant_derivative, resolve_cable_impulses, the low-rank tension
+// The optimised plant (plant_derivative, resolve_cable_impulses, the low-rank tension
 // LCP) against the straightforward evaluation of the same equations, frozen before the
 // optimisation (src/testing/plant_straightforward.h), to 1e-12 relative at random states.
 #include <algorithm>

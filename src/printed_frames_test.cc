@@ -1,4 +1,4 @@
-// Frames of the printed law with a non-zero payload attitude reference (issue 3: "a
+// Frames of the printed law with a non-zero payload attitude reference ("a
 // closed-loop case with a non-zero payload attitude reference, so that a frame error in e_i
 // or e_di shows"; Section V's Theta_dL = 0 cannot catch one, since then R(Theta_dL) = I).
 //

@@ -1,5 +1,5 @@
-// References of time, the formations (Section V's look-ahead rule and issue 4's balanced
-// rule) and the bounds Omega(t).
+// References of time, the formations (Section V's look-ahead rule and the balanced
+// rule of docs/paper-notes.md) and the bounds Omega(t).
 //
 // Paper: Section V (e_di look-ahead rule, p_di = p_dL + R(Theta_dL) r_i - l_i e_di, Omega),
 // eq. (3) for R(Theta), eqs. (14), (35) for the balanced rule's allocation, eq. (2) and (66)
@@ -630,8 +630,8 @@ std::optional<ReferenceGenerator> ReferenceGenerator::create(const ReferenceSpec
   return g;
 }
 
-// The straightforward evaluation (the implementation before issue 6's optimisation, kept
-// unchanged as the check of sample() below).
+// The straightforward evaluation (the implementation before the optimisation of docs/benchmarks.md,
+// kept unchanged as the check of sample() below).
 bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
                                                 ReferenceFault* fault,
                                                 const double* filter_state) const {
@@ -771,7 +771,7 @@ bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
   return true;
 }
 
-// Optimised evaluation of the same equations as sample_straightforward() (issue 6; the
+// Optimised evaluation of the same equations as sample_straightforward() (docs/benchmarks.md; the
 // reference_fast_test compares the two at random inputs to 1e-12 relative):
 //  - a constant attitude reference (Section V's Theta_dL = 0, the generator's default) uses
 //    the constant R(Theta_dL) of create(): no rotation series, R r_i a constant, R t_i a

@@ -1,4 +1,4 @@
-// The optimised ReferenceGenerator::sample() (issue 6) against the straightforward
+// The optimised ReferenceGenerator::sample() (docs/benchmarks.md) against the straightforward
 // evaluation it was optimised from (sample_straightforward(), the code before the
 // optimisation, kept unchanged): every signal, every derivative, at random times, random
 // team geometries and random references, for each path the optimisation touches (constant

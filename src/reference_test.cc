@@ -466,7 +466,7 @@ TEST(ReferenceFilter, FallsBackWhenThePastIsOutsideTheDomain) {
   EXPECT_EQ(fault.status.fault, Expression::Fault::kSqrtZero);
 }
 
-// ---- The balanced formation (issue 4).
+// ---- The balanced formation (docs/paper-notes.md).
 
 // N attachment points evenly on a horizontal circle of radius 0.5 m, 0.15 m above the
 // centre of mass (z_L = -0.15, z down); 2.5 m cables; a 2 kg payload.

@@ -1,5 +1,5 @@
 // `cotrans bench [--json] [--quick] [--sizes N,...]`: a fixed, documented set of speed
-// measurements (issue 6; docs/benchmarks.md), without Google Benchmark:
+// measurements (docs/benchmarks.md), without Google Benchmark:
 //
 //  1. Per-step costs, for every team size N of the sweep (teams from the formation
 //     generator, bench/fixture.h, the same set-up as the Google Benchmark suite):

@@ -1,4 +1,4 @@
-// `cotrans bench --quick --json` (issue 6): it runs, exits 0, and prints one valid JSON
+// `cotrans bench --quick --json`: it runs, exits 0, and prints one valid JSON
 // document with the machine, every per-step measurement for every size, the flights and the
 // scaling exponents. Timing values are not checked (they depend on the machine), only their
 // presence and sign.

@@ -1,4 +1,4 @@
-// `cotrans run --summary-only` (issue 6) runs the same simulation as a full run and writes
+// `cotrans run --summary-only` runs the same simulation as a full run and writes
 // only summary.json: the summary must equal the full run's, except the fields that measure
 // the process itself (wall time and the real-time factor derived from it).
 #include <sys/wait.h>

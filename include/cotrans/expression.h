@@ -106,8 +106,8 @@ class Expression {
   EvalStatus eval(double t, int order, double* out) const;
   /// Same, as Taylor coefficients out[k] = f^(k)(t) / k!.
   EvalStatus eval_taylor(double t, int order, double* out) const;
-  /// The general interpreter that eval_taylor() was optimised from (issue 6), kept unchanged
-  /// as its check: same contract, same results to rounding (expression_fast_test compares
+  /// The general interpreter that eval_taylor() was optimised from (docs/benchmarks.md), kept
+  /// unchanged as its check: same contract, same results to rounding (expression_fast_test compares
   /// them to 1e-12 relative). eval_taylor() skips the coefficients that are structurally
   /// zero (a constant has one, t and affine functions of t two) and takes sin/cos of an
   /// affine argument by its one-term recurrence. Slower; not for production use.
@@ -137,8 +137,8 @@ class Expression {
   // The interpreter; with locate, stops at the first operation with a non-finite result.
   EvalStatus run(double t, int order, double* out, bool locate) const;
   // The same program on series that carry only their possibly nonzero leading coefficients
-  // (issue 6); no finiteness checks (eval_taylor() runs run() with locate on a non-finite
-  // result).
+  // (docs/benchmarks.md); no finiteness checks (eval_taylor() runs run() with locate on a
+  // non-finite result).
   EvalStatus run_sparse(double t, int order, double* out) const;
   // run_sparse() at order 0: the value alone, on a stack of doubles.
   EvalStatus run_value(double t, double* out) const;

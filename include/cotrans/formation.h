@@ -1,5 +1,5 @@
 #pragma once
-// Formation generator (issue 4): a ready scenario for any team size N >= 3.
+// Formation generator: a ready scenario for any team size N >= 3.
 //
 //   TeamSpec => Scenario: a payload of given shape and size with N attachment points on its
 //   rim, the team and its cables, a reference path flown with the balanced formation

@@ -15,7 +15,8 @@
 //  - e_di3 is computed as sqrt(1 - e_di1^2 - e_di2^2), which equals Section V's
 //    sqrt(1 - phi^2 + phi^2 |dz|^2 / ||d||^2) whenever the blend is inactive, and keeps e_di
 //    a unit vector inside the blend.
-//  - The balanced rule (issue 4, the default) replaces Section V's look-ahead directions by
+//  - The balanced rule (the default; docs/paper-notes.md, "Balanced formation") replaces Section
+//    V's look-ahead directions by
 //    the directions of the minimum-norm allocation (35) of the reference wrench plus an
 //    internal force in null(P) (see FormationSpec and docs/paper-notes.md, "Balanced
 //    formation"); p_di keeps Section V's form p_dL + R(Theta_dL) r_i - l_i e_di.
@@ -38,7 +39,7 @@ using RefJet3 = Eigen::Matrix<double, 3, kRefOrder + 1>;   ///< column k = k-th 
 using RefJet1 = Eigen::Matrix<double, 1, kRefOrder + 1>;
 
 /// Highest derivative carried for the signals a formation is built from (p_dL, Theta_dL):
-/// a formation derived from the reference acceleration (issue 4's balanced rule) needs two
+/// a formation derived from the reference acceleration (the balanced rule) needs two
 /// more derivatives than the kRefOrder of p_di.
 inline constexpr int kFormationOrder = kRefOrder + 2;
 using FormationJet3 = Eigen::Matrix<double, 3, kFormationOrder + 1>;  ///< column k = k-th derivative
@@ -61,8 +62,8 @@ struct ConstraintSpec {
 };
 
 /// kLookahead: Section V's e_di (every cable the same direction, from p_dL(t) - p_dL(t + varpi)).
-/// kBalanced (issue 4, the default): e_di and T_di from the allocation (35) of the reference
-/// wrench, with P of (14):
+/// kBalanced (the default; docs/paper-notes.md, "Balanced formation"): e_di and T_di from the
+/// allocation (35) of the reference wrench, with P of (14):
 ///   t = P^T (P P^T)^{-1} [R_dL^T F_ref; M_ref] + t_int  (stacked t_i, payload frame),
 ///   F_ref = m_L (g e_z - p''_dLf)                      (world; p_dLf = p_dL_formation),
 ///   M_ref = -(J_n w'_d + w_d x J_n w_d),  w_d = Psi(Theta_dL) Theta'_dL   (payload frame),
@@ -205,7 +206,7 @@ class ReferenceFilter {
   bool output(double t, const double* x, FormationJet3& y, ReferenceFault* fault = nullptr) const;
 
   // The same three calls split at the input p_dL, for a caller that already holds p_dL at t
-  // (issue 6): each gives its counterpart's result bit for bit.
+  // (docs/benchmarks.md): each gives its counterpart's result bit for bit.
   /// p_dL(t), the three axes' values (u holds 3 doubles); false on a domain fault.
   bool input(double t, double* u, ReferenceFault* fault = nullptr) const;
   /// derivative() with the input u = input(t) given: RK4's two mid-point stages share
@@ -228,7 +229,7 @@ class ReferenceFilter {
 /// p_di, the bounds Omega, each with exact derivatives. Immutable after create(); sample()
 /// is const, allocation-free and thread-safe.
 ///
-/// Formation rules: "lookahead" (Section V) and "balanced" (issue 4; see FormationRule),
+/// Formation rules: "lookahead" (Section V) and "balanced" (see FormationRule),
 /// the latter built from p_dL_formation / Theta_dL_formation (the filtered path when a
 /// filter is configured) and the geometry m_L, g, r_i; it needs rank(P) = 6 (Assumption 4).
 class ReferenceGenerator {
@@ -261,8 +262,8 @@ class ReferenceGenerator {
   bool sample(double t, ReferenceSample& out, ReferenceFault* fault = nullptr,
               const double* filter_state = nullptr) const;
 
-  /// The straightforward evaluation that sample() was optimised from (issue 6), kept as the
-  /// check of the optimised one: same contract, same results to rounding (a test compares
+  /// The straightforward evaluation that sample() was optimised from (docs/benchmarks.md), kept as
+  /// the check of the optimised one: same contract, same results to rounding (a test compares
   /// them to 1e-12 relative). Slower; not for production use.
   bool sample_straightforward(double t, ReferenceSample& out, ReferenceFault* fault = nullptr,
                               const double* filter_state = nullptr) const;
@@ -287,7 +288,7 @@ class ReferenceGenerator {
   // and the internal force t_int (3N).
   std::vector<Eigen::Matrix<double, 3, 6>> pinv_i_;
   Eigen::VectorXd t_int_;
-  // Optimisation of sample() (issue 6): when every Theta_dL expression is a constant,
+  // Optimisation of sample() (docs/benchmarks.md): when every Theta_dL expression is a constant,
   // R(Theta_dL) of eq. (3) is the constant R_dL_const_ (no rotation series), and Theta_dL's
   // jet is the constant Theta_dL_const_ (evaluated once).
   bool attitude_constant_ = false;

@@ -71,7 +71,7 @@ function leaves(obj, prefix) {
 }
 
 const VARIANTS = {
-  corrected: 'the corrected design (issue 4)',
+  corrected: 'the corrected design (docs/paper-notes.md)',
   printed: 'Section IV exactly as printed in the paper',
 };
 
@@ -82,7 +82,8 @@ function correctionsOff(controller) {
     .map((k) => k.slice(4)).sort((a, b) => Number(a.slice(1)) - Number(b.slice(1)));
 }
 
-/// "Controller: corrected (the corrected design (issue 4))", with the switched-off corrections.
+/// "Controller: corrected (the corrected design (docs/paper-notes.md))", with the switched-off
+/// corrections.
 function controllerLine(s) {
   const path = 'provenance.scenario.controller.variant';
   const variant = getPath(s, path);

@@ -1,4 +1,4 @@
-// The optimised controller_step (issue 6) against the straightforward evaluation it was
+// The optimised controller_step (docs/benchmarks.md) against the straightforward evaluation it was
 // optimised from (src/testing/controller_straightforward.h: the code of printed.cc and
 // corrected.cc before the optimisation, frozen): every field of ControllerOutput, every
 // entry of estimate_dot, equal to 1e-12 relative, at random states away from the bounds

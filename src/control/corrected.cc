@@ -1,7 +1,7 @@
-// The corrected design (issue 4): Section IV's structure with the corrections C1-C8 listed
-// in include/cotrans/control/corrected.h and justified in docs/paper-notes.md,
-// "Corrected design". Every line that keeps a printed equation cites it; every line that
-// replaces one names the correction. With use_Ck = 0 the printed equation runs instead
+// The corrected design (docs/paper-notes.md, "Corrected design"): Section IV's structure with the
+// corrections C1-C8 listed in include/cotrans/control/corrected.h and justified in
+// docs/paper-notes.md, "Corrected design". Every line that keeps a printed equation cites it; every
+// line that replaces one names the correction. With use_Ck = 0 the printed equation runs instead
 // (the printed pieces are shared with printed.cc through control/printed_parts.h).
 #include "cotrans/control/corrected.h"
 

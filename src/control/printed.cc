@@ -1,4 +1,5 @@
-// Section IV of the paper (shared/paper/adaptive-cooperative-transport.md), exactly as
+// Section IV of the paper ("Adaptive Cooperative Load Transportation by a Team of
+// Quadrotors With Multiple Constraint Requirements"), exactly as
 // printed: Steps 1-9, eqs. (15)-(61) with Appendices A-H. Every line that implements the
 // paper cites its equation.
 //

@@ -72,7 +72,7 @@ TEST(PrintedThrustAttitude, ArctanMapsADownwardUToAnUprightAttitude) {
   const ThrustAttitude ta = thrust_and_attitude(u, 0.0);
   const Vec3 back = ta.F * rotation_zyx(Vec3(ta.phi_d, ta.theta_d, 0.0)) * Vec3::UnitZ();
   // THEN the attitude is upright (|phi|, |theta| < pi/2) and F R_d e_z differs from u:
-  // its vertical component has the opposite sign (issue 4, observation 1)
+  // its vertical component has the opposite sign (docs/paper-notes.md, "Corrected design", C1)
   EXPECT_LT(std::abs(ta.theta_d), M_PI / 2);
   EXPECT_GT(back.z(), 0.0);
   EXPECT_GT((back - u).norm(), 1.0);

@@ -72,7 +72,8 @@ std::vector<std::vector<double>> replay_all(const Scenario& s, const CsvTable& t
 }
 
 TEST(ReplayColumns, NamesAndLayout) {
-  // GIVEN a team of 2 WHEN the output columns are listed THEN 13 + 13 N names in issue 2's order.
+  // GIVEN a team of 2 WHEN the output columns are listed THEN 13 + 13 N names in docs/outputs.md's
+  // order.
   const auto c = replay_columns(2);
   ASSERT_EQ(c.size(), 39u);
   EXPECT_EQ(c[0], "t");

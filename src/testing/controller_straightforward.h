@@ -1,9 +1,9 @@
 #pragma once
-// The controller step as it was before the issue-6 optimisation, FROZEN: a straightforward
-// evaluation of the same equations (Section IV as printed, printed.cc; the corrected design,
-// corrected.cc; with the helpers they called: rotation.cc's rotation_zyx and wrap_angle, the
-// Euler kinematics, (85)-(87), Remark 8). Test code only (src/testing/, not in the library):
-// src/control/controller_fast_test.cc compares the optimised controller_step with it.
+// The controller step as it was before the optimisation of docs/benchmarks.md, FROZEN: a
+// straightforward evaluation of the same equations (Section IV as printed, printed.cc; the
+// corrected design, corrected.cc; with the helpers they called: rotation.cc's rotation_zyx and
+// wrap_angle, the Euler kinematics, (85)-(87), Remark 8). Test code only (src/testing/, not in the
+// library): src/control/controller_fast_test.cc compares the optimised controller_step with it.
 // Do not optimise or edit this copy; it is the reference the optimised code answers to.
 // Functions carry an sf_ prefix so that argument-dependent lookup never mixes them with the
 // library's functions of the same signature.

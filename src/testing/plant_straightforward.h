@@ -1,8 +1,9 @@
 #pragma once
-// Test-only: the straightforward plant derivative, frozen as it was before the issue 6
-// optimisations (src/plant.cc, src/lcp.cc of that time): every derivative builds the dense
-// N x N Delassus matrix and solves the tension LCP by dense Cholesky pivots. The optimised
-// plant_derivative() is compared with it to 1e-12 (src/plant_fast_test.cc). Do not optimise.
+// Test-only: the straightforward plant derivative, frozen as it was before the
+// optimisations of docs/benchmarks.md (src/plant.cc, src/lcp.cc of that time): every derivative
+// builds the dense N x N Delassus matrix and solves the tension LCP by dense Cholesky pivots. The
+// optimised plant_derivative() is compared with it to 1e-12 (src/plant_fast_test.cc). Do not
+// optimise.
 #include <algorithm>
 #include <cassert>
 #include <cmath>

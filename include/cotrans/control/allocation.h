@@ -2,7 +2,8 @@
 // The "desired cable tension" allocation of the paper: P of (14) (Assumption 4:
 // rank P = 6), the minimum-norm solution (35) [T_d1 e_d1; ...; T_dN e_dN] =
 // P^T (P P^T)^{-1} [R_dL^T F_dL; M_dL] of (78), and a null-space basis of P (for the
-// internal forces of issue 4). The stacked vectors T_di e_di are payload-frame.
+// internal forces of the balanced formation, docs/paper-notes.md). The stacked vectors T_di e_di
+// are payload-frame.
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 
@@ -35,7 +36,8 @@ void min_norm_allocation(const Allocation& alloc, const Vector6d& w,
 Eigen::MatrixXd min_norm_pseudo_inverse(const Allocation& alloc);
 
 /// Orthonormal basis of the null space of P (3N x (3N - rank)): the internal cable force
-/// directions that change no net wrench (for issue 4). Allocates (call once).
+/// directions that change no net wrench (the balanced formation's internal forces). Allocates (call
+/// once).
 Eigen::MatrixXd null_space_basis(const Matrix6Xd& P, double tol = 1e-9);
 
 }  // namespace cotrans

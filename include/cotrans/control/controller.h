@@ -1,6 +1,7 @@
 #pragma once
 // The cooperative-transport controller of Section IV of the paper
-// (shared/paper/adaptive-cooperative-transport.md): universal-barrier-function
+// ("Adaptive Cooperative Load Transportation by a Team of Quadrotors With Multiple
+// Constraint Requirements"): universal-barrier-function
 // backstepping, cable tensions as virtual controls, the allocation (35), and the adaptive
 // laws (22), (29)-(31), (43)-(44), (60)-(61).
 //
@@ -28,15 +29,15 @@
 namespace cotrans {
 
 enum class ControllerVariant {
-  kPrinted,    ///< Section IV exactly as printed (issue 3)
-  kCorrected,  ///< issue 4: the corrected design (src/control/corrected.cc), the default
+  kPrinted,    ///< Section IV exactly as printed (docs/paper-notes.md)
+  kCorrected,  ///< the corrected design (src/control/corrected.cc), the default
 };
 
 /// Every gain of Section IV under its Section IV name. Per-vehicle gains are vectors of
 /// size N (set_controller_param replicates a single value to all vehicles).
 /// Defaults (default_params(kPrinted, N)) are Section V's values.
 struct ControllerParams {
-  ControllerVariant variant = ControllerVariant::kCorrected;  ///< issue 4: the default
+  ControllerVariant variant = ControllerVariant::kCorrected;  ///< the default
 
   // --- payload, Steps 1-4 ---
   double K_1L = 3.55;           ///< (18) position-kinematics gain
@@ -83,7 +84,7 @@ struct ControllerParams {
   std::vector<double> rho_hat_Ji0;   ///< estimate of 1/J_i: unknown, neutral scale 1
   std::vector<double> zeta_hat_i0;   ///< bound estimate: 0
 
-  // --- corrected variant only (issue 4; docs/paper-notes.md, "Corrected design") ---
+  // --- corrected variant only (docs/paper-notes.md, "Corrected design") ---
   // Each correction Ck can be switched off (1 = on, 0 = the printed equation instead)
   // for the ablation study; the printed variant ignores all of these.
   double use_C1 = 1.0;  ///< C1: certainty-equivalence thrust u_i = rho_hat_mi u_bar_i, u_i3 > 0, atan2

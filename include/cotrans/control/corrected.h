@@ -1,7 +1,7 @@
 #pragma once
-// The corrected design (controller variant kCorrected, issue 4): the structure of
-// Section IV of the paper (UBF backstepping, cable tensions as virtual controls, the
-// allocation (35), adaptive estimates) with the smallest set of corrections that makes it
+// The corrected design (controller variant kCorrected; docs/paper-notes.md, "Corrected design"):
+// the structure of Section IV of the paper (UBF backstepping, cable tensions as virtual controls,
+// the allocation (35), adaptive estimates) with the smallest set of corrections that makes it
 // meet its objectives on Section V. Each correction Ck replaces one printed equation, can
 // be switched off (ControllerParams::use_Ck = 0 runs the printed equation instead) and is
 // justified, with its ablation, in docs/paper-notes.md, "Corrected design":
