@@ -14,6 +14,7 @@ option(COTRANS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(COTRANS_NATIVE "Optimise for the build machine (-march=native)" OFF)
 option(COTRANS_BUILD_TESTS "Build the unit tests" ON)
 option(COTRANS_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(COTRANS_BUILD_PYTHON "Build the Python package (when pybind11 is found)" ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -139,6 +140,16 @@ if(COTRANS_BUILD_TESTS)
       gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60)
     endif()
   endforeach()
+endif()
+
+# The Python package (python/). Not in the sanitizer build: an ASan-instrumented extension
+# needs the ASan runtime loaded first into an uninstrumented interpreter (LD_PRELOAD), and it
+# would then also instrument numpy, pandas and every Dask worker process the tests start;
+# the C++ under the bindings is covered by the C++ tests there (docs/python.md, "Tests").
+if(COTRANS_BUILD_PYTHON AND NOT COTRANS_SANITIZE)
+  add_subdirectory(python)
+elseif(COTRANS_BUILD_PYTHON)
+  message(STATUS "cotrans: Python package skipped in the sanitizer build (docs/python.md, Tests)")
 endif()
 
 if(COTRANS_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)

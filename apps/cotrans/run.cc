@@ -3,8 +3,6 @@
 // Output goes to a fresh temporary folder beside DIR that is renamed onto DIR at the end, so
 // DIR is never half-written; a run stopped by a crossed constraint or a numerical failure
 // still leaves complete, valid files up to that time.
-#include <unistd.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -13,14 +11,11 @@
 
 #include "commands.h"
 #include "cotrans/simulate.h"
-#include "io/atomic_file.h"
 #include "io/csv.h"
-#include "io/matfile.h"
 #include "io/plot.h"
 #include "io/progress.h"
-#include "io/report.h"
+#include "io/run_folder.h"
 #include "io/scenario_yaml.h"
-#include "io/summary_json.h"
 
 namespace cotrans::cli {
 
@@ -130,23 +125,13 @@ int cmd_run(const RunOptions& opt) {
 
   // 2. The output folder.
   const fs::path dir = opt.out.empty() ? fs::path("out") / sc.name : fs::path(opt.out);
-  std::error_code ec;
-  if (fs::exists(dir, ec) && !opt.force) {
-    std::fprintf(stderr,
-                 "cotrans run: output folder %s exists; pass --force to replace it or --out to "
-                 "choose another\n",
-                 dir.string().c_str());
+  std::string werr;
+  const std::optional<std::string> tmp_name = io::make_run_temp_folder(dir.string(), opt.force, &werr);
+  if (!tmp_name) {
+    std::fprintf(stderr, "cotrans run: %s\n", werr.c_str());
     return kExitBadInput;
   }
-  const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
-  fs::create_directories(parent, ec);
-  const fs::path tmp = parent / fmt::format(".{}.tmp-{}", dir.filename().string(), ::getpid());
-  fs::remove_all(tmp, ec);
-  if (!fs::create_directory(tmp, ec)) {
-    std::fprintf(stderr, "cotrans run: cannot create %s: %s\n", tmp.string().c_str(),
-                 ec.message().c_str());
-    return kExitBadInput;
-  }
+  const fs::path tmp(*tmp_name);
 
   // 3. The simulation.
   CsvSink csv((tmp / "trajectory.csv").string());
@@ -157,38 +142,25 @@ int cmd_run(const RunOptions& opt) {
   const Summary sum = simulate(sc, opt.summary_only ? nullptr : &csv, so);
   bar.finish(sum.simulated_time);
 
-  // 4. The files, then the folder moves into place.
-  std::string werr;
+  // 4. The files, then the folder moves into place. Derived files (MAT log, HTML report,
+  // figures) are optional: a missing tool is said, never fatal.
+  std::error_code ec;
   if (!opt.summary_only && !csv.commit(&werr)) {
     std::fprintf(stderr, "cotrans run: writing trajectory.csv: %s\n", werr.c_str());
     fs::remove_all(tmp, ec);
     return kExitNumericalFailure;
   }
-  const auto j = io::summary_to_json(sum, sc);
-  if (!io::write_file_atomic((tmp / "summary.json").string(), j.dump(2) + "\n", &werr)) {
-    std::fprintf(stderr, "cotrans run: writing summary.json: %s\n", werr.c_str());
+  std::vector<std::string> notes;
+  io::RunFilesOptions files;
+  files.summary_only = opt.summary_only;
+  files.figures = !opt.no_figures;
+  if (!io::write_run_files(tmp.string(), sum, sc, files, &notes, &werr)) {
+    std::fprintf(stderr, "cotrans run: %s\n", werr.c_str());
     fs::remove_all(tmp, ec);
     return kExitNumericalFailure;
   }
-  // Derived files: MAT log, HTML report, figures. Each is optional: a missing tool is said,
-  // never fatal, and everything else is still written.
-  std::vector<std::string> notes;
-  if (!opt.summary_only) {
-    std::string msg;
-    if (!io::write_mat_file_from_csv((tmp / "trajectory.csv").string(),
-                                     (tmp / "trajectory.mat").string(), &msg))
-      notes.push_back("trajectory.mat not written: " + msg);
-    msg.clear();
-    if (!io::write_report(tmp.string(), {}, &msg)) notes.push_back("report.html not written: " + msg);
-    msg.clear();
-    if (!opt.no_figures && !io::run_plot_script(tmp.string(), &msg))
-      notes.push_back("figures not drawn: " + msg);
-  }
-  if (fs::exists(dir, ec)) fs::remove_all(dir, ec);
-  fs::rename(tmp, dir, ec);
-  if (ec) {
-    std::fprintf(stderr, "cotrans run: cannot move output to %s: %s\n", dir.string().c_str(),
-                 ec.message().c_str());
+  if (!io::move_run_folder(tmp.string(), dir.string(), &werr)) {
+    std::fprintf(stderr, "cotrans run: %s\n", werr.c_str());
     return kExitNumericalFailure;
   }
   if (!opt.quiet) print_summary(sum, sc, dir.string());
