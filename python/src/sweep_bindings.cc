@@ -14,7 +14,10 @@
 #include "bindings.h"
 #include "io/sweep_file.h"
 #include "io/sweep_members.h"
+#if __has_include("io/sweep_report.h")
 #include "io/sweep_report.h"
+#define COTRANS_PY_SWEEP_REPORT 1
+#endif
 
 namespace py = pybind11;
 
@@ -108,9 +111,14 @@ void bind_sweep(py::module_& m) {
     return plan_result(err, std::move(plan));
   }, py::arg("text"), py::arg("source_name"), py::arg("base_dir"));
   m.def("parse_members_csv", &parse_rows, py::arg("text"), py::arg("source"));
-  m.def("write_sweep_report", [](const std::string& dir) {
+  m.def("write_sweep_report", [](const std::string& dir) -> std::optional<std::string> {
+#ifdef COTRANS_PY_SWEEP_REPORT
     py::gil_scoped_release release;
     return io::write_sweep_report(dir);
+#else
+    (void)dir;
+    return "this cotrans was built without the sweep report";
+#endif
   }, py::arg("dir"));
   m.attr("have_sweep") = true;
 }
