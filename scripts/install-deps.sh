@@ -8,6 +8,7 @@ PKGS=(
   libboost-dev libmatio-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-numpy python3-matplotlib
+  python3-dev pybind11-dev python3-pybind11 python3-pytest python3-pandas python3-distributed
   chromium
 )
 # The HTML report's front end is built with node/npm (report/CMakeLists.txt), usually present
