@@ -129,6 +129,9 @@ def variants(repo, scenario, printed):
                  edit_scenario(base, formation=LOOKAHEAD)))
     rows.append(("formation filter off", "balanced formation with filter_bandwidth: 0",
                  edit_scenario(base, formation_keys={"filter_bandwidth": 0})))
+    rows.append(("balanced start", "the formation from t = 0 instead of the blend from the "
+                 "initial configuration: formation start: balanced",
+                 edit_scenario(base, formation_keys={"start": "balanced"})))
     with open(printed) as f:
         rows.append(("printed variant", "scenarios/paper-printed.yaml (the law as printed, "
                      "look-ahead formation, Section V's gains)", f.read()))

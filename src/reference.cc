@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <string>
 
 #include <fmt/format.h>
@@ -152,6 +153,33 @@ bool eval_series(const Expression& e, double t, int n, Series& out, ReferenceFau
     fault->status = status;
   }
   return false;
+}
+
+// The start blend b(t) = 1 - S(t / T), S(x) = x^5 (126 - 420 x + 540 x^2 - 315 x^3 + 70 x^4)
+// (the C^4 smooth step: S(0) = 0, S(1) = 1, derivatives 1..4 zero at both ends), as Taylor
+// coefficients at t: b_k = -(1 / T^k) sum_j c_j C(j, k) x^(j - k) for k >= 1. b = 1 before
+// 0, 0 from T on.
+Series start_blend(double t, double T, int n) {
+  Series b{};
+  if (!(T > 0.0) || t >= T) return b;
+  if (t <= 0.0) {
+    b[0] = 1.0;
+    return b;
+  }
+  static constexpr double c[10] = {0, 0, 0, 0, 0, 126, -420, 540, -315, 70};
+  const double x = t / T;
+  double inv_Tk = 1.0;
+  for (int k = 0; k <= n; ++k) {
+    double v = 0.0;
+    for (int j = std::max(k, 5); j <= 9; ++j) {
+      double binom = 1.0;
+      for (int q = 0; q < k; ++q) binom = binom * (j - q) / (q + 1);
+      v += c[j] * binom * std::pow(x, j - k);
+    }
+    b[k] = (k == 0 ? 1.0 : 0.0) - v * inv_Tk;
+    inv_Tk /= T;
+  }
+  return b;
 }
 
 std::string check_bound(const BoundSpec& b, const std::string& key) {
@@ -627,7 +655,55 @@ std::optional<ReferenceGenerator> ReferenceGenerator::create(const ReferenceSpec
     const std::string msg = check_bound(*b, key);
     if (!msg.empty()) return fail(msg);
   }
+  if (f.rule == FormationRule::kBalanced && f.start == FormationSpec::Start::kInitial &&
+      !f.start_cable_direction.empty()) {
+    const std::string msg = g.prepare_start_blend();
+    if (!msg.empty()) return fail(msg);
+  }
   return g;
+}
+
+// The start blend's offsets from the balanced formation at t = 0 (sampled without a blend):
+// the cable force t_i(0) turned onto the initial cable direction (same magnitude), and the
+// rest of the initial configuration, (R(Theta_L(0)) - R(Theta_dL(0))) r_i, on p_di.
+std::string ReferenceGenerator::prepare_start_blend() {
+  const FormationSpec& f = spec_.formation;
+  const int N = num_uavs();
+  if (static_cast<int>(f.start_cable_direction.size()) != N)
+    return "reference.formation.start: " + std::to_string(f.start_cable_direction.size()) +
+           " initial cable directions for " + std::to_string(N) + " vehicles";
+  ReferenceSample s = make_sample();
+  std::vector<double> x(filter_ ? static_cast<size_t>(filter_->state_size()) : 0);
+  ReferenceFault fault;
+  if (filter_ && filter_->initial_state(0.0, x.data(), &fault) == ReferenceFilter::Start::kFailed)
+    return describe(fault);
+  if (!sample(0.0, s, &fault, filter_ ? x.data() : nullptr)) return describe(fault);
+  const Mat3 R_d = rotation_zyx(s.Theta_dL.col(0));
+  const Mat3 R_0 = rotation_zyx(f.start_payload_euler);
+  blend_dt_ = Eigen::VectorXd::Zero(3 * N);
+  blend_dp_ = Eigen::VectorXd::Zero(3 * N);
+  double D = 0.0, l_max = 0.0;
+  for (int i = 0; i < N; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    const Vec3 n0 = f.start_cable_direction[ui].normalized();
+    const Vec3 e0 = s.e_di[ui].col(0);
+    const double T0 = s.T_ref[ui](0);
+    blend_dt_.segment<3>(3 * i) = T0 * (R_d.transpose() * (n0 - e0));
+    const Vec3 dr = (R_0 - R_d) * geometry_.r_i[ui];
+    blend_dp_.segment<3>(3 * i) = dr;
+    D = std::max(D, (dr - geometry_.l_i[ui] * (n0 - e0)).norm());
+    l_max = std::max(l_max, geometry_.l_i[ui]);
+  }
+  if (D < 1e-9) {  // already balanced: no blend
+    blend_dt_.setZero();
+    blend_dp_.setZero();
+    return "";
+  }
+  const double g = geometry_.g > 0.0 ? geometry_.g : 9.81;
+  blend_T_ = f.start_blend_time > 0.0
+                 ? f.start_blend_time
+                 : std::max(2.0 * std::numbers::pi * std::sqrt(l_max / g), 2.46 * D / 0.5);
+  return "";
 }
 
 // The straightforward evaluation (the implementation before the optimisation of docs/benchmarks.md,
@@ -693,6 +769,8 @@ bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
   rotation_series(Theta, nr, R);  // R(Theta_dL), eq. (3)
   const FormationSpec& f = spec_.formation;
   const bool balanced = f.rule == FormationRule::kBalanced;
+  const bool blend_on = balanced && blend_T_ > 0.0 && t < blend_T_;
+  const Series blend = blend_on ? start_blend(t, blend_T_, nr) : Series{};
   Series e[3];
   Eigen::Matrix<double, 6, kW> W;  // balanced: the reference wrench, payload frame
   if (balanced) {
@@ -722,6 +800,8 @@ bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
       // coefficient by coefficient (the map is linear and constant).
       Eigen::Matrix<double, 3, kW> T_i = pinv_i_[ui] * W;
       T_i.col(0) += t_int_.segment<3>(3 * i);
+      if (blend_on)
+        for (int k = 0; k <= nr; ++k) T_i.col(k) += blend[k] * blend_dt_.segment<3>(3 * i);
       Series t_i[3];
       for (int a = 0; a < 3; ++a) {
         for (int k = 0; k < kW; ++k) t_i[a][k] = T_i(a, k);
@@ -759,6 +839,7 @@ bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
       Series pi = p[a];
       for (int c = 0; c < 3; ++c) pi = add(pi, scale(R[a][c], r[c], nr), nr);  // + R r_i
       pi = add(pi, e[a], nr, -l);                                              // - l_i e_di
+      if (blend_on) pi = add(pi, scale(blend, blend_dp_[3 * i + a], nr), nr);  // start blend
       store(pi, nr, out.p_di[ui], a);
       store(e[a], nr, out.e_di[ui], a);
     }
@@ -864,6 +945,8 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
   if (!R_const) rotation_series(Theta, nr, R);  // R(Theta_dL), eq. (3)
   const FormationSpec& f = spec_.formation;
   const bool balanced = f.rule == FormationRule::kBalanced;
+  const bool blend_on = balanced && blend_T_ > 0.0 && t < blend_T_;
+  const Series blend = blend_on ? start_blend(t, blend_T_, nr) : Series{};
   Series e[3];
   Eigen::Matrix<double, 6, kW> W;  // balanced: the reference wrench, payload frame
   if (balanced) {
@@ -917,6 +1000,8 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
           for (int k = 0; k < K; ++k) pi[k] += R[a][c][k] * r[c];  // + R r_i
       }
       for (int k = 0; k < K; ++k) pi[k] -= l * e_i[a][k];  // - l_i e_di
+      if (blend_on)  // the start blend: + b(t) (R(Theta_L(0)) - R(Theta_dL(0))) r_i
+        for (int k = 0; k < K; ++k) pi[k] += blend[k] * blend_dp_[3 * i + a];
       store(pi, nr, out.p_di[ui], a);
       store(e_i[a], nr, out.e_di[ui], a);
     }
@@ -944,6 +1029,8 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
         // coefficient by coefficient (the map is linear and constant).
         Eigen::Matrix<double, 3, K> T_i = pinv_i_[ui] * W.leftCols<K>();
         T_i.col(0) += t_int_.segment<3>(3 * i);
+        if (blend_on)  // the start blend: + b(t) (t_i(0) on the initial cable - t_i,bal(0))
+          for (int k = 0; k < K; ++k) T_i.col(k) += blend[k] * blend_dt_.segment<3>(3 * i);
         for (int a = 0; a < 3; ++a)
           for (int k = 0; k < K; ++k) t_i[a][k][static_cast<size_t>(l)] = T_i(a, k);
       }

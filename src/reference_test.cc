@@ -784,3 +784,94 @@ TEST(BalancedFormation, CreateRejectsWhatTheRuleCannotUse) {
 
 }  // namespace
 }  // namespace cotrans
+
+namespace cotrans {
+namespace {
+
+// A start configuration off the balanced formation: each cable tilted by up to 0.3 rad and
+// the payload rolled, pitched and yawed.
+ReferenceSpec start_blend_spec(double blend_time) {
+  ReferenceSpec s = balanced_attitude_spec(0.5);
+  s.formation.start = FormationSpec::Start::kInitial;
+  s.formation.start_blend_time = blend_time;
+  s.formation.start_payload_euler = Vec3(-0.2, 0.15, 0.3);
+  s.formation.start_cable_direction = {Vec3(0.3, -0.1, 1.0).normalized(),
+                                       Vec3(-0.2, 0.25, 1.0).normalized(),
+                                       Vec3(0.0, 0.0, 1.0), Vec3(0.1, 0.3, 1.0).normalized()};
+  return s;
+}
+
+TEST(StartBlend, StartsOnTheInitialConfigurationAndEndsOnTheBalancedFormation) {
+  // GIVEN the balanced rule with start: initial, an initial configuration whose cables and
+  //       payload attitude differ from the balanced formation's, and a 3 s blend
+  // WHEN sampled at t = 0 and from t = 3 s on
+  // THEN at 0 each e_di is the initial cable direction and p_di - p_dL equals
+  //      R(Theta_L(0)) r_i - l_i e_i(0) (so vartheta_ij(0) = d_ij(0)); from 3 s on every
+  //      signal equals the balanced formation's (start: balanced) bit for bit.
+  const ReferenceSpec spec = start_blend_spec(3.0);
+  ReferenceSpec plain = spec;
+  plain.formation.start = FormationSpec::Start::kBalanced;
+  plain.formation.start_cable_direction.clear();
+  const FormationGeometry geo = section_v_geometry();
+  const ReferenceGenerator g = make(spec, geo), b = make(plain, geo);
+  EXPECT_DOUBLE_EQ(g.start_blend_time(), 3.0);
+  EXPECT_EQ(b.start_blend_time(), 0.0);
+  const ReferenceSample s0 = sample_ok(g, 0.0);
+  const Mat3 R0 = rotation_zyx(spec.formation.start_payload_euler);
+  for (int i = 0; i < 4; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    const Vec3 n0 = spec.formation.start_cable_direction[ui];
+    EXPECT_LT((Vec3(s0.e_di[ui].col(0)) - n0).norm(), 1e-12) << "cable " << i;
+    const Vec3 rel = Vec3(s0.p_di[ui].col(0)) - Vec3(s0.p_dL.col(0));
+    EXPECT_LT((rel - (R0 * geo.r_i[ui] - geo.l_i[ui] * n0)).norm(), 1e-12) << "vehicle " << i;
+  }
+  for (double t : {3.0, 3.5, 10.0}) {
+    const ReferenceSample x = sample_ok(g, t), y = sample_ok(b, t);
+    for (int i = 0; i < 4; ++i) {
+      const size_t ui = static_cast<size_t>(i);
+      EXPECT_EQ(x.p_di[ui], y.p_di[ui]);
+      EXPECT_EQ(x.e_di[ui], y.e_di[ui]);
+      EXPECT_EQ(x.T_ref[ui], y.T_ref[ui]);
+    }
+  }
+}
+
+TEST(StartBlend, DerivativesAreExactThroughTheBlendAndAtItsEnd) {
+  // GIVEN the same blend
+  // WHEN sampled inside it and on both sides of its end
+  // THEN every derivative of e_di, p_di and T_di to kRefOrder matches the 4th-order central
+  //      difference of the one below it (the C^4 step has no kink at 0 or at its end), and
+  //      the optimised sample() agrees with the straightforward one.
+  const ReferenceGenerator g = make(start_blend_spec(3.0));
+  for (double t : {0.4, 1.1, 1.5, 2.3, 2.97, 3.02}) {
+    for (int i = 0; i < 4; ++i) {
+      const size_t ui = static_cast<size_t>(i);
+      expect_derivative_chain<RefJet3>([&](double s) { return sample_ok(g, s).e_di[ui]; }, t,
+                                       1e-3, 2e-6, "e_di (blend)");
+      expect_derivative_chain<RefJet3>([&](double s) { return sample_ok(g, s).p_di[ui]; }, t,
+                                       1e-3, 2e-6, "p_di (blend)");
+      expect_derivative_chain<RefJet1>([&](double s) { return sample_ok(g, s).T_ref[ui]; }, t,
+                                       1e-3, 2e-6, "T_ref (blend)");
+    }
+    ReferenceSample a = g.make_sample(), c = g.make_sample();
+    ASSERT_TRUE(g.sample(t, a));
+    ASSERT_TRUE(g.sample_straightforward(t, c));
+    for (int i = 0; i < 4; ++i) {
+      const size_t ui = static_cast<size_t>(i);
+      EXPECT_LT((a.p_di[ui] - c.p_di[ui]).cwiseAbs().maxCoeff(), 1e-10);
+      EXPECT_LT((a.e_di[ui] - c.e_di[ui]).cwiseAbs().maxCoeff(), 1e-10);
+    }
+  }
+}
+
+TEST(StartBlend, DerivedTimeIsAPendulumPeriodOrSlowEnough) {
+  // GIVEN start_blend_time 0 (derived) and Section V's 2.5 m cables
+  // WHEN the generator is made
+  // THEN the blend lasts at least one pendulum period 2 pi sqrt(l / g).
+  const ReferenceGenerator g = make(start_blend_spec(0.0));
+  EXPECT_GE(g.start_blend_time(), 2.0 * M_PI * std::sqrt(2.5 / 9.81) - 1e-12);
+  EXPECT_LT(g.start_blend_time(), 20.0);
+}
+
+}  // namespace
+}  // namespace cotrans

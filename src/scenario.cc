@@ -270,10 +270,40 @@ std::optional<ScenarioError> check_reference(const Scenario& s) {
   return std::nullopt;
 }
 
+// The uniform solid of a drawing shape (centred on the centre of mass), payload frame: the
+// team's prior of J_L when it knows the payload's shape (zero without a shape).
+Mat3 shape_inertia(const PayloadShape& p, double m) {
+  if (p.kind == PayloadShape::Kind::kBox) {
+    const Vec3 s2 = p.box_sides.cwiseProduct(p.box_sides);
+    return Vec3(m / 12 * (s2.y() + s2.z()), m / 12 * (s2.x() + s2.z()), m / 12 * (s2.x() + s2.y()))
+        .asDiagonal();
+  }
+  if (p.kind != PayloadShape::Kind::kPrism || p.vertices.size() < 3) return Mat3::Zero();
+  double A = 0.0, Sxx = 0.0, Syy = 0.0;  // area, int x^2 dA, int y^2 dA (shoelace)
+  for (size_t k = 0; k < p.vertices.size(); ++k) {
+    const Eigen::Vector2d& a = p.vertices[k];
+    const Eigen::Vector2d& b = p.vertices[(k + 1) % p.vertices.size()];
+    const double cr = a.x() * b.y() - b.x() * a.y();
+    A += 0.5 * cr;
+    Sxx += cr * (a.x() * a.x() + a.x() * b.x() + b.x() * b.x()) / 12.0;
+    Syy += cr * (a.y() * a.y() + a.y() * b.y() + b.y() * b.y()) / 12.0;
+  }
+  if (!(std::abs(A) > 0.0)) return Mat3::Zero();
+  const double h2 = p.height * p.height / 12.0;
+  return Vec3(m * (Syy / A + h2), m * (Sxx / A + h2), m * (Sxx + Syy) / A).asDiagonal();
+}
+
 // Per-vehicle parameters left empty take the variant's defaults; then the controller's own
 // resolution (NaN rho_hat_mi0 -> m_i, single values replicated, positivity) runs.
 std::optional<ScenarioError> check_controller(Scenario& s) {
   const int N = s.model.num_uavs();
+  // Derived defaults are derived again from the model as it is now (a scenario edited after
+  // a first finalize, e.g. by a sweep, must not keep the old team's numbers).
+  const std::vector<std::string> was_derived = std::move(s.controller.derived);
+  s.controller.derived.clear();
+  for (const std::string& key : was_derived)
+    set_controller_param(s.controller, key, {std::numeric_limits<double>::quiet_NaN()}, N,
+                         nullptr);
   const ControllerParams defaults = default_params(s.controller.variant, N);
   std::vector<std::string> empty_keys;
   for_each_controller_param(s.controller, [&](std::string_view key, const std::vector<double>& v) {
@@ -284,7 +314,9 @@ std::optional<ScenarioError> check_controller(Scenario& s) {
       if (k == key) set_controller_param(s.controller, k, v, N, nullptr);
     });
   std::string error;
-  if (!resolve_controller_params(s.controller, known_parameters(s.model), &error)) {
+  ControllerModel known = known_parameters(s.model);
+  known.J_L_prior = shape_inertia(s.payload_shape, s.model.payload.mass);  // zero: no shape
+  if (!resolve_controller_params(s.controller, known, &error)) {
     // The message starts with the parameter's key ("K_2i: expects ...", "K_1L must be ...").
     std::string key = "controller";
     const std::size_t cut = error.find_first_of(" :");
@@ -352,6 +384,20 @@ bool satisfies_triangle_inequality(const Mat3& J) {
 std::optional<ScenarioError> finalize_scenario(Scenario& s) {
   if (auto e = check_model(s)) return e;
   if (auto e = check_initial(s)) return e;
+  // The formation starts where the team is (FormationSpec::Start::kInitial): the generator
+  // is given the initial configuration.
+  FormationSpec& f = s.reference.formation;
+  if (f.start == FormationSpec::Start::kInitial) {
+    f.start_cable_direction = s.initial.cable_direction;
+    f.start_payload_euler = s.initial.payload_euler;
+  } else {
+    f.start_cable_direction.clear();
+  }
+  if (!(std::isfinite(f.start_blend_time) && f.start_blend_time >= 0.0))
+    return err("reference.formation.start_blend_time",
+               fmt::format("must be a finite number >= 0 (got {})", num(f.start_blend_time)),
+               "give the blend from the initial configuration into the balanced formation in "
+               "s, or 0 to derive it from the team");
   if (auto e = check_settings(s)) return e;
   if (auto e = check_reference(s)) return e;
   if (auto e = check_controller(s)) return e;

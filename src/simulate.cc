@@ -32,6 +32,7 @@
 
 #include "cotrans/control/allocation.h"
 #include "cotrans/control/controller.h"
+#include "cotrans/feasibility.h"
 #include "cotrans/integrate.h"
 #include "cotrans/plant.h"
 #include "cotrans/reference.h"
@@ -279,6 +280,11 @@ bool is_step_collapse(const std::string& integrator_error) {
 std::optional<std::string> preflight(const Scenario& s) {
   const LoopSetup setup(s);
   if (setup.error) return setup.error;
+  {
+    Scenario resolved = s;  // the checks read the resolved (derived) gains
+    resolved.controller = setup.params;
+    if (auto e = numerics_check(resolved)) return e;
+  }
   const Model& model = s.model;
   State state = make_initial_state(model, s.initial);
   Measurement meas(model.num_uavs());

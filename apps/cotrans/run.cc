@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "cotrans/feasibility.h"
 #include "cotrans/simulate.h"
 #include "io/csv.h"
 #include "io/plot.h"
@@ -47,10 +48,35 @@ class CsvSink final : public TrajectorySink {
   std::optional<io::CsvWriter> writer_;
 };
 
+// What was assumed: the feasibility verdict, the step and rates, the gains' origin.
+void print_assumptions(const Scenario& sc, const Feasibility& feas) {
+  if (feas.feasible) {
+    std::printf("  feasibility: feasible (");
+    for (std::size_t k = 0; k < feas.checks.size(); ++k)
+      std::printf("%s%s margin %.2f", k ? ", " : "", feas.checks[k].name.c_str(),
+                  feas.checks[k].margin);
+    std::printf(")\n");
+  } else {
+    std::printf("  feasibility: INFEASIBLE: %s\n", feas.reason()->c_str());
+  }
+  std::printf("  integrator %s, dt %g s; control %g Hz (%s)\n",
+              sc.integrator.kind == IntegratorKind::kRk4 ? "rk4" : "dopri5", sc.integrator.dt,
+              sc.simulation.control_rate,
+              sc.simulation.mode == ControlMode::kZoh ? "zoh" : "continuous");
+  if (sc.controller.variant == ControllerVariant::kCorrected) {
+    std::string keys;
+    for (const std::string& k : sc.controller.derived) keys += (keys.empty() ? "" : ", ") + k;
+    std::printf("  gains: derived from the team: %s; every other gain given (file or the "
+                "variant's fixed default)\n",
+                keys.empty() ? "none" : keys.c_str());
+  }
+}
+
 void print_summary(const Summary& s, const Scenario& sc, const std::string& dir) {
   std::printf("cotrans run: %s (%d quadrotors, controller %s)\n", sc.name.c_str(),
               sc.model.num_uavs(),
               sc.controller.variant == ControllerVariant::kPrinted ? "printed" : "corrected");
+  print_assumptions(sc, check_feasibility(sc));
   std::printf("  simulated %.3f s of %.3f s in %.2f s wall (%.0fx real time)\n",
               s.simulated_time, sc.duration, s.wall_time,
               s.wall_time > 0 ? s.simulated_time / s.wall_time : 0.0);

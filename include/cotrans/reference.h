@@ -106,6 +106,26 @@ struct FormationSpec {
   /// does not provide). The constraint reference p_dL is never filtered.
   double filter_bandwidth = 0.0;
   int filter_order = 4;     ///< m of that filter, 1..kMaxFilterOrder
+
+  /// Balanced rule: where the formation starts (docs/paper-notes.md, "A formation that
+  /// starts where the team is"). kInitial (the default): at t = 0 the reference is the
+  /// team's initial configuration relative to the payload (vartheta_ij(0) = d_ij(0),
+  /// e_di(0) = e_i(0), p_di(0) - p_dL(0) = p_i(0) - p_L(0)) and blends into the balanced
+  /// formation over start_blend_time with a C^4 polynomial (exact derivatives to
+  /// kRefOrder); kBalanced: the balanced formation from t = 0 (the behaviour before).
+  /// Without start_cable_direction (a generator made outside finalize_scenario) it is
+  /// kBalanced.
+  enum class Start { kInitial, kBalanced };
+  Start start = Start::kInitial;
+  /// Blend time [s]; 0 = derived: the larger of one pendulum period 2 pi sqrt(l_max / g)
+  /// and the time in which the blend's peak speed (2.46 D / T for a largest displacement
+  /// D) stays below 0.5 m/s.
+  double start_blend_time = 0.0;
+  /// The initial configuration (set by finalize_scenario from the initial state; not a
+  /// scenario key): world-frame cable directions n_i(0) (UAV -> attachment point) and the
+  /// payload attitude Theta_L(0).
+  std::vector<Vec3> start_cable_direction;
+  Vec3 start_payload_euler = Vec3::Zero();
 };
 
 /// Largest order m of the formation's low-pass filter.
@@ -252,6 +272,8 @@ class ReferenceGenerator {
   /// Balanced rule: the constant internal force t_int (stacked t_i, payload frame, 3N) [N];
   /// empty for the lookahead rule. P t_int = 0.
   const Eigen::VectorXd& internal_force() const { return t_int_; }
+  /// The start blend's duration [s] (0: no blend, the formation is balanced from t = 0).
+  double start_blend_time() const { return blend_T_; }
 
   /// A sample sized for this team.
   ReferenceSample make_sample() const { return ReferenceSample(num_uavs()); }
@@ -288,6 +310,11 @@ class ReferenceGenerator {
   // and the internal force t_int (3N).
   std::vector<Eigen::Matrix<double, 3, 6>> pinv_i_;
   Eigen::VectorXd t_int_;
+  // Start blend (FormationSpec::Start::kInitial): b(t) = 1 - S(t / blend_T_) multiplies the
+  // constant offsets of the cable force (payload frame, 3N) and of p_di (world, 3N).
+  std::string prepare_start_blend();
+  double blend_T_ = 0.0;
+  Eigen::VectorXd blend_dt_, blend_dp_;
   // Optimisation of sample() (docs/benchmarks.md): when every Theta_dL expression is a constant,
   // R(Theta_dL) of eq. (3) is the constant R_dL_const_ (no rotation series), and Theta_dL's
   // jet is the constant Theta_dL_const_ (evaluated once).

@@ -2,6 +2,7 @@
 // dispatcher (Section IV of the paper; the printed law itself is in printed.cc).
 #include "cotrans/control/controller.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -85,6 +86,9 @@ constexpr VectorKey kVectorCorrected[] = {
     {"rho_Ji_min", &ControllerParams::rho_Ji_min, true},
     {"rho_Ji_max", &ControllerParams::rho_Ji_max, true},
     {"k_sw_i", &ControllerParams::k_sw_i, true},
+    {"gamma_Ji", &ControllerParams::gamma_Ji, true},
+    {"lambda_Ji", &ControllerParams::lambda_Ji, true},
+    {"y0_Ji", &ControllerParams::y0_Ji, true},
 };
 /// Switches of the corrections, 1 = on, 0 = the printed equation.
 constexpr ScalarKey kSwitches[] = {
@@ -92,7 +96,7 @@ constexpr ScalarKey kSwitches[] = {
     {"use_C3", &ControllerParams::use_C3, false}, {"use_C4", &ControllerParams::use_C4, false},
     {"use_C5", &ControllerParams::use_C5, false}, {"use_C6", &ControllerParams::use_C6, false},
     {"use_C7", &ControllerParams::use_C7, false}, {"use_C8", &ControllerParams::use_C8, false},
-    {"use_C9", &ControllerParams::use_C9, false},
+    {"use_C9", &ControllerParams::use_C9, false}, {"use_C10", &ControllerParams::use_C10, false},
 };
 constexpr ScalarKey kScalarEstimates[] = {
     {"delta_hat_1L0", &ControllerParams::delta_hat_1L0, false},
@@ -155,6 +159,9 @@ ControllerParams default_params(ControllerVariant variant, int num_uavs) {
   p.rho_Ji_min.assign(n, 0.005);
   p.rho_Ji_max.assign(n, 1.0);
   p.k_sw_i.assign(n, 0.5);
+  p.gamma_Ji.assign(n, 5.0);
+  p.lambda_Ji.assign(n, 20.0);
+  p.y0_Ji.assign(n, 1.0);
   if (variant == ControllerVariant::kCorrected) {
     p.K_1L = 1.0;
     p.K_2L = 6.0;
@@ -166,13 +173,113 @@ ControllerParams default_params(ControllerVariant variant, int num_uavs) {
     p.K_3i.assign(n, 12.0);
     p.K_4i.assign(n, 24.0);
     p.nu_i.assign(n, 0.5);  // unused while C6 is on
-    p.rho_hat_Ji0.assign(n, 0.05);
-    p.n_rhomi.assign(n, 0.005);
-    p.rho_hat_JL0 = 0.5;
-    p.rho_JL_min = 0.01;
-    p.rho_JL_max = 5.0;
+    p.n_rhomi.assign(n, kNaN);  // derived: 0.005 m_i (Section V's 0.005 at 1 kg)
+    // Scale-free defaults (docs/paper-notes.md, "Scale-free defaults"): NaN = derived from
+    // the team's physics by derive_corrected_defaults (Section V's team gives today's
+    // numbers to within the rounding of the rules).
+    p.rho_hat_Ji0.assign(n, kNaN);
+    p.rho_Ji_min.assign(n, kNaN);
+    p.rho_Ji_max.assign(n, kNaN);
+    p.rho_hat_JL0 = kNaN;
+    p.rho_JL_min = kNaN;
+    p.rho_JL_max = kNaN;
+    p.a_max_i.assign(n, kNaN);
+    p.a_br_i.assign(n, kNaN);
+    p.a_max_L = kNaN;
+    p.a_br_L = kNaN;
+    p.k_sw_i.assign(n, kNaN);
+    p.n_rhoJi.assign(n, kNaN);
+    p.n_rhoJL = kNaN;
+    p.K_2L = kNaN;
+    p.kappa_L = kNaN;
+    p.n_delta1L = kNaN;
   }
   return p;
+}
+
+void derive_corrected_defaults(ControllerParams& p, const ControllerModel& model) {
+  const int N = model.num_uavs;
+  if (N <= 0) return;
+  const double g = model.g > 0.0 ? model.g : 9.81;
+  auto mark = [&p](std::string_view key) {
+    for (const std::string& k : p.derived)
+      if (k == key) return;
+    p.derived.emplace_back(key);
+  };
+  auto scalar = [&](double& v, std::string_view key, double value) {
+    if (std::isnan(v)) {
+      v = value;
+      mark(key);
+    }
+  };
+  auto vector = [&](std::vector<double>& v, std::string_view key, auto value_of) {
+    if (v.size() == 1) v.assign(static_cast<std::size_t>(N), v[0]);
+    if (static_cast<int>(v.size()) != N) return;  // reported by resolve_controller_params
+    bool any = false;
+    for (int i = 0; i < N; ++i)
+      if (std::isnan(v[static_cast<std::size_t>(i)])) {
+        v[static_cast<std::size_t>(i)] = value_of(i);
+        any = true;
+      }
+    if (any) mark(key);
+  };
+  constexpr double kPriorRange = 30.0;  // projection interval [prior / 30, 30 prior]
+  // UAV inertia prior: a quadrotor's roll/pitch inertia ~ m a^2 / 3 with its arm a; without
+  // the arm, Section V's prior scaled as a body of the same density (J ~ m^(5/3)).
+  auto J_i_prior = [&](int i) {
+    const double m = model.m_i[i];
+    const double a = model.rotor_arm.size() == N ? model.rotor_arm[i] : 0.0;
+    return a > 0.0 ? m * a * a / 3.0 : 0.05 * std::pow(m, 5.0 / 3.0);
+  };
+  vector(p.rho_hat_Ji0, "rho_hat_Ji0", J_i_prior);
+  vector(p.rho_Ji_min, "rho_Ji_min",
+         [&](int i) { return p.rho_hat_Ji0[static_cast<std::size_t>(i)] / kPriorRange; });
+  vector(p.rho_Ji_max, "rho_Ji_max",
+         [&](int i) { return p.rho_hat_Ji0[static_cast<std::size_t>(i)] * kPriorRange; });
+  // Payload inertia prior: the shape's solid when known, else a uniform solid whose
+  // surface carries the attachment points (box: J_zz = m rho^2 / 3 at corner radius rho).
+  double J_L = 0.0;
+  if (model.J_L_prior.allFinite() && model.J_L_prior.trace() > 0.0) {
+    J_L = model.J_L_prior.trace() / 3.0;
+  } else {
+    const Vec3 c = model.r_i.rowwise().mean();
+    J_L = model.m_L * (model.r_i.colwise() - c).colwise().squaredNorm().mean() / 3.0;
+  }
+  if (!(J_L > 0.0)) J_L = 0.1 * model.m_L;
+  scalar(p.rho_hat_JL0, "rho_hat_JL0", J_L);
+  scalar(p.rho_JL_min, "rho_JL_min", p.rho_hat_JL0 / kPriorRange);
+  scalar(p.rho_JL_max, "rho_JL_max", p.rho_hat_JL0 * kPriorRange);
+  // Gradient gains of C6 / C8 (rho_dot = -n s^T a_r, units kg m^2 s^2): proportional to the
+  // prior, so that the relative rate rho_dot / rho is the same for any scale (Section V's
+  // former n_rhoJi = 0.15 at the prior 0.05, n_rhoJL = 0.25 at 0.5).
+  vector(p.n_rhoJi, "n_rhoJi",
+         [&](int i) { return 3.0 * p.rho_hat_Ji0[static_cast<std::size_t>(i)]; });
+  scalar(p.n_rhoJL, "n_rhoJL", 0.5 * p.rho_hat_JL0);
+  // Acceleration caps from the thrust margin: a vehicle carrying its share m_L / N of the
+  // payload has F_Mi / (m_i + m_L / N) - g to accelerate with.
+  auto margin_i = [&](int i) {
+    const double m = model.m_i[i] + model.m_L / N;
+    return std::max(model.F_Mi[i] / m - g, 0.05 * g);
+  };
+  vector(p.a_max_i, "a_max_i", [&](int i) { return std::min(6.0, 0.3 * margin_i(i)); });
+  vector(p.a_br_i, "a_br_i", [&](int i) { return std::min(4.0, 0.2 * margin_i(i)); });
+  const double team_mass = model.m_L + model.m_i.sum();
+  const double margin_L = std::max(model.F_Mi.sum() / team_mass - g, 0.05 * g);
+  scalar(p.a_max_L, "a_max_L", std::min(4.0, 0.2 * margin_L));
+  scalar(p.a_br_L, "a_br_L", std::min(4.0, 0.2 * margin_L));
+  // The payload's translational loop (21) is written in forces: its gains are masses per
+  // time (K_2L z_2L, kappa_L eta deta/dd E_L, the bound delta_hat_1L in N), so they scale
+  // with m_L (Section V's 6, 0.02, 0.25 at m_L = 2 kg): the loop's rate K_2L / m_L = 3 1/s
+  // for any payload. (Fixed, a 55 g payload's loop ran at 110 1/s, faster than the UAVs that
+  // must deliver its forces, and its cables went slack.)
+  // C3's rho_hat_mi (a mass) adapts at rho_dot = n z_2^T u_bar: n in kg s^2 / m^2, so n
+  // scales with m_i for the same relative rate.
+  vector(p.n_rhomi, "n_rhomi", [&](int i) { return 0.005 * model.m_i[i]; });
+  scalar(p.K_2L, "K_2L", 3.0 * model.m_L);
+  scalar(p.kappa_L, "kappa_L", 0.01 * model.m_L);
+  scalar(p.n_delta1L, "n_delta1L", 0.125 * model.m_L);
+  // Swing damping: zeta = k_sw sqrt(g / l) / 2 = 1/2.
+  vector(p.k_sw_i, "k_sw_i", [&](int i) { return std::sqrt(model.l_i[i] / g); });
 }
 
 bool set_controller_param(ControllerParams& params, std::string_view key,
@@ -267,6 +374,7 @@ ControllerModel known_parameters(const Model& model) {
 bool resolve_controller_params(ControllerParams& params, const ControllerModel& model,
                                std::string* error) {
   const int N = model.num_uavs;
+  if (params.variant == ControllerVariant::kCorrected) derive_corrected_defaults(params, model);
   for (const auto& k : kScalarGains) {
     const double v = params.*(k.member);
     if (!std::isfinite(v) || (k.positive && !(v > 0.0))) {
@@ -402,6 +510,8 @@ std::vector<std::string> estimate_names(const ControllerParams& params, int num_
       names.push_back("theta_f" + s);
       names.push_back("phi_dot_f" + s);
       names.push_back("theta_dot_f" + s);
+      for (const char* a : {"x", "y", "z"}) names.push_back(std::string("w") + a + "_f" + s);
+      for (const char* a : {"x", "y", "z"}) names.push_back(std::string("tau") + a + "_f" + s);
     }
   }
   return names;
@@ -422,6 +532,7 @@ Eigen::VectorXd initial_estimates(const ControllerParams& p, const ControllerMod
     for (int i = 0; i < N; ++i) {
       x[est::filter(i, est::kPhiF, N)] = meas0.Theta_i(0, i);
       x[est::filter(i, est::kThetaF, N)] = meas0.Theta_i(1, i);
+      for (int a = 0; a < 3; ++a) x[est::filter(i, est::kWf + a, N)] = meas0.w_i(a, i);
     }
   }
   return x;

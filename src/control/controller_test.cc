@@ -2,6 +2,7 @@
 // measurement, the estimate layout, the dispatch, and zero heap allocation per step.
 #include "cotrans/control/controller.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <random>
@@ -213,6 +214,68 @@ TEST(ControllerStep, MakesNoHeapAllocation) {
   EXPECT_TRUE(out.ok) << out.failure;
   EXPECT_GT(out.rotor_speed.norm(), 0.0);
   EXPECT_TRUE(testing::allocation_counter_works());
+}
+
+}  // namespace
+}  // namespace cotrans
+
+namespace cotrans {
+namespace {
+
+TEST(ControllerParams, CorrectedScaleFreeDefaultsComeFromTheTeamAndGivenValuesWin) {
+  // GIVEN Section V's 1 kg, 75 N vehicles on 2.5 m cables with a 2 kg payload, and the same
+  //       team scaled to 30 g, 0.6 N, 0.5 m cables, 30 g payload
+  Model big = section_v_model();
+  for (QuadrotorModel& q : big.quadrotors) q.mass = 1.0;
+  Model small = big;
+  small.payload.mass = 0.03;
+  for (QuadrotorModel& q : small.quadrotors) {
+    q.mass = 0.03;
+    q.max_thrust = 0.6;
+    q.cable_length = 0.5;
+  }
+  auto resolve = [](ControllerParams p, const Model& m) {
+    std::string err;
+    EXPECT_TRUE(resolve_controller_params(p, known_parameters(m), &err)) << err;
+    return p;
+  };
+  const ControllerParams b = resolve(default_params(ControllerVariant::kCorrected, 4), big);
+  const ControllerParams s = resolve(default_params(ControllerVariant::kCorrected, 4), small);
+  // WHEN resolved
+  // THEN Section V's derived values are the former fixed defaults (to the rule's rounding)
+  EXPECT_DOUBLE_EQ(b.rho_hat_Ji0[0], 0.05);
+  EXPECT_DOUBLE_EQ(b.a_max_i[0], 6.0);
+  EXPECT_DOUBLE_EQ(b.a_br_i[0], 4.0);
+  EXPECT_DOUBLE_EQ(b.a_max_L, 4.0);
+  EXPECT_DOUBLE_EQ(b.a_br_L, 4.0);
+  EXPECT_NEAR(b.k_sw_i[0], 0.5, 0.01);
+  EXPECT_NEAR(b.rho_hat_JL0, 0.25, 0.01);
+  EXPECT_NEAR(b.rho_Ji_max[0] / b.rho_Ji_min[0], 900.0, 1e-9);
+  // AND the small team's scale with its physics: inertia prior by (m)^(5/3), caps by its
+  //     thrust margin (0.6 / 0.0375 - 9.81 = 6.19 m/s^2), swing damping by sqrt(l / g)
+  EXPECT_NEAR(s.rho_hat_Ji0[0], 0.05 * std::pow(0.03, 5.0 / 3.0), 1e-15);
+  EXPECT_NEAR(s.a_max_i[0], 0.3 * (0.6 / 0.0375 - 9.81), 1e-9);
+  EXPECT_NEAR(s.k_sw_i[0], std::sqrt(0.5 / 9.81), 1e-12);
+  EXPECT_NEAR(s.rho_hat_JL0, 0.03 / 2.0 * b.rho_hat_JL0, 1e-12);
+  // AND each derived key is listed; a given value is kept and not listed.
+  auto listed = [](const ControllerParams& p, const std::string& k) {
+    return std::find(p.derived.begin(), p.derived.end(), k) != p.derived.end();
+  };
+  EXPECT_TRUE(listed(b, "rho_hat_Ji0"));
+  EXPECT_TRUE(listed(b, "k_sw_i"));
+  ControllerParams given = default_params(ControllerVariant::kCorrected, 4);
+  given.rho_hat_Ji0.assign(4, 0.2);
+  given = resolve(given, big);
+  EXPECT_DOUBLE_EQ(given.rho_hat_Ji0[2], 0.2);
+  EXPECT_FALSE(listed(given, "rho_hat_Ji0"));
+  EXPECT_DOUBLE_EQ(given.rho_Ji_max[0], 6.0);  // its interval follows the given prior
+  // AND a rotor arm, when given, sets the vehicle prior m a^2 / 3.
+  ControllerModel km = known_parameters(small);
+  km.rotor_arm = Eigen::VectorXd::Constant(4, 0.046);
+  ControllerParams arm = default_params(ControllerVariant::kCorrected, 4);
+  std::string err;
+  ASSERT_TRUE(resolve_controller_params(arm, km, &err)) << err;
+  EXPECT_NEAR(arm.rho_hat_Ji0[0], 0.03 * 0.046 * 0.046 / 3.0, 1e-15);
 }
 
 }  // namespace

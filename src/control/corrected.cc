@@ -110,6 +110,32 @@ AttitudeCE attitude_ce(const EulerKinematics& kin, const Vec3& Theta, const Vec3
   return r;
 }
 
+/// C10: the prediction-error part of a composite adaptation of rho_hat_Ji (an estimate of
+/// the isotropic inertia j of J_i w' + w x J_i w = tau_i). Both sides low-passed by
+/// lambda / (s + lambda) (filter states in the estimate vector, so no measurement is
+/// differentiated): y = lambda (w - w_f) is the filtered angular acceleration and
+/// j y = tau_f up to the gyroscopic term (zero for an isotropic J) and the filters' start
+/// transient. The normalised gradient of |rho y - tau_f|^2 / 2,
+///   rho_dot = -gamma (rho y - tau_f)^T y / (|y|^2 + y0^2) = -gamma (rho - j) |y|^2 / (|y|^2 + y0^2),
+/// moves rho towards j whenever the attitude loop is excited, at a rate independent of the
+/// vehicle's scale, and stops (no drift) when it is not. Writes the filters' derivatives
+/// into estimate_dot; returns the rate to add to C6's gradient law.
+double composite_inertia_rate(const ControllerParams& prm, int i, int N, const Vec3& w,
+                              const Vec3& tau, double rho, const Eigen::VectorXd& est,
+                              Eigen::VectorXd& estimate_dot) {
+  const double lambda = prm.lambda_Ji[i];
+  const int iw = est::filter(i, est::kWf, N), it = est::filter(i, est::kTauf, N);
+  const Vec3 w_f(est[iw], est[iw + 1], est[iw + 2]);
+  const Vec3 tau_f(est[it], est[it + 1], est[it + 2]);
+  const Vec3 y = lambda * (w - w_f);                                 // filtered w'
+  for (int a = 0; a < 3; ++a) {
+    estimate_dot[iw + a] = y[a];                                     // w_f' = lambda (w - w_f)
+    estimate_dot[it + a] = lambda * (tau[a] - tau_f[a]);             // tau_f'
+  }
+  const double y0 = prm.y0_Ji[i];
+  return -prm.gamma_Ji[i] * (rho * y - tau_f).dot(y) / (y.squaredNorm() + y0 * y0);
+}
+
 }  // namespace
 
 void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
@@ -123,7 +149,8 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
   auto fail = [&out](const char* why) { set_failure(out, why); };
   const bool C1 = prm.use_C1 != 0.0, C2 = prm.use_C2 != 0.0, C3 = prm.use_C3 != 0.0,
              C4 = prm.use_C4 != 0.0, C5 = prm.use_C5 != 0.0, C6 = prm.use_C6 != 0.0,
-             C7 = prm.use_C7 != 0.0, C8 = prm.use_C8 != 0.0, C9 = prm.use_C9 != 0.0;
+             C7 = prm.use_C7 != 0.0, C8 = prm.use_C8 != 0.0, C9 = prm.use_C9 != 0.0,
+             C10 = prm.use_C10 != 0.0;
   if (est.size() != est::size_corrected(N) || out.estimate_dot.size() != est.size()) {
     fail("estimate vector of the wrong size for the corrected variant");
     return;
@@ -181,10 +208,13 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     // (2), (27): the cables' moment on the payload is sum S(r_i)(-T_i e_i) = -M_dL, so the
     // certainty-equivalence moment enters the allocation with a minus sign.
     M_dL = -a.tau;                                                   // C8, replaces (27)
-    out.estimate_dot[est::kRhoJL] = project(                         // C8, replaces (29)
-        est[est::kRhoJL],
-        prm.n_rhoJL * a.rho_dot_gradient - prm.sigma_rhoJL * (est[est::kRhoJL] - prm.rho_hat_JL0),
-        prm.rho_JL_min, prm.rho_JL_max);
+    double rho_dot_JL =
+        prm.n_rhoJL * a.rho_dot_gradient - prm.sigma_rhoJL * (est[est::kRhoJL] - prm.rho_hat_JL0);
+    // C10: the relative rate bounded by K_3L (slower than the payload's attitude loop), so a
+    // burst of the gradient during a transient cannot carry the estimate far in one period.
+    if (C10) rho_dot_JL = std::clamp(rho_dot_JL, -prm.K_3L * rho_hat_JL, prm.K_3L * rho_hat_JL);
+    out.estimate_dot[est::kRhoJL] = project(est[est::kRhoJL], rho_dot_JL, prm.rho_JL_min,
+                                            prm.rho_JL_max);      // C8, replaces (29)
     // (30)-(31) have no term left in C8's law: their estimates only decay.
     out.estimate_dot[est::kZetaL] = -prm.sigma_zetaL * est[est::kZetaL];
     out.estimate_dot[est::kDelta2L] = -prm.sigma_delta2L * est[est::kDelta2L];
@@ -406,7 +436,10 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
       // part of t_i across the cable, which is how the payload loop asks the UAVs to lead
       // the payload sideways; without it the payload's feedback reaches the UAVs only
       // through their tracking of p_di.
-      const Vec3 t_pos = t_i + (smooth_floor(T_cmd, 0.0, 0.5) - T_cmd) * e_i;
+      // The floor's width is a tenth of the mean cable's share m_L g / N (Section V: 0.5 N),
+      // so that it bends only tensions near zero for any payload.
+      const double width = 0.1 * mdl.m_L * g / N;
+      const Vec3 t_pos = t_i + (smooth_floor(T_cmd, 0.0, width) - T_cmd) * e_i;
       cable = (1.0 / m_i) * (R_L * t_pos);                           // C5, replaces (42)'s term
     } else {
       cable = (1.0 / m_i) * (R_L * (T_cmd * e_i));                   // (1/m_i) R_L (T_di e_di^T e_i) e_i
@@ -487,6 +520,7 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     out.Theta_ci.col(i) = Theta_c;
 
     // --- Steps 8-9: attitude ---
+    for (int k = 0; k < 6; ++k) out.estimate_dot[est::filter(i, est::kWf + k, N)] = 0.0;  // C10
     Vec3 tau_i;
     if (C6) {
       const double rho_raw = est[est::uav(i, est::kRhoJi)];
@@ -497,11 +531,22 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
                                        Vec3(phi_ddot_f, theta_ddot_f, psi(2)), prm.K_3i[i],
                                        prm.K_4i[i], rho_hat_Ji);
       tau_i = a.tau;                                                 // C6, replaces (58)
-      out.estimate_dot[est::uav(i, est::kRhoJi)] = project(         // C6, replaces (60)
-          rho_raw,
-          prm.n_rhoJi[i] * a.rho_dot_gradient -
-              prm.sigma_rhoJi[i] * (rho_raw - prm.rho_hat_Ji0[i]),
-          prm.rho_Ji_min[i], prm.rho_Ji_max[i]);
+      double rho_dot = prm.n_rhoJi[i] * a.rho_dot_gradient;          // C6, replaces (60)
+      if (C10) {
+        rho_dot += composite_inertia_rate(prm, i, N, ms.w_i.col(i), tau_i, rho_hat_Ji, est,
+                                          out.estimate_dot);         // C10
+      } else {
+        rho_dot -= prm.sigma_rhoJi[i] * (rho_raw - prm.rho_hat_Ji0[i]);  // C6's leak
+      }
+      if (C10) {
+        // C10: the relative rate |rho_dot| / rho bounded by 2 gamma_Ji, so that neither a
+        // burst of the gradient nor of the regressor moves the estimate by more than a few
+        // per cent per control period (it converges in log space at up to that rate).
+        const double cap = 2.0 * prm.gamma_Ji[i] * rho_hat_Ji;
+        rho_dot = std::clamp(rho_dot, -cap, cap);
+      }
+      out.estimate_dot[est::uav(i, est::kRhoJi)] =
+          project(rho_raw, rho_dot, prm.rho_Ji_min[i], prm.rho_Ji_max[i]);
       out.estimate_dot[est::uav(i, est::kZetai)] =                   // (61) has no term left
           -prm.sigma_zetai[i] * est[est::uav(i, est::kZetai)];
       out.z_3i.col(i) = a.z_3;

@@ -306,3 +306,60 @@ TEST(CorrectedStep, MakesNoHeapAllocation) {
 
 }  // namespace
 }  // namespace cotrans
+
+namespace cotrans {
+namespace {
+
+TEST(CorrectedStep, CompositeAdaptationMovesTheInertiaEstimateTowardsTheTruth) {
+  // GIVEN a random state, C6's gradient switched off (n_rhoJi = 0, so the rate is C10's
+  //       alone), and C10's filters set so that the filtered angular acceleration
+  //       y = lambda (w - w_f) and the filtered torque tau_f = j y of a vehicle of isotropic
+  //       inertia j = 0.02 kg m^2
+  std::mt19937 rng(31);
+  const testing::Scenario sc = testing::random_scenario(rng);
+  ControllerParams p = default_params(ControllerVariant::kCorrected, sc.N);
+  p.n_rhoJi.assign(static_cast<std::size_t>(sc.N), 1e-300);
+  p.rho_Ji_min.assign(static_cast<std::size_t>(sc.N), 1e-4);  // both test values inside
+  p.rho_Ji_max.assign(static_cast<std::size_t>(sc.N), 10.0);
+  p = resolved(p, sc.model);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.2, ref, meas);
+  const double j = 0.02;
+  for (double rho : {0.002, 0.2}) {
+    Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+    std::vector<Vec3> y(static_cast<std::size_t>(sc.N));
+    for (int i = 0; i < sc.N; ++i) {
+      x[est::uav(i, est::kRhoJi)] = rho;
+      const Vec3 w_f = meas.w_i.col(i) - Vec3(0.05, -0.02, 0.03) * (i + 1);
+      y[static_cast<std::size_t>(i)] = p.lambda_Ji[i] * (meas.w_i.col(i) - w_f);
+      for (int a = 0; a < 3; ++a) {
+        x[est::filter(i, est::kWf + a, sc.N)] = w_f[a];
+        x[est::filter(i, est::kTauf + a, sc.N)] = j * y[static_cast<std::size_t>(i)][a];
+      }
+    }
+    ControllerWorkspace ws(sc.model);
+    ControllerOutput out(sc.N, estimate_count(p, sc.N));
+    // WHEN stepped with the estimate 10 x too small and 10 x too large
+    controller_step(p, sc.model, ref, meas, x, ws, out);
+    ASSERT_TRUE(out.ok) << out.failure;
+    // THEN rho_hat_Ji moves towards j at exactly -gamma (rho - j) |y|^2 / (|y|^2 + y0^2),
+    //      and the filters follow lambda (input - state).
+    for (int i = 0; i < sc.N; ++i) {
+      const Vec3& yi = y[static_cast<std::size_t>(i)];
+      const double y0 = p.y0_Ji[i];
+      const double expect = -p.gamma_Ji[i] * (rho - j) * yi.squaredNorm() / (yi.squaredNorm() + y0 * y0);
+      const double got = out.estimate_dot[est::uav(i, est::kRhoJi)];
+      EXPECT_NEAR(got, expect, 1e-9 * std::abs(expect) + 1e-12) << "vehicle " << i;
+      EXPECT_EQ(got > 0.0, rho < j);
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_NEAR(out.estimate_dot[est::filter(i, est::kWf + a, sc.N)], yi[a], 1e-12);
+        EXPECT_NEAR(out.estimate_dot[est::filter(i, est::kTauf + a, sc.N)],
+                    p.lambda_Ji[i] * (out.tau(a, i) - j * yi[a]), 1e-9);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace cotrans

@@ -105,7 +105,9 @@ json scenario_to_json(const Scenario& s) {
                           {"nominal_inertia", inertia(f.nominal_inertia)},
                           {"hover_distance", f.hover_distance},
                           {"filter_bandwidth", f.filter_bandwidth},
-                          {"filter_order", f.filter_order}};
+                          {"filter_order", f.filter_order},
+                          {"start", f.start == FormationSpec::Start::kInitial ? "initial" : "balanced"},
+                          {"start_blend_time", f.start_blend_time}};
   j["reference"] = ref;
 
   const ConstraintSpec& k = s.constraints;

@@ -485,7 +485,7 @@ void Loader::read_reference(const YAML::Node& n, Scenario& s) {
     const std::string fp = p + ".formation";
     const YAML::Node f = n["formation"];
     check_map(f, fp, {"rule", "phi", "lookahead", "spread", "nominal_inertia", "hover_distance",
-                      "filter_bandwidth", "filter_order"});
+                      "filter_bandwidth", "filter_order", "start", "start_blend_time"});
     FormationSpec& fs = r.formation;
     if (has(f, "rule"))
       fs.rule = choice(f["rule"], fp + ".rule", {"lookahead", "balanced"}) == 0
@@ -499,6 +499,12 @@ void Loader::read_reference(const YAML::Node& n, Scenario& s) {
     if (has(f, "hover_distance")) fs.hover_distance = number(f["hover_distance"], fp + ".hover_distance");
     if (has(f, "filter_bandwidth"))
       fs.filter_bandwidth = number(f["filter_bandwidth"], fp + ".filter_bandwidth");
+    if (has(f, "start"))
+      fs.start = choice(f["start"], fp + ".start", {"initial", "balanced"}) == 0
+                     ? FormationSpec::Start::kInitial
+                     : FormationSpec::Start::kBalanced;
+    if (has(f, "start_blend_time"))
+      fs.start_blend_time = number(f["start_blend_time"], fp + ".start_blend_time");
     if (has(f, "filter_order")) {
       const std::string op = fp + ".filter_order";
       const double m = number(f["filter_order"], op);

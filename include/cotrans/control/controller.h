@@ -114,6 +114,15 @@ struct ControllerParams {
   std::vector<double> rho_Ji_min;  ///< C6: projection interval of rho_hat_Ji [kg m^2]
   std::vector<double> rho_Ji_max;
   std::vector<double> k_sw_i;      ///< C9: swing-damping time constant [s]
+  double use_C10 = 1.0;  ///< C10: composite (prediction-error) adaptation of rho_hat_Ji
+  std::vector<double> gamma_Ji;    ///< C10: prediction-error adaptation rate [1/s]
+  std::vector<double> lambda_Ji;   ///< C10: regressor filter bandwidth [rad/s]
+  std::vector<double> y0_Ji;       ///< C10: excitation floor of the normalisation [rad/s^2]
+
+  /// Keys whose values resolve_controller_params derived from the known model (the
+  /// corrected defaults that scale with the team: docs/paper-notes.md, "Scale-free
+  /// defaults"); every other key is given (by the user or a fixed default). Not a key.
+  std::vector<std::string> derived;
 
   // --- Remark 4 deadlock handling (not in the paper) ---
   /// ||E_i|| below which (38)'s 1/(E_i^T E_i) is replaced by 1/deadlock_threshold^2
@@ -147,6 +156,10 @@ void for_each_controller_param(
 /// Never the true inertias J_L, J_i.
 struct ControllerModel {
   int num_uavs = 0;
+  /// Prior of the payload inertia from what the team knows of its shape (payload.shape's
+  /// uniform solid, payload frame); zero: unknown, the prior then comes from the attachment
+  /// points (derive_corrected_defaults). Never the plant's J_L.
+  Mat3 J_L_prior = Mat3::Zero();
   double g = 9.81;              ///< gravity along +z [m/s^2]
   double m_L = 0.0;             ///< payload mass [kg]
   Eigen::VectorXd m_i;          ///< UAV masses (N) [kg]
@@ -160,8 +173,22 @@ struct ControllerModel {
 };
 ControllerModel known_parameters(const Model& model);
 
-/// Fills the "from the model" defaults (NaN rho_hat_mi0 -> m_i) and replicates size-1
-/// per-vehicle vectors to size N. Returns false with a message if a vector has a wrong
+/// The corrected variant's scale-free defaults (docs/paper-notes.md, "Scale-free
+/// defaults"): each parameter left NaN is set from the team's physics and its key appended
+/// to params.derived; a finite value (given) is kept. Called by resolve_controller_params.
+///  - inertia priors: rho_hat_Ji0 = m_i a_i^2 / 3 with the rotor arm a_i when known, else
+///    0.05 kg m^2 (m_i / 1 kg)^(5/3) (Section V's prior, scaled as a body of the same
+///    density); rho_hat_JL0 = the isotropic part trace(J)/3 of J_L_prior when given, else
+///    m_L mean_i |r_i - r_c|^2 / 3 (a uniform solid whose surface carries the attachment
+///    points); projection intervals [prior / 30, 30 prior];
+///  - acceleration caps from the thrust margin a_i = F_Mi / (m_i + m_L / N) - g:
+///    a_max_i = min(6, 0.3 a_i), a_br_i = min(4, 0.2 a_i) [m/s^2]; the payload's from the
+///    team's margin (sum F_Mi / (m_L + sum m_i) - g): a_max_L = min(4, 0.2 a), a_br_L the same;
+///  - swing damping k_sw_i = sqrt(l_i / g) (damping ratio 1/2 of the pendulum sqrt(g / l_i)).
+void derive_corrected_defaults(ControllerParams& params, const ControllerModel& model);
+/// Fills the "from the model" defaults (NaN rho_hat_mi0 -> m_i; for the corrected variant
+/// every NaN scale-free default from the team's physics, listed in params.derived: see
+/// derive_corrected_defaults) and replicates size-1 per-vehicle vectors to size N. Returns false with a message if a vector has a wrong
 /// size or a gain is not finite / not positive where the paper requires > 0.
 bool resolve_controller_params(ControllerParams& params, const ControllerModel& model,
                                std::string* error);
@@ -191,10 +218,13 @@ inline constexpr int kDeltai = 0, kRhomi = 1, kRhoJi = 2, kZetai = 3;
 inline constexpr int size(int num_uavs) { return kPayloadCount + kPerUav * num_uavs; }
 inline constexpr int uav(int i, int k) { return kPayloadCount + kPerUav * i + k; }
 /// The corrected variant appends, per UAV, the state of its attitude command filter
-/// (docs/paper-notes.md, "Corrected design", C7) after the estimates above, at
-/// size(N) + kFilterPerUav i + k: k = 0 phi_fi, 1 theta_fi, 2 phi_dot_fi, 3 theta_dot_fi.
-inline constexpr int kFilterPerUav = 4;
+/// (docs/paper-notes.md, "Corrected design", C6) after the estimates above, at
+/// size(N) + kFilterPerUav i + k: k = 0 phi_fi, 1 theta_fi, 2 phi_dot_fi, 3 theta_dot_fi,
+/// then C10's regressor filters: k = 4..6 the low-passed body rate w_f (x, y, z), k = 7..9
+/// the low-passed torque tau_f (x, y, z).
+inline constexpr int kFilterPerUav = 10;
 inline constexpr int kPhiF = 0, kThetaF = 1, kPhiDotF = 2, kThetaDotF = 3;
+inline constexpr int kWf = 4, kTauf = 7;
 inline constexpr int filter(int i, int k, int num_uavs) {
   return size(num_uavs) + kFilterPerUav * i + k;
 }

@@ -1,0 +1,153 @@
+// Closed-loop evidence that the corrected design holds on teams it was not tuned on
+// (docs/paper-notes.md, "Scale-free defaults", C10, "A formation that starts where the team
+// is"): a Crazyflie-size team, a heavy-lift team, a team that starts off its formation, and
+// a payload with a small yaw inertia on short cables whose inertia (and the vehicles') the
+// controller does not know. Each is made by the formation generator, flown 40 s, and must
+// keep every constraint at every step with no numerical failure, its tail errors below
+// half the final bound, and its inertia estimates moving towards the truth.
+//
+// Label "long" (the file name): Release CI only, skipped under sanitizers.
+#include <cmath>
+#include <iostream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "cotrans/control/controller.h"
+#include "cotrans/feasibility.h"
+#include "cotrans/formation.h"
+#include "cotrans/simulate.h"
+#include "testing/closed_loop.h"
+
+namespace cotrans {
+namespace {
+
+using testing::MemorySink;
+
+Scenario generate_ok(const TeamSpec& spec) {
+  std::string error;
+  std::optional<Scenario> s = generate_scenario(spec, &error);
+  EXPECT_TRUE(s.has_value()) << error;
+  return s ? std::move(*s) : Scenario{};
+}
+
+/// Every vehicle's plant inertia multiplied by `scale` (unknown to the controller, which
+/// only ever sees ControllerModel), the scenario finalized again.
+void scale_vehicle_inertia(Scenario& s, double scale) {
+  for (QuadrotorModel& q : s.model.quadrotors) q.inertia *= scale;
+  ASSERT_FALSE(finalize_scenario(s));
+}
+
+Summary fly(const std::string& name, const Scenario& s, MemorySink& sink) {
+  EXPECT_FALSE(feasibility(s)) << feasibility(s).value_or("");
+  EXPECT_FALSE(preflight(s)) << preflight(s).value_or("");
+  const Summary r = simulate(s, &sink, {});
+  std::cout << "[" << name << "] held=" << r.constraints_held << " worst payload/uav/sep "
+            << r.payload.worst_ratio << "/" << r.uav.worst_ratio << "/" << r.separation.worst_ratio
+            << " last10 d_eL=" << r.d_eL.last_10s_max.value_or(NAN)
+            << " d_ei=" << r.d_ei.last_10s_max.value_or(NAN) << " F<=" << r.max_commanded_thrust
+            << " slack=" << r.slack_events << "\n";
+  EXPECT_FALSE(r.numerical_failure) << r.numerical_failure.value_or("");
+  EXPECT_TRUE(r.constraints_held);
+  EXPECT_TRUE(r.completed);
+  EXPECT_LT(r.d_eL.last_10s_max.value_or(1.0), 0.5 * s.constraints.payload.end);
+  EXPECT_LT(r.d_ei.last_10s_max.value_or(1.0), 0.5 * s.constraints.uav.end);
+  return r;
+}
+
+/// Last logged value of column `name`.
+double last(const MemorySink& sink, const std::string& name) {
+  return sink.rows().back()[static_cast<std::size_t>(sink.col(name))];
+}
+
+TEST(RobustClosedLoop, CrazyflieSizeTeamHoldsWithItsOwnScale) {
+  // GIVEN four 30 g vehicles (J = diag(1.4, 1.4, 2.2) 1e-5 kg m^2, 0.6 N of thrust each,
+  //       thrust-to-weight 2.0), 0.5 m cables and a 30 g payload on a 0.3 x 0.25 x 0.1 m box
+  //       (the fixed priors rho_hat_Ji(0) = 0.05 kg m^2 were 3600 x the inertia: non-finite
+  //       within milliseconds)
+  TeamSpec spec;
+  spec.uav_mass = 0.03;
+  spec.uav_inertia = Vec3(1.4e-5, 1.4e-5, 2.2e-5);
+  spec.max_thrust = 0.6;
+  spec.cable_length = 0.5;
+  spec.payload_mass = 0.03;
+  spec.box_sides = Vec3(0.3, 0.25, 0.1);
+  spec.clearance = 0.15;
+  spec.path = {"0.1*t", "0.5*sin(0.1*t)", "-1 - 0.01*t"};
+  const Scenario s = generate_ok(spec);
+  // WHEN flown with every gain at its default
+  MemorySink sink;
+  fly("crazyflie", s, sink);
+  // THEN every objective holds, and the derived priors are of the vehicle's scale.
+  EXPECT_LT(s.controller.rho_hat_Ji0[0], 1e-3);
+  EXPECT_GT(s.controller.rho_hat_Ji0[0], 1e-6);
+}
+
+TEST(RobustClosedLoop, HeavyLiftTeamHoldsWithInertiasTenTimesTheGeneratorsUnknown) {
+  // GIVEN four 5 kg vehicles (inertia 10 x Section V's scaled by mass^(5/3), unknown to the
+  //       controller), thrust-to-weight 2.5 of the vehicle with its payload share, 4 m
+  //       cables and a 10 kg payload
+  TeamSpec spec;
+  spec.uav_mass = 5.0;
+  spec.uav_inertia = Vec3(0.109, 0.103, 0.0625) * std::pow(5.0, 5.0 / 3.0);
+  spec.payload_mass = 10.0;
+  spec.max_thrust = 2.5 * (5.0 + 10.0 / 4) * 9.81;
+  spec.cable_length = 4.0;
+  Scenario s = generate_ok(spec);
+  scale_vehicle_inertia(s, 10.0);
+  // WHEN flown
+  MemorySink sink;
+  fly("heavy-lift", s, sink);
+  // THEN every objective holds and C10 moved each inertia estimate from its prior (0.1 x the
+  //      vehicle's smallest moment) to within a factor of 3 of the true moments.
+  for (int i = 1; i <= 4; ++i) {
+    const double rho = last(sink, "rho_hat_J" + std::to_string(i));
+    EXPECT_GT(rho, 0.3 * 10.0 * 0.0625 * std::pow(5.0, 5.0 / 3.0)) << "vehicle " << i;
+    EXPECT_LT(rho, 3.0 * 10.0 * 0.109 * std::pow(5.0, 5.0 / 3.0)) << "vehicle " << i;
+  }
+}
+
+TEST(RobustClosedLoop, TeamThatTookOffWhereItWasIsNotRefusedAndHolds) {
+  // GIVEN the generator's 4-vehicle team whose cables start tilted up to 0.25 rad away from
+  //       the balanced formation (so pair errors reach 0.9 m against a 1 m funnel ... and the
+  //       balanced start would refuse it), finalized with the default start: initial
+  TeamSpec spec;
+  Scenario s = generate_ok(spec);
+  const Vec3 tilt[4] = {{0.25, 0.0, 0.0}, {0.0, -0.2, 0.0}, {-0.15, 0.1, 0.0}, {0.1, 0.2, 0.0}};
+  for (int i = 0; i < 4; ++i) {
+    Vec3& e = s.initial.cable_direction[static_cast<std::size_t>(i)];
+    e = (e + tilt[i]).normalized();
+  }
+  ASSERT_FALSE(finalize_scenario(s));
+  Scenario balanced_start = s;
+  balanced_start.reference.formation.start = FormationSpec::Start::kBalanced;
+  ASSERT_FALSE(finalize_scenario(balanced_start));
+  // WHEN checked and flown
+  MemorySink sink;
+  const Summary r = fly("offset-start", s, sink);
+  // THEN it holds from a start at zero separation error (the reference begins at the team),
+  //      whereas the balanced start begins with a separation ratio several times larger.
+  EXPECT_LT(r.separation.worst_ratio, 1.0);
+  EXPECT_TRUE(preflight(balanced_start).has_value() ||
+              simulate(balanced_start, nullptr, {}).separation.worst_ratio > r.separation.worst_ratio);
+}
+
+TEST(RobustClosedLoop, SmallYawInertiaPayloadOnShortCablesHoldsWithUnknownInertias) {
+  // GIVEN a 1.5 kg payload with yaw inertia 0.09 kg m^2 on three 1 m cables (the fixed prior
+  //       rho_hat_JL(0) = 0.5 gave a growing yaw oscillation and a crossing of (12) after
+  //       ~5 s), vehicle inertias 0.2 x the generator's, neither known to the controller
+  TeamSpec spec;
+  spec.num_uavs = 3;
+  spec.payload_mass = 1.5;
+  spec.payload_inertia = Mat3(Vec3(0.05, 0.06, 0.09).asDiagonal());
+  spec.cable_length = 1.0;
+  Scenario s = generate_ok(spec);
+  scale_vehicle_inertia(s, 0.2);
+  // WHEN flown
+  MemorySink sink;
+  fly("small-yaw-inertia", s, sink);
+  // THEN every objective holds (the payload attitude error of the last 10 s included).
+}
+
+}  // namespace
+}  // namespace cotrans
