@@ -32,7 +32,7 @@ TEST(Feasibility, TheGeneratorsTeamIsFeasible) {
   const Feasibility f = check_feasibility(team(TeamSpec{}));
   EXPECT_TRUE(f.feasible) << f.reason().value_or("");
   EXPECT_FALSE(f.reason());
-  ASSERT_EQ(f.checks.size(), 5u);
+  ASSERT_EQ(f.checks.size(), 4u);  // thrust, formation_thrust, payload_funnel, uav_funnel
   for (const FeasibilityCheck& c : f.checks) EXPECT_GT(c.margin, 0.0) << c.name << ": " << c.detail;
 }
 

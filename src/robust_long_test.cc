@@ -98,8 +98,8 @@ TEST(RobustClosedLoop, HeavyLiftTeamHoldsWithInertiasTenTimesTheGeneratorsUnknow
   // WHEN flown
   MemorySink sink;
   fly("heavy-lift", s, sink);
-  // THEN every objective holds and C10 moved each inertia estimate from its prior (0.1 x the
-  //      vehicle's smallest moment) to within a factor of 3 of the true moments.
+  // THEN every objective holds and C10 moved each inertia estimate from its prior (about
+  //      1/20 of the true moments) to within a factor of 3 of them.
   for (int i = 1; i <= 4; ++i) {
     const double rho = last(sink, "rho_hat_J" + std::to_string(i));
     EXPECT_GT(rho, 0.3 * 10.0 * 0.0625 * std::pow(5.0, 5.0 / 3.0)) << "vehicle " << i;

@@ -254,7 +254,11 @@ void derive_corrected_defaults(ControllerParams& p, const ControllerModel& model
   // former n_rhoJi = 0.15 at the prior 0.05, n_rhoJL = 0.25 at 0.5).
   vector(p.n_rhoJi, "n_rhoJi",
          [&](int i) { return 3.0 * p.rho_hat_Ji0[static_cast<std::size_t>(i)]; });
-  scalar(p.n_rhoJL, "n_rhoJL", 0.5 * p.rho_hat_JL0);
+  // The payload's gradient law has no regressor to correct it (the tensions are not
+  // measured): on Section V's payload with J_L x 0.1 it carried a correct prior 0.02 to its
+  // bound 0.6 within 4 s (and the yaw loop into oscillation), so it is kept slow: the
+  // estimate stays near the prior from the team's geometry.
+  scalar(p.n_rhoJL, "n_rhoJL", 0.01 * p.rho_hat_JL0);
   // Acceleration caps from the thrust margin: a vehicle carrying its share m_L / N of the
   // payload has F_Mi / (m_i + m_L / N) - g to accelerate with.
   auto margin_i = [&](int i) {

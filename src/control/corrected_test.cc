@@ -3,6 +3,7 @@
 // stay in their intervals, and a step allocates nothing.
 #include "cotrans/control/corrected.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -343,12 +344,15 @@ TEST(CorrectedStep, CompositeAdaptationMovesTheInertiaEstimateTowardsTheTruth) {
     // WHEN stepped with the estimate 10 x too small and 10 x too large
     controller_step(p, sc.model, ref, meas, x, ws, out);
     ASSERT_TRUE(out.ok) << out.failure;
-    // THEN rho_hat_Ji moves towards j at exactly -gamma (rho - j) |y|^2 / (|y|^2 + y0^2),
-    //      and the filters follow lambda (input - state).
+    // THEN rho_hat_Ji moves towards j at exactly -gamma (rho - j) |y|^2 / (|y|^2 + y0^2)
+    //      (within the relative-rate bound 2 gamma rho), and the filters follow
+    //      lambda (input - state).
     for (int i = 0; i < sc.N; ++i) {
       const Vec3& yi = y[static_cast<std::size_t>(i)];
       const double y0 = p.y0_Ji[i];
-      const double expect = -p.gamma_Ji[i] * (rho - j) * yi.squaredNorm() / (yi.squaredNorm() + y0 * y0);
+      const double cap = 2.0 * p.gamma_Ji[i] * rho;  // C10's bound on the relative rate
+      const double expect = std::clamp(
+          -p.gamma_Ji[i] * (rho - j) * yi.squaredNorm() / (yi.squaredNorm() + y0 * y0), -cap, cap);
       const double got = out.estimate_dot[est::uav(i, est::kRhoJi)];
       EXPECT_NEAR(got, expect, 1e-9 * std::abs(expect) + 1e-12) << "vehicle " << i;
       EXPECT_EQ(got > 0.0, rho < j);

@@ -749,7 +749,9 @@ inline void sf_corrected_step(const ControllerParams& prm, const ControllerModel
       // part of t_i across the cable, which is how the payload loop asks the UAVs to lead
       // the payload sideways; without it the payload's feedback reaches the UAVs only
       // through their tracking of p_di.
-      const Vec3 t_pos = t_i + (smooth_floor(T_cmd, 0.0, 0.5) - T_cmd) * e_i;
+      // (The floor's width: a tenth of m_L g / N since the scale-free defaults, the one
+      // change of the equations made to this copy; it was a fixed 0.5 N.)
+      const Vec3 t_pos = t_i + (smooth_floor(T_cmd, 0.0, 0.1 * mdl.m_L * g / N) - T_cmd) * e_i;
       cable = (1.0 / m_i) * (R_L * t_pos);                           // C5, replaces (42)'s term
     } else {
       cable = (1.0 / m_i) * (R_L * (T_cmd * e_i));                   // (1/m_i) R_L (T_di e_di^T e_i) e_i
