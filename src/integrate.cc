@@ -89,7 +89,11 @@ std::string validate(const IntegratorSettings& s) {
   if (!(s.dt > 0.0 && std::isfinite(s.dt))) return "dt must be > 0";
   if (!(s.rtol > 0.0 && std::isfinite(s.rtol))) return "rtol must be > 0";
   if (!(s.atol > 0.0 && std::isfinite(s.atol))) return "atol must be > 0";
-  if (!(s.min_dt > 0.0 && s.min_dt <= s.dt)) return "min_dt must be > 0 and <= dt";
+  // min_dt is internal (never read from a scenario): say what the user can change, dt.
+  if (!(s.min_dt > 0.0 && std::isfinite(s.min_dt))) return "min_dt must be > 0";
+  if (!(s.min_dt <= s.dt))
+    return fmt::format("dt = {:.3g} s is below the smallest step the integrator takes ({:.3g} s)",
+                       s.dt, s.min_dt);
   if (!(s.event_tol > 0.0 && std::isfinite(s.event_tol))) return "event_tol must be > 0";
   if (s.max_steps < 0) return "max_steps must be >= 0";
   return {};
@@ -129,6 +133,7 @@ struct Integrator::Impl {
   IntegratorSettings settings;
   IntegrationStats* stats;
   std::string* error;
+  IntegrationStatus* status;
   int N;
   Eigen::Index n;  ///< plant state size 13 (N + 1)
   int na;          ///< auxiliary state size
@@ -165,11 +170,13 @@ struct Integrator::Impl {
   PlantInput cache_input;
 
   Impl(const Model& m, const IntegratorSettings& s, int aux_size, IntegrationStats* st,
+       IntegrationStatus* status_out,
        std::string* err)
       : model(m),
         settings(s),
         stats(st),
         error(err),
+        status(status_out),
         N(m.num_uavs()),
         n(kBodyStateSize * (m.num_uavs() + 1)),
         na(aux_size),
@@ -191,7 +198,8 @@ struct Integrator::Impl {
     cache_taut.assign(N, 1);
   }
 
-  bool fail(std::string message) {
+  bool fail(IntegrationStatus kind, std::string message) {
+    *status = kind;
     *error = std::move(message);
     cache_valid = false;
     return false;
@@ -472,7 +480,7 @@ struct Integrator::Impl {
   bool run(State& state, Eigen::VectorXd* aux, double t_end, const StepObserver& observer) {
     Lane& L = *lane;
     if (settle(state) < 0)
-      return fail(fmt::format("cable impulse LCP failed at t = {} s", state.t));
+      return fail(IntegrationStatus::kLcpFailed, fmt::format("cable impulse LCP failed at t = {} s", state.t));
     // First stage: reuse the last evaluation when it was made at this state and input.
     stage.taut = state.taut;
     pack(state, aux, L.x0);
@@ -480,7 +488,7 @@ struct Integrator::Impl {
     if (!cached) {
       fault = FeedbackFault{};
       derivative(L.x0, state.t, L.k1);
-      if (fault.kind != FeedbackFault::kNone) return fail(describe_fault());
+      if (fault.kind != FeedbackFault::kNone) return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
     }
     cache_valid = false;
 
@@ -491,7 +499,7 @@ struct Integrator::Impl {
     long attempts = 0;
     while (state.t < t_end) {
       if (set.max_steps > 0 && ++attempts > set.max_steps)
-        return fail(fmt::format(
+        return fail(IntegrationStatus::kStepBudget, fmt::format(
             "step budget of {} steps exceeded at t = {} s (before t_end = {} s)", set.max_steps,
             state.t, t_end));
       lcp_failed = false;
@@ -545,12 +553,12 @@ struct Integrator::Impl {
             L.controlled.try_step(sys, L.x0, L.k1, t_try, L.x_new, L.dxdt_new, h_try);
         if (res == odeint::fail) {
           ++stats->rejected;
-          if (fault.kind != FeedbackFault::kNone) return fail(describe_fault());
+          if (fault.kind != FeedbackFault::kNone) return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
           if (!std::isfinite(h_try) || h_try < set.min_dt || lcp_failed) {
             if (lcp_failed || first_non_finite(L.x_new) >= 0)
-              return fail(fmt::format("non-finite state at t = {} s (step from t = {} s): {}",
+              return fail(IntegrationStatus::kNonFiniteState, fmt::format("non-finite state at t = {} s (step from t = {} s): {}",
                                       t0 + h, t0, diagnose(t0, h)));
-            return fail(
+            return fail(IntegrationStatus::kStepCollapse,
                 fmt::format("dopri5 step size {} s below min_dt at t = {} s", h_try, t0));
           }
           L.dt_next = h_try;
@@ -590,9 +598,9 @@ struct Integrator::Impl {
         }
       }
 
-      if (fault.kind != FeedbackFault::kNone) return fail(describe_fault());
+      if (fault.kind != FeedbackFault::kNone) return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
       if (lcp_failed || first_non_finite(L.x_new) >= 0)
-        return fail(fmt::format("non-finite state at t = {} s (step from t = {} s): {}", t_new,
+        return fail(IntegrationStatus::kNonFiniteState, fmt::format("non-finite state at t = {} s (step from t = {} s): {}", t_new,
                                 t0, diagnose(t0, h)));
 
       if (aux) {
@@ -606,7 +614,7 @@ struct Integrator::Impl {
       ++stats->steps;
       if (event) stats->last_event_time = t_new;
       const int settled = settle(state);
-      if (settled < 0) return fail(fmt::format("cable impulse LCP failed at t = {} s", t_new));
+      if (settled < 0) return fail(IntegrationStatus::kLcpFailed, fmt::format("cable impulse LCP failed at t = {} s", t_new));
 
       // End-of-step evaluation: the observer's tensions and the next step's first stage.
       stage.taut = state.taut;
@@ -616,7 +624,7 @@ struct Integrator::Impl {
       } else if (observer || !last) {
         pack(state, aux, L.x0);
         derivative(L.x0, state.t, L.k1);
-        if (fault.kind != FeedbackFault::kNone) return fail(describe_fault());
+        if (fault.kind != FeedbackFault::kNone) return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
         have_end_eval = true;
       } else {
         have_end_eval = false;
@@ -634,12 +642,26 @@ struct Integrator::Impl {
 };
 
 Integrator::Integrator(const Model& model, const IntegratorSettings& settings, int aux_size)
-    : impl_(new Impl(model, settings, std::max(aux_size, 0), &stats_, &error_)),
+    : impl_(new Impl(model, settings, std::max(aux_size, 0), &stats_, &status_, &error_)),
       settings_(settings) {
   error_.reserve(256);
 }
 
 Integrator::~Integrator() { delete impl_; }
+
+const char* to_string(IntegrationStatus status) {
+  switch (status) {
+    case IntegrationStatus::kOk: return "ok";
+    case IntegrationStatus::kBadArgument: return "bad argument";
+    case IntegrationStatus::kNonFiniteInput: return "non-finite input";
+    case IntegrationStatus::kNonFiniteState: return "non-finite state";
+    case IntegrationStatus::kLcpFailed: return "LCP failed";
+    case IntegrationStatus::kStepCollapse: return "step-size collapse";
+    case IntegrationStatus::kStepBudget: return "step budget exceeded";
+    case IntegrationStatus::kFeedbackFailed: return "feedback failed";
+  }
+  return "unknown";
+}
 
 const PlantOutput& Integrator::evaluate(const State& state, const PlantInput& input) {
   Impl& m = *impl_;
@@ -655,11 +677,12 @@ const PlantOutput& Integrator::evaluate(const State& state, const PlantInput& in
 bool Integrator::evaluate(const State& state, const Eigen::VectorXd& aux,
                           const FeedbackFn& feedback) {
   Impl& m = *impl_;
+  status_ = IntegrationStatus::kOk;
   if (state.x.size() != m.n || state.num_uavs() != m.N)
-    return m.fail(fmt::format("state is sized for {} quadrotors, the model has {}",
+    return m.fail(IntegrationStatus::kBadArgument, fmt::format("state is sized for {} quadrotors, the model has {}",
                               state.num_uavs(), m.N));
   if (aux.size() != m.na)
-    return m.fail(fmt::format("aux has size {}, the integrator was built for {}", aux.size(),
+    return m.fail(IntegrationStatus::kBadArgument, fmt::format("aux has size {}, the integrator was built for {}", aux.size(),
                               m.na));
   // Already evaluated there (the end of the last advance_feedback()): out, fb_input and the
   // feedback's own side effects are those of that evaluation.
@@ -672,7 +695,7 @@ bool Integrator::evaluate(const State& state, const Eigen::VectorXd& aux,
   m.pack(state, &aux, m.fbl.x0);
   m.derivative(m.fbl.x0, state.t, m.fbl.k1);
   m.feedback = nullptr;
-  if (m.fault.kind != FeedbackFault::kNone) return m.fail(m.describe_fault());
+  if (m.fault.kind != FeedbackFault::kNone) return m.fail(IntegrationStatus::kFeedbackFailed, m.describe_fault());
   m.store_cache(state, aux, &feedback);
   return true;
 }
@@ -684,31 +707,34 @@ int Integrator::aux_size() const { return impl_->na; }
 bool Integrator::advance(State& state, const PlantInput& input, double t_end,
                          const StepObserver& observer) {
   Impl& m = *impl_;
+  status_ = IntegrationStatus::kOk;
   const int N = m.N;
-  auto fail = [&](std::string message) { return m.fail(std::move(message)); };
+  auto fail = [&](IntegrationStatus kind, std::string message) {
+    return m.fail(kind, std::move(message));
+  };
   if (state.x.size() != kBodyStateSize * (N + 1) || state.num_uavs() != N)
-    return fail(fmt::format("state is sized for {} quadrotors, the model has {}",
+    return fail(IntegrationStatus::kBadArgument, fmt::format("state is sized for {} quadrotors, the model has {}",
                             state.num_uavs(), N));
   if (input.thrust.size() != N || input.torque.cols() != N || input.rotor_speed.cols() != N)
-    return fail(fmt::format("input is not sized for {} quadrotors", N));
+    return fail(IntegrationStatus::kBadArgument, fmt::format("input is not sized for {} quadrotors", N));
   if (!(t_end >= state.t))
-    return fail(fmt::format("t_end = {} s is before the state time {} s", t_end, state.t));
+    return fail(IntegrationStatus::kBadArgument, fmt::format("t_end = {} s is before the state time {} s", t_end, state.t));
   // Non-finite inputs are reported by name, before they reach the state.
   const bool rotor = m.model.rotor_level();
   for (int i = 0; i < N; ++i) {
     if (!rotor && !std::isfinite(input.thrust[i]))
-      return fail(fmt::format("non-finite input at t = {} s: thrust F_{}", state.t, i + 1));
+      return fail(IntegrationStatus::kNonFiniteInput, fmt::format("non-finite input at t = {} s: thrust F_{}", state.t, i + 1));
     for (int a = 0; a < 3; ++a)
       if (!rotor && !std::isfinite(input.torque(a, i)))
-        return fail(fmt::format("non-finite input at t = {} s: torque tau_{}[{}]", state.t,
+        return fail(IntegrationStatus::kNonFiniteInput, fmt::format("non-finite input at t = {} s: torque tau_{}[{}]", state.t,
                                 i + 1, a));
     for (int a = 0; a < 4; ++a)
       if (rotor && !std::isfinite(input.rotor_speed(a, i)))
-        return fail(fmt::format("non-finite input at t = {} s: rotor speed {} of quadrotor {}",
+        return fail(IntegrationStatus::kNonFiniteInput, fmt::format("non-finite input at t = {} s: rotor speed {} of quadrotor {}",
                                 state.t, a + 1, i + 1));
   }
   if (const int j = first_non_finite(state.x); j >= 0)
-    return fail(fmt::format("non-finite state at t = {} s: {}", state.t, state_signal_name(j)));
+    return fail(IntegrationStatus::kNonFiniteState, fmt::format("non-finite state at t = {} s: {}", state.t, state_signal_name(j)));
 
   m.lane = &m.zoh;
   m.feedback = nullptr;
@@ -719,21 +745,22 @@ bool Integrator::advance(State& state, const PlantInput& input, double t_end,
 bool Integrator::advance_feedback(State& state, Eigen::VectorXd& aux, const FeedbackFn& feedback,
                                   double t_end, const StepObserver& observer) {
   Impl& m = *impl_;
+  status_ = IntegrationStatus::kOk;
   const int N = m.N;
   if (state.x.size() != m.n || state.num_uavs() != N)
-    return m.fail(fmt::format("state is sized for {} quadrotors, the model has {}",
+    return m.fail(IntegrationStatus::kBadArgument, fmt::format("state is sized for {} quadrotors, the model has {}",
                               state.num_uavs(), N));
   if (aux.size() != m.na)
-    return m.fail(fmt::format("aux has size {}, the integrator was built for {}", aux.size(),
+    return m.fail(IntegrationStatus::kBadArgument, fmt::format("aux has size {}, the integrator was built for {}", aux.size(),
                               m.na));
-  if (!feedback) return m.fail("advance_feedback: empty feedback function");
+  if (!feedback) return m.fail(IntegrationStatus::kBadArgument, "advance_feedback: empty feedback function");
   if (!(t_end >= state.t))
-    return m.fail(fmt::format("t_end = {} s is before the state time {} s", t_end, state.t));
+    return m.fail(IntegrationStatus::kBadArgument, fmt::format("t_end = {} s is before the state time {} s", t_end, state.t));
   if (const int j = first_non_finite(state.x); j >= 0)
-    return m.fail(
+    return m.fail(IntegrationStatus::kNonFiniteState,
         fmt::format("non-finite state at t = {} s: {}", state.t, state_signal_name(j)));
   if (const int j = first_non_finite(aux); j >= 0)
-    return m.fail(fmt::format("non-finite aux at t = {} s: aux[{}]", state.t, j));
+    return m.fail(IntegrationStatus::kNonFiniteInput, fmt::format("non-finite aux at t = {} s: aux[{}]", state.t, j));
 
   m.lane = &m.fbl;
   m.feedback = &feedback;

@@ -55,6 +55,20 @@ struct IntegratorSettings {
 /// Empty if the settings are usable, else a message naming the field.
 std::string validate(const IntegratorSettings& settings);
 
+/// Why the last advance(), advance_feedback() or evaluate() failed (kOk: it did not), for a
+/// program to branch on; error() has the message for a person.
+enum class IntegrationStatus {
+  kOk = 0,
+  kBadArgument,      ///< state, input or aux of the wrong size; t_end before the state time
+  kNonFiniteInput,   ///< a non-finite thrust, torque, rotor speed or aux
+  kNonFiniteState,   ///< the state became non-finite
+  kLcpFailed,        ///< the tension or cable-impulse LCP had no solution
+  kStepCollapse,     ///< dopri5's step size fell below min_dt
+  kStepBudget,       ///< settings.max_steps exceeded
+  kFeedbackFailed,   ///< the feedback function failed or returned a non-finite input
+};
+const char* to_string(IntegrationStatus status);
+
 /// Counters of what happened while integrating (cumulative over advance() calls).
 struct IntegrationStats {
   long steps = 0;              ///< accepted steps
@@ -129,6 +143,8 @@ class Integrator {
 
   const IntegrationStats& stats() const { return stats_; }
   const std::string& error() const { return error_; }
+  /// The kind of the last failure (kOk after a call that succeeded).
+  IntegrationStatus status() const { return status_; }
   const IntegratorSettings& settings() const { return settings_; }
 
  private:
@@ -137,6 +153,7 @@ class Integrator {
   IntegratorSettings settings_;
   IntegrationStats stats_;
   std::string error_;
+  IntegrationStatus status_ = IntegrationStatus::kOk;
 };
 
 }  // namespace cotrans
