@@ -30,6 +30,7 @@
 #include <Eigen/Core>
 
 #include "cotrans/control/controller.h"
+#include "cotrans/control/simulator_bridge.h"
 #include "cotrans/formation.h"
 #include "cotrans/integrate.h"
 #include "cotrans/plant.h"

@@ -24,6 +24,7 @@
 #include <gtest/gtest.h>
 
 #include "cotrans/control/controller.h"
+#include "cotrans/control/simulator_bridge.h"
 #include "cotrans/formation.h"
 #include "cotrans/reference.h"
 #include "cotrans/rotation.h"

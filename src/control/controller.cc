@@ -346,35 +346,6 @@ void for_each_controller_param(
   }
 }
 
-ControllerModel known_parameters(const Model& model) {
-  const int N = model.num_uavs();
-  ControllerModel c;
-  c.num_uavs = N;
-  c.g = model.gravity;
-  c.m_L = model.payload.mass;
-  c.m_i.resize(N);
-  c.l_i.resize(N);
-  c.F_Mi.resize(N);
-  c.r_i.resize(3, N);
-  c.rotor_level = model.rotor_level();
-  c.rotor_arm = Eigen::VectorXd::Zero(N);
-  c.rotor_thrust_factor = Eigen::VectorXd::Zero(N);
-  c.rotor_drag_factor = Eigen::VectorXd::Zero(N);
-  for (int i = 0; i < N; ++i) {
-    const QuadrotorModel& q = model.quadrotors[i];
-    c.m_i[i] = q.mass;
-    c.l_i[i] = q.cable_length;
-    c.F_Mi[i] = q.max_thrust;
-    c.r_i.col(i) = q.attachment;
-    if (q.rotor) {
-      c.rotor_arm[i] = q.rotor->arm_length;
-      c.rotor_thrust_factor[i] = q.rotor->thrust_factor;
-      c.rotor_drag_factor[i] = q.rotor->drag_factor;
-    }
-  }
-  return c;
-}
-
 bool resolve_controller_params(ControllerParams& params, const ControllerModel& model,
                                std::string* error) {
   const int N = model.num_uavs;
@@ -471,28 +442,6 @@ Measurement::Measurement(int num_uavs)
       w_i(Eigen::Matrix3Xd::Zero(3, num_uavs)),
       n_i(Eigen::Matrix3Xd::Zero(3, num_uavs)) {}
 
-void measure(const Model& model, const State& state, Measurement& out) {
-  const int N = model.num_uavs();
-  out.t = state.t;
-  const BodyView L = body(state.x, 0);
-  const Mat3 R_WL = L.R();
-  out.p_L = L.p;
-  out.v_L = L.v;
-  out.Theta_L = euler_from_rotation(R_WL);
-  out.w_L = L.w;
-  for (int i = 0; i < N; ++i) {
-    const BodyView B = body(state.x, i + 1);
-    out.p_i.col(i) = B.p;
-    out.v_i.col(i) = B.v;
-    out.Theta_i.col(i) = euler_from_rotation(B.R());
-    out.w_i.col(i) = B.w;
-    const Vec3 a_i = L.p + R_WL * model.quadrotors[i].attachment;  // attachment point, world
-    const Vec3 c = a_i - B.p;
-    const double n = c.norm();
-    out.n_i.col(i) = n > 0.0 ? Vec3(c / n) : Vec3(Vec3::UnitZ());
-  }
-}
-
 std::vector<std::string> estimate_names(int num_uavs) {
   std::vector<std::string> names = {"delta_hat_1L", "rho_hat_JL", "zeta_hat_L", "delta_hat_2L"};
   for (int i = 1; i <= num_uavs; ++i) {
@@ -544,7 +493,9 @@ Eigen::VectorXd initial_estimates(const ControllerParams& p, const ControllerMod
 
 Eigen::VectorXd initial_estimates(const ControllerParams& p, const ControllerModel& model) {
   const int N = model.num_uavs;
-  Eigen::VectorXd x(est::size(N));
+  // The variant's layout: the corrected variant's command filters start level (zero roll,
+  // pitch and rates) here; the three-argument overload starts them at the measured attitude.
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(estimate_count(p, N));
   x[est::kDelta1L] = p.delta_hat_1L0;
   x[est::kRhoJL] = p.rho_hat_JL0;
   x[est::kZetaL] = p.zeta_hat_L0;
@@ -610,10 +561,60 @@ ControllerWorkspace::ControllerWorkspace(const ControllerModel& model)
                        : Eigen::MatrixXd::Zero(3 * model.num_uavs, 6);
 }
 
+namespace {
+
+// Why (params, model, ref, meas, estimates, ws, out) cannot be stepped, or nullptr. Static
+// messages (out.failure is a static string); each names what to call to size the input.
+const char* size_error(const ControllerParams& params, const ControllerModel& model,
+                       const ReferenceSample& ref, const Measurement& meas,
+                       const Eigen::VectorXd& estimates, const ControllerWorkspace& ws,
+                       const ControllerOutput& out) {
+  const int N = model.num_uavs;
+  const auto n = static_cast<std::size_t>(N);
+  const bool corrected = params.variant == ControllerVariant::kCorrected;
+  for (const auto& k : kVectorGains)
+    if ((params.*(k.member)).size() != n)
+      return "a per-vehicle gain is not sized N: call resolve_controller_params first";
+  for (const auto& k : kVectorEstimates)
+    if ((params.*(k.member)).size() != n)
+      return "a per-vehicle initial estimate is not sized N: call resolve_controller_params first";
+  if (corrected)
+    for (const auto& k : kVectorCorrected)
+      if ((params.*(k.member)).size() != n)
+        return "a per-vehicle corrected-design setting is not sized N: call "
+               "resolve_controller_params first";
+  if (model.m_i.size() != N || model.l_i.size() != N || model.F_Mi.size() != N ||
+      model.r_i.cols() != N)
+    return "the known model's per-vehicle vectors are not sized num_uavs";
+  if (ws.num_uavs != N) return "the workspace was made for another team: ControllerWorkspace(model)";
+  if (meas.p_i.cols() != N || meas.v_i.cols() != N || meas.Theta_i.cols() != N ||
+      meas.w_i.cols() != N || meas.n_i.cols() != N)
+    return "the measurement is not sized for the team: Measurement(N)";
+  if (static_cast<int>(ref.p_di.size()) != N || static_cast<int>(ref.e_di.size()) != N ||
+      static_cast<int>(ref.psi_di.size()) != N || static_cast<int>(ref.T_ref.size()) != N)
+    return "the reference sample is not sized for the team: ReferenceGenerator::make_sample()";
+  const int count = estimate_count(params, N);
+  if (estimates.size() != count)
+    return corrected ? "the estimate vector is not the corrected layout: size it with "
+                       "estimate_count(params, N) (initial_estimates(params, model, meas0))"
+                     : "the estimate vector is not the printed layout est::size(N)";
+  if (out.num_uavs() != N || out.estimate_dot.size() != count)
+    return "the output is not sized for this variant: ControllerOutput(N, "
+           "estimate_count(params, N))";
+  return nullptr;
+}
+
+}  // namespace
+
 void controller_step(const ControllerParams& params, const ControllerModel& model,
                      const ReferenceSample& ref, const Measurement& meas,
                      const Eigen::VectorXd& estimates, ControllerWorkspace& ws,
                      ControllerOutput& out) {
+  if (const char* why = size_error(params, model, ref, meas, estimates, ws, out)) {
+    out.ok = false;
+    out.failure = why;
+    return;
+  }
   switch (params.variant) {
     case ControllerVariant::kPrinted:
       printed_step(params, model, ref, meas, estimates, ws, out);

@@ -1,6 +1,7 @@
 // Tests of the controller interface: parameters by key, defaults, the known model,
 // measurement, the estimate layout, the dispatch, and zero heap allocation per step.
 #include "cotrans/control/controller.h"
+#include "cotrans/control/simulator_bridge.h"
 
 #include <algorithm>
 #include <cmath>

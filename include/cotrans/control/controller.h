@@ -21,10 +21,8 @@
 
 #include <Eigen/Core>
 
-#include "cotrans/model.h"
 #include "cotrans/reference.h"
 #include "cotrans/rotation.h"
-#include "cotrans/state.h"
 
 namespace cotrans {
 
@@ -152,7 +150,8 @@ void for_each_controller_param(
     const ControllerParams& params,
     const std::function<void(std::string_view, const std::vector<double>&)>& visit);
 
-/// What the team KNOWS (Assumption 3): masses, geometry, thrust limits, rotor constants.
+/// What the team KNOWS (Assumption 3; known_parameters() in simulator_bridge.h fills it
+/// from a simulator Model): masses, geometry, thrust limits, rotor constants.
 /// Never the true inertias J_L, J_i.
 struct ControllerModel {
   int num_uavs = 0;
@@ -171,7 +170,6 @@ struct ControllerModel {
   Eigen::VectorXd rotor_thrust_factor;  ///< Remark 8's v_i (N) [N s^2]
   Eigen::VectorXd rotor_drag_factor;    ///< Remark 8's drag factor (N) [N m s^2]
 };
-ControllerModel known_parameters(const Model& model);
 
 /// The corrected variant's scale-free defaults (docs/paper-notes.md, "Scale-free
 /// defaults"): each parameter left NaN is set from the team's physics and its key appended
@@ -204,8 +202,6 @@ struct Measurement {
   Eigen::Matrix3Xd n_i;                                 ///< (3 x N) world, unit
   explicit Measurement(int num_uavs = 0);
 };
-/// Measurement from the plant state (Euler angles from the quaternions). No allocation.
-void measure(const Model& model, const State& state, Measurement& out);
 
 /// Adaptive estimates, one vector of size 4 + 4 N:
 ///   [0] delta_hat_1L (22)  [1] rho_hat_JL (29)  [2] zeta_hat_L (30)  [3] delta_hat_2L (31)
@@ -240,7 +236,8 @@ std::vector<std::string> estimate_names(int num_uavs);
 std::vector<std::string> estimate_names(const ControllerParams& params, int num_uavs);
 /// Length of the variant's estimate vector: est::size(N) printed, est::size_corrected(N).
 int estimate_count(const ControllerParams& params, int num_uavs);
-/// Initial estimates from params (NaN rho_hat_mi0 -> m_i). Printed layout (est::size).
+/// Initial estimates from params (NaN rho_hat_mi0 -> m_i), in the variant's layout
+/// (estimate_count long); the corrected variant's command filters start level.
 Eigen::VectorXd initial_estimates(const ControllerParams& params, const ControllerModel& model);
 /// The variant's initial estimate vector (estimate_count long); the corrected variant's
 /// attitude command filters start at the measured roll and pitch with zero rates.
@@ -298,7 +295,8 @@ struct ControllerOutput {
   Eigen::VectorXd Xi_i;              ///< (89) (N)
   Eigen::Matrix3Xd Theta_ci;         ///< corrected: filtered attitude command (3 x N)
 
-  /// estimate_count: length of estimate_dot (-1: est::size(num_uavs), the printed layout).
+  /// estimate_count: length of estimate_dot (-1: est::size(num_uavs), the printed layout;
+  /// the corrected variant needs estimate_count(params, N), which the step checks).
   explicit ControllerOutput(int num_uavs = 0, int estimate_count = -1);
   int num_uavs() const { return static_cast<int>(F.size()); }
 };
@@ -327,7 +325,9 @@ struct ControllerWorkspace {
 };
 
 /// One controller evaluation; dispatches on params.variant.
-/// params must be resolved (per-vehicle vectors of size N; see resolve_controller_params).
+/// params must be resolved (per-vehicle vectors of size N; see resolve_controller_params);
+/// every size is checked first (out.ok false and out.failure naming what to size otherwise).
+/// The caller integrates estimate_dot; controller_model.h's Controller/ControllerData do it.
 /// [in] estimates: est:: layout. [out] out: commands, estimate_dot, diagnostics.
 /// No heap allocation, no I/O.
 void controller_step(const ControllerParams& params, const ControllerModel& model,
