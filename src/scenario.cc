@@ -1,6 +1,7 @@
 // Scenario defaults and validation of values (no files, no YAML: see src/io/scenario_yaml.cc).
 #include "cotrans/scenario.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -9,7 +10,10 @@
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 
+#include "cotrans/control/simulator_bridge.h"
 #include "cotrans/expression.h"
+#include "cotrans/rotation.h"
+#include "text.h"
 
 namespace cotrans {
 
@@ -17,6 +21,9 @@ namespace {
 
 // Largest departure of |cable_direction| from 1 that is normalised silently.
 constexpr double kUnitTolerance = 1e-3;
+// Smallest distance between two vehicles' centres at t = 0 without a rotor model (with one:
+// twice the larger arm length, if that is more). docs/scenario.md, "Rules that apply everywhere".
+constexpr double kMinVehicleClearance = 0.1;
 
 ScenarioError err(std::string key, std::string message, std::string fix) {
   return ScenarioError{std::move(key), std::move(message), std::move(fix)};
@@ -87,7 +94,7 @@ std::optional<ScenarioError> check_bound(const BoundSpec& b, const std::string& 
 std::optional<ScenarioError> check_expression(const std::string& text, const std::string& key) {
   std::string error;
   if (!Expression::parse(text, &error))
-    return err(key, fmt::format("expression \"{}\" does not parse: {}", text, error),
+    return err(key, fmt::format("expression \"{}\" does not parse: {}", clip_echo(text), error),
                "write a function of t with + - * / ^, sin cos tan exp log sqrt tanh, pi "
                "and numbers, e.g. \"0.2*t - 0.35\"");
   return std::nullopt;
@@ -154,6 +161,21 @@ std::optional<ScenarioError> check_model(Scenario& s) {
   if (!(std::isfinite(c.damping) && c.damping >= 0.0))
     return err("cables.damping", fmt::format("must be a finite number >= 0 (got {})", num(c.damping)),
                "give the cable damping in N s/m");
+  // The team must at least hold its own weight and the payload's (this also refuses masses
+  // whose weight overflows, e.g. 1.8e308 kg, before any of it reaches the controller).
+  double weight = m.payload.mass, thrust = 0.0;
+  for (const QuadrotorModel& q : m.quadrotors) {
+    weight += q.mass;
+    thrust += q.max_thrust;
+  }
+  weight *= m.gravity;
+  if (!std::isfinite(weight) || !std::isfinite(thrust) || !(weight < thrust))
+    return err(std::isfinite(m.payload.mass * m.gravity) ? "quadrotors" : "payload.mass",
+               fmt::format("the team cannot hold its weight: (m_L + sum m_i) g = {:.6g} N, but the "
+                           "thrust limits add up to sum F_Mi = {:.6g} N",
+                           weight, thrust),
+               "check the masses (kg) and max_thrust (N): the vehicles together must be able to "
+               "lift the payload and themselves");
   // Anything the model's own check knows beyond the above.
   if (const std::string e = validate(m); !e.empty())
     return err("quadrotors", e, "see docs/scenario.md");
@@ -195,6 +217,39 @@ std::optional<ScenarioError> check_initial(Scenario& s) {
     if (!ic.uav_angular_velocity[i].allFinite())
       return err(v + ".angular_velocity", "has a non-finite entry", "give rad/s, body frame");
   }
+  return std::nullopt;
+}
+
+// The start the controller can fly from: every UAV above its attachment point (the cable
+// hangs from it; z points down) and no two vehicles closer than a clearance (the separation
+// barriers of (13) divide by their distance).
+std::optional<ScenarioError> check_start_geometry(const Scenario& s) {
+  const Model& m = s.model;
+  const InitialCondition& ic = s.initial;
+  const int N = m.num_uavs();
+  const Mat3 R_WL = quaternion_from_euler(ic.payload_euler).toRotationMatrix();
+  std::vector<Vec3> p(N);
+  double clearance = kMinVehicleClearance;
+  for (int i = 0; i < N; ++i) {
+    const QuadrotorModel& q = m.quadrotors[i];
+    if (!(ic.cable_direction[i].z() > 0.0))
+      return err(vehicle(i) + ".cable_direction",
+                 fmt::format("has z = {}: {} would start level with or below its "
+                             "attachment point (z points down)",
+                             num(ic.cable_direction[i].z()), vehicle(i)),
+                 "give e_i(0) with a positive z component, e.g. [0, 0, 1] for a UAV straight "
+                 "above its attachment point");
+    p[i] = ic.payload_position + R_WL * q.attachment - q.cable_length * ic.cable_direction[i];
+    if (q.rotor) clearance = std::max(clearance, 2.0 * q.rotor->arm_length);
+  }
+  for (int i = 0; i < N; ++i)
+    for (int j = i + 1; j < N; ++j)
+      if (const double d = (p[i] - p[j]).norm(); !(d >= clearance))
+        return err(vehicle(j),
+                   fmt::format("{} and {} would start {:.4g} m apart, closer than the "
+                               "clearance of {} m",
+                               vehicle(i), vehicle(j), d, num(clearance)),
+                   "move their attachment points or cable directions apart");
   return std::nullopt;
 }
 
@@ -384,6 +439,7 @@ bool satisfies_triangle_inequality(const Mat3& J) {
 std::optional<ScenarioError> finalize_scenario(Scenario& s) {
   if (auto e = check_model(s)) return e;
   if (auto e = check_initial(s)) return e;
+  if (auto e = check_start_geometry(s)) return e;
   // The formation starts where the team is (FormationSpec::Start::kInitial): the generator
   // is given the initial configuration.
   FormationSpec& f = s.reference.formation;

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <utility>
 
 #include <fmt/format.h>
 #include <gmock/gmock.h>
@@ -176,6 +177,102 @@ TEST_F(Cli, BadScenariosExit2WithOneMessageAndWriteNothing) {
     fs::remove(inputs);
     EXPECT_EQ(entries(), 0) << c.name;
   }
+}
+
+TEST_F(Cli, ReplayRefusesAnOutputThatIsOneOfItsInputsOrEmpty) {
+  // GIVEN a scenario and an inputs file in the folder
+  const fs::path scenario = write("hover.yaml", slurp(kHover));
+  const fs::path inputs = write("in.csv", slurp(kHoverInputs));
+  for (const std::string& out : {inputs.string(), scenario.string(), std::string("./in.csv"),
+                                 std::string("")}) {
+    // WHEN --out names the inputs, the scenario (by any path) or nothing
+    const Result r = run(fmt::format("replay '{}' --inputs '{}' --out '{}'", scenario.string(),
+                                     inputs.string(), out));
+    // THEN exit 2 before any work, with a fix line, and both files untouched
+    EXPECT_EQ(r.status, 2) << out << ": " << r.err;
+    EXPECT_THAT(r.err, HasSubstr("fix:")) << out;
+    EXPECT_EQ(r.out, "") << out;
+    EXPECT_EQ(slurp(inputs), slurp(kHoverInputs));
+    EXPECT_EQ(slurp(scenario), slurp(kHover));
+    EXPECT_EQ(entries(), 2) << out;
+  }
+}
+
+TEST_F(Cli, IntegratorFlagsAreCheckedInTheUsersTerms) {
+  const fs::path out = dir_ / "states.csv";
+  // GIVEN an infinite tolerance WHEN replayed THEN exit 2, a short message, no DBL_MAX digits
+  Result r = run(fmt::format("replay '{}' --inputs '{}' --out '{}' --rtol inf", kHover,
+                             kHoverInputs, out.string()));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("finite"));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("17976931348623157")));
+  EXPECT_LT(r.err.size(), 400u) << r.err;
+  // GIVEN a step of 1e-300 s THEN exit 2 naming dt, never the internal min_dt
+  r = run(fmt::format("replay '{}' --inputs '{}' --out '{}' --dt 1e-300", kHover, kHoverInputs,
+                      out.string()));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("dt = 1e-300"));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("min_dt")));
+  EXPECT_THAT(r.err, HasSubstr("fix:"));
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(Cli, ScenarioWithTwoDocumentsOrVehiclesAtOnePointIsRefusedWithItsLine) {
+  const std::string base = slurp(kHover);
+  // GIVEN a scenario followed by a second YAML document WHEN checked THEN exit 2 naming its line
+  const int n = 1 + static_cast<int>(std::count(base.begin(), base.end(), '\n'));
+  Result r = run("check '" + write("two.yaml", base + "---\nduration: 1\n").string() + "'");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr(fmt::format("two.yaml:{}:", n)));
+  // GIVEN two vehicles at one point WHEN run with --quiet THEN exit 2 on stderr naming both
+  std::string same = base;
+  same.replace(same.find("[0, -0.5, 0]"), 12, "[-0.5, 0, 0]");
+  r = run("run '" + write("same.yaml", same).string() + "' --quiet --out o");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("quadrotors["));
+  EXPECT_THAT(r.err, HasSubstr("0 m apart"));
+  EXPECT_FALSE(fs::exists(dir_ / "o"));
+}
+
+// Starts `cotrans ARGS` in dir, waits until a file whose name contains `marker` appears
+// (at most ~60 s), sends SIGTERM and returns the exit status the shell saw (143 = SIGTERM)
+// and what the command printed on stdout.
+std::pair<int, std::string> terminate_when(const fs::path& dir, const std::string& args,
+                                           const std::string& marker) {
+  const std::string cmd = fmt::format(
+      "cd '{}' && {{ '{}' {} > .stdout 2>/dev/null & p=$!; i=0; "
+      "while [ $i -lt 1200 ] && ! ls -aR | grep -q -- '{}'; do sleep 0.05; i=$((i+1)); done; "
+      "kill -TERM $p; wait $p; echo $? > .status; }}",
+      dir.string(), COTRANS_CLI, args, marker);
+  (void)std::system(cmd.c_str());
+  const std::string status = slurp(dir / ".status"), out = slurp(dir / ".stdout");
+  fs::remove(dir / ".status");
+  fs::remove(dir / ".stdout");
+  return {status.empty() ? -1 : std::stoi(status), out};
+}
+
+TEST_F(Cli, SigtermLeavesNoTemporaryFilesOrFolders) {
+  // GIVEN a replay implying ~1e13 RK4 steps WHEN it is stopped by SIGTERM
+  const fs::path in = write("in.csv", input_csv({0.0, 1e4}, 14.715));
+  const auto [replay_status, replay_out] = terminate_when(
+      dir_, fmt::format("replay '{}' --inputs in.csv --out states.csv --dt 1e-9", kHover),
+      "states.csv.tmp");
+  // THEN it had said the step count up front, died of the signal, and left only its input
+  EXPECT_EQ(replay_status, 143);
+  EXPECT_THAT(replay_out, HasSubstr("1e+13 rk4 steps"));
+  EXPECT_EQ(entries(), 1);
+  // GIVEN a long closed-loop run WHEN stopped by SIGTERM while its temporary folder exists
+  std::string paper = slurp(kSource + "/scenarios/paper.yaml");
+  const auto d = paper.find("\nduration:") + 1;
+  ASSERT_NE(d, 0u);
+  paper.replace(d, paper.find('\n', d) - d, "duration: 100000");
+  write("long.yaml", paper);
+  const auto [run_status, run_out] =
+      terminate_when(dir_, "run long.yaml --out o --quiet --no-figures", ".o.tmp-");
+  // THEN no .o.tmp-PID folder (nor o) is left
+  EXPECT_EQ(run_status, 143);
+  EXPECT_EQ(entries(), 2);  // in.csv and long.yaml
+  EXPECT_FALSE(fs::exists(dir_ / "o"));
 }
 
 TEST_F(Cli, MissingScenarioFileExits2) {

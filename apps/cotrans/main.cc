@@ -1,5 +1,7 @@
 // cotrans command-line tool: parses the command line and dispatches to the subcommands of
 // commands.h. Exit status 2 on a command-line error, as for any other bad input.
+#include <cmath>
+#include <stdexcept>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -7,6 +9,29 @@
 
 #include "commands.h"
 #include "cotrans/version.h"
+#include "text.h"
+
+namespace {
+
+// A finite number > 0. CLI::PositiveNumber would echo its range with DBL_MAX written out in
+// 309 digits for --rtol inf.
+const CLI::Validator kFinitePositive(
+    [](std::string& text) -> std::string {
+      double v = 0.0;
+      try {
+        std::size_t used = 0;
+        v = std::stod(text, &used);
+        if (used != text.size()) throw std::invalid_argument(text);
+      } catch (const std::exception&) {
+        return fmt::format("'{}' is not a number", cotrans::clip_echo(text));
+      }
+      if (!(std::isfinite(v) && v > 0.0))
+        return fmt::format("must be a finite number > 0 (got {})", cotrans::clip_echo(text));
+      return {};
+    },
+    "NUMBER > 0");
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace cotrans::cli;
@@ -47,9 +72,9 @@ int main(int argc, char** argv) {
   replay_cmd->add_option("--integrator", replay.integrator, "rk4 or dopri5 (default: the scenario's)")
       ->check(CLI::IsMember({"rk4", "dopri5"}));
   replay_cmd->add_option("--dt", replay.dt, "RK4 step / dopri5 initial step [s]")
-      ->check(CLI::PositiveNumber);
-  replay_cmd->add_option("--rtol", replay.rtol, "dopri5 relative tolerance")->check(CLI::PositiveNumber);
-  replay_cmd->add_option("--atol", replay.atol, "dopri5 absolute tolerance")->check(CLI::PositiveNumber);
+      ->check(kFinitePositive);
+  replay_cmd->add_option("--rtol", replay.rtol, "dopri5 relative tolerance")->check(kFinitePositive);
+  replay_cmd->add_option("--atol", replay.atol, "dopri5 absolute tolerance")->check(kFinitePositive);
   replay_cmd->add_flag("--quiet", replay.quiet, "Print nothing but errors");
 
   InitOptions init;

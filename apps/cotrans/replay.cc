@@ -5,18 +5,58 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <utility>
 
 #include <fmt/format.h>
 
 #include "commands.h"
 #include "io/csv.h"
+#include "io/progress.h"
 #include "io/replay.h"
 #include "io/scenario_yaml.h"
 
 namespace cotrans::cli {
 
+namespace {
+namespace fs = std::filesystem;
+
+// The same file as `other` (an existing file reached by another path counts too).
+bool same_file(const fs::path& a, const fs::path& other) {
+  std::error_code ec, ec_a, ec_b;
+  if (fs::equivalent(a, other, ec) && !ec) return true;
+  const fs::path ca = fs::weakly_canonical(a, ec_a), cb = fs::weakly_canonical(other, ec_b);
+  return !ec_a && !ec_b && ca == cb;
+}
+
+// --out checked before any work: not empty, not a folder, not one of the inputs.
+bool check_out(const ReplayOptions& o) {
+  const char* fix = "  fix: give --out the path of a new CSV file, e.g. --out states.csv\n";
+  if (o.out.empty()) {
+    fmt::print(stderr, "cotrans replay: error: --out is empty\n{}", fix);
+    return false;
+  }
+  std::error_code ec;
+  const fs::path out_path(o.out);
+  if (fs::is_directory(out_path, ec)) {
+    fmt::print(stderr, "{}: error: is a directory; --out takes the path of the CSV file to write\n{}",
+               o.out, fix);
+    return false;
+  }
+  for (const auto& [what, path] : {std::pair{"the --inputs file", o.inputs},
+                                   std::pair{"the scenario file", o.scenario}})
+    if (same_file(out_path, path)) {
+      fmt::print(stderr, "{}: error: --out is {} ({}); it would be overwritten\n{}", o.out, what,
+                 path, fix);
+      return false;
+    }
+  return true;
+}
+
+}  // namespace
+
 int cmd_replay(const ReplayOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
+  if (!check_out(options)) return kExitBadInput;
   Scenario s;
   if (const auto e = io::load_scenario_file(options.scenario, s)) {
     fmt::print(stderr, "{}\n", e->to_string());
@@ -31,7 +71,11 @@ int cmd_replay(const ReplayOptions& options) {
   if (options.rtol) settings.rtol = *options.rtol;
   if (options.atol) settings.atol = *options.atol;
   if (const std::string e = validate(settings); !e.empty()) {
-    fmt::print(stderr, "{}: error: integrator settings (scenario and flags): {}\n", options.scenario, e);
+    fmt::print(stderr,
+               "{}: error: integrator settings (scenario and flags): {}\n"
+               "  fix: change simulation.dt/rtol/atol in the scenario or the --dt/--rtol/--atol "
+               "flags\n",
+               options.scenario, e);
     return kExitBadInput;
   }
 
@@ -46,41 +90,47 @@ int cmd_replay(const ReplayOptions& options) {
     return kExitBadInput;
   }
 
-  namespace fs = std::filesystem;
   std::error_code ec;
   const fs::path out_path(options.out);
-  if (fs::is_directory(out_path, ec)) {
-    fmt::print(stderr, "{}: error: is a directory; --out takes the path of the CSV file to write\n",
-               options.out);
-    return kExitBadInput;
-  }
   if (out_path.has_parent_path() && !fs::exists(out_path.parent_path(), ec)) {
     fs::create_directories(out_path.parent_path(), ec);
     if (ec) {
-      fmt::print(stderr, "{}: error: cannot create the folder: {}\n", out_path.parent_path().string(),
-                 ec.message());
+      fmt::print(stderr, "{}: error: cannot create the folder: {}\n  fix: check the path of --out\n",
+                 out_path.parent_path().string(), ec.message());
       return kExitBadInput;
     }
   }
   io::CsvWriter writer(options.out, io::replay_columns(s.model.num_uavs()));
   if (!writer.ok()) {
-    fmt::print(stderr, "{}: error: {}\n", options.out, writer.error());
+    fmt::print(stderr, "{}: error: {}\n  fix: check that the folder of --out is writable\n",
+               options.out, writer.error());
     return kExitBadInput;
   }
 
-  const io::ReplayResult r =
-      io::run_replay(s, settings, table, layout, [&](const double* row) { writer.row(row); });
+  // The work up front: RK4 takes t_end / dt steps (dopri5 adapts, dt is its first step).
+  const double t_end = table.at(table.num_rows() - 1, layout.t);
+  if (!options.quiet && settings.kind == IntegratorKind::kRk4)
+    fmt::print("replay: t = 0 .. {} s, about {:.3g} rk4 steps of {} s\n", t_end,
+               t_end / settings.dt, settings.dt);
+  std::fflush(stdout);
+  io::Progress bar(t_end, options.quiet ? io::ProgressMode::kQuiet : io::ProgressMode::kAuto);
+  const io::ReplayResult r = io::run_replay(s, settings, table, layout, [&](const double* row) {
+    writer.row(row);
+    bar.update(row[0]);
+  });
+  bar.finish(r.failure_time);
   if (!writer.commit()) {
     fmt::print(stderr, "{}: error: {}\n", options.out, writer.error());
     return kExitNumericalFailure;
   }
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  const double t_end = table.at(table.num_rows() - 1, layout.t);
   if (!r.ok) {
     fmt::print(stderr,
                "{}: error: numerical failure after t = {} s: {}\n"
-               "  {} rows up to t = {} s written to {}\n",
+               "  {} rows up to t = {} s written to {}\n"
+               "  fix: check the inputs after that time, or try a smaller --dt or --integrator "
+               "dopri5\n",
                options.scenario, r.failure_time, r.error, r.rows, r.failure_time, options.out);
     return kExitNumericalFailure;
   }

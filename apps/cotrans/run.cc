@@ -17,6 +17,7 @@
 #include "io/progress.h"
 #include "io/run_folder.h"
 #include "io/scenario_yaml.h"
+#include "io/signal_cleanup.h"
 
 namespace cotrans::cli {
 
@@ -145,7 +146,12 @@ int cmd_run(const RunOptions& opt) {
   }
   for (const auto& w : sc.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   if (auto why = preflight(sc)) {
-    std::fprintf(stderr, "cotrans run: refusing to start %s: %s\n", sc.name.c_str(), why->c_str());
+    const std::string file = opt.scenario.empty() ? sc.source : opt.scenario;
+    std::fprintf(stderr,
+                 "%s: error: cannot start: %s\n  fix: change the initial state, the reference "
+                 "or the constraints so that the team starts inside every constraint "
+                 "(docs/scenario.md)\n",
+                 file.c_str(), why->c_str());
     return kExitBadInput;
   }
 
@@ -158,6 +164,7 @@ int cmd_run(const RunOptions& opt) {
     return kExitBadInput;
   }
   const fs::path tmp(*tmp_name);
+  io::RemoveOnSignal tmp_on_signal(tmp.string());  // SIGINT/SIGTERM: no .DIR.tmp-PID left
 
   // 3. The simulation.
   CsvSink csv((tmp / "trajectory.csv").string());
@@ -189,7 +196,16 @@ int cmd_run(const RunOptions& opt) {
     std::fprintf(stderr, "cotrans run: %s\n", werr.c_str());
     return kExitNumericalFailure;
   }
+  tmp_on_signal.release();
   if (!opt.quiet) print_summary(sum, sc, dir.string());
+  // Failures are said on stderr whatever --quiet says (the summary above is stdout).
+  if (sum.numerical_failure)
+    std::fprintf(stderr,
+                 "cotrans run: numerical failure at t = %.6f s: %s (output up to then: %s)\n",
+                 sum.numerical_failure_time, sum.numerical_failure->c_str(), dir.string().c_str());
+  if (!sum.constraints_held && opt.strict)
+    std::fprintf(stderr, "cotrans run: a constraint was crossed at t = %.4f s (--strict)\n",
+                 sum.first_violation->time);
   for (const auto& n : notes) std::fprintf(stderr, "note: %s\n", n.c_str());
   if (sum.numerical_failure) return kExitNumericalFailure;
   if (!sum.constraints_held && opt.strict) return kExitConstraintStrict;

@@ -20,6 +20,7 @@ AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
   temp_ = (dir / fmt::format(".{}.tmp-{}-{}", p.filename().string(), static_cast<long>(::getpid()),
                              g_counter.fetch_add(1)))
               .string();
+  on_signal_.emplace(temp_);
   file_ = std::fopen(temp_.c_str(), "wb");
   if (!file_) error_ = fmt::format("cannot create {}: {}", temp_, std::strerror(errno));
 }
@@ -62,6 +63,7 @@ bool AtomicFile::commit() {
     return false;
   }
   committed_ = true;
+  on_signal_.reset();
   return true;
 }
 
@@ -74,6 +76,7 @@ void AtomicFile::discard() {
     std::error_code ec;
     std::filesystem::remove(temp_, ec);
   }
+  on_signal_.reset();
 }
 
 bool write_file_atomic(const std::string& path, std::string_view contents, std::string* error) {

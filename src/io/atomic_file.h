@@ -1,10 +1,14 @@
 #pragma once
 // Atomic file output: everything goes to a temporary file beside the target, which is renamed
 // onto the target by commit(). Readers never see a half-written file, and a file that is
-// never committed (an error, an exception, a crash) leaves no target behind.
+// never committed (an error, an exception, a crash) leaves no target behind, and SIGINT,
+// SIGTERM or SIGHUP remove the temporary file too (io/signal_cleanup.h).
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <string_view>
+
+#include "io/signal_cleanup.h"
 
 namespace cotrans::io {
 
@@ -33,6 +37,7 @@ class AtomicFile {
   std::string path_, temp_, error_;
   std::FILE* file_ = nullptr;
   bool committed_ = false;
+  std::optional<RemoveOnSignal> on_signal_;  ///< armed while the temporary file exists
 };
 
 /// Writes `contents` to `path` atomically. Returns false with a message in *error.

@@ -1,5 +1,6 @@
 #include "io/csv.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -9,7 +10,11 @@
 
 #include <fmt/compile.h>
 
+#include "text.h"
+
 namespace cotrans::io {
+
+using cotrans::clip_echo;
 
 int CsvTable::find(std::string_view name) const {
   for (std::size_t i = 0; i < columns.size(); ++i)
@@ -22,7 +27,9 @@ std::string CsvError::to_string() const {
   if (line > 0) s += fmt::format(":{}", line);
   s += ": error: ";
   if (!column.empty()) s += fmt::format("column '{}': ", column);
-  return s + message;
+  s += message;
+  if (!fix.empty()) s += "\n  fix: " + fix;
+  return s;
 }
 
 namespace {
@@ -54,6 +61,19 @@ std::optional<CsvError> parse_csv(std::string_view text, const std::string& sour
                                   bool allow_non_finite) {
   out = CsvTable{};
   out.source = source;
+  // A UTF-8 byte order mark (spreadsheet exports) is not part of the first column's name.
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  // Lines end at LF (CRLF is accepted); a CR alone would fold the file into one line.
+  if (const std::size_t cr = text.find('\r'); cr != std::string_view::npos) {
+    for (std::size_t k = cr; k != std::string_view::npos; k = text.find('\r', k + 1))
+      if (k + 1 == text.size() || text[k + 1] != '\n') {
+        const long line = 1 + std::count(text.begin(), text.begin() + static_cast<long>(k), '\n');
+        return CsvError{source, static_cast<int>(line), "",
+                        "ends its line with a carriage return alone (old Mac line endings)",
+                        "save the file with LF (Unix) or CRLF (Windows) line endings, e.g. "
+                        "tr '\\r' '\\n' < IN.csv > OUT.csv"};
+      }
+  }
   std::vector<std::string_view> fields;
   bool have_header = false;
   int line_no = 0;
@@ -71,9 +91,10 @@ std::optional<CsvError> parse_csv(std::string_view text, const std::string& sour
       for (std::size_t k = 0; k < fields.size(); ++k) {
         if (fields[k].empty())
           return CsvError{source, line_no, fmt::format("field {}", k + 1),
-                          "the header has an empty column name"};
+                          "the header has an empty column name", "name every column"};
         if (!seen.insert(fields[k]).second)
-          return CsvError{source, line_no, std::string(fields[k]), "is named twice in the header"};
+          return CsvError{source, line_no, clip_echo(fields[k]), "is named twice in the header",
+                          "give each column its own name"};
         out.columns.emplace_back(fields[k]);
       }
       have_header = true;
@@ -83,7 +104,8 @@ std::optional<CsvError> parse_csv(std::string_view text, const std::string& sour
     if (fields.size() != out.columns.size())
       return CsvError{source, line_no, "",
                       fmt::format("has {} fields but the header has {} columns", fields.size(),
-                                  out.columns.size())};
+                                  out.columns.size()),
+                      "give one value per header column on every row"};
     for (std::size_t k = 0; k < fields.size(); ++k) {
       const std::string_view f = fields[k];
       double v = 0.0;
@@ -92,21 +114,27 @@ std::optional<CsvError> parse_csv(std::string_view text, const std::string& sour
       if (!f.empty() && *first == '+') ++first;
       const auto r = std::from_chars(first, last, v);
       if (f.empty() || r.ec != std::errc() || r.ptr != last)
-        return CsvError{source, line_no, out.columns[k],
-                        fmt::format("'{}' is not a number", f)};
+        return CsvError{source, line_no, clip_echo(out.columns[k]),
+                        fmt::format("'{}' is not a number", clip_echo(f)),
+                        "write plain decimal numbers such as 2.5 or 1e-3"};
       if (!allow_non_finite && !std::isfinite(v))
-        return CsvError{source, line_no, out.columns[k], fmt::format("'{}' is not finite", f)};
+        return CsvError{source, line_no, clip_echo(out.columns[k]),
+                        fmt::format("'{}' is not finite", clip_echo(f)), "write finite numbers"};
       out.values.push_back(v);
     }
     out.lines.push_back(line_no);
   }
-  if (!have_header) return CsvError{source, 0, "", "is empty (no header line)"};
+  if (!have_header)
+    return CsvError{source, 0, "", "is empty (no header line)",
+                    "start the file with a header line naming the columns"};
   return std::nullopt;
 }
 
 std::optional<CsvError> read_csv(const std::string& path, CsvTable& out, bool allow_non_finite) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return CsvError{path, 0, "", "cannot be opened (no such file?)"};
+  if (!in)
+    return CsvError{path, 0, "", "cannot be opened (no such file?)",
+                    "check the path (relative paths start at the working directory)"};
   std::ostringstream ss;
   ss << in.rdbuf();
   return parse_csv(ss.str(), path, out, allow_non_finite);

@@ -36,7 +36,8 @@ struct CsvError {
   int line = 0;         ///< 1-based, 0 if not about one line
   std::string column;   ///< column name (or "field k" when the header has none), may be empty
   std::string message;
-  /// "FILE:LINE: error: column 'C': MESSAGE".
+  std::string fix;      ///< what to do (may be empty)
+  /// "FILE:LINE: error: column 'C': MESSAGE\n  fix: FIX" (the fix line only when there is one).
   std::string to_string() const;
 };
 

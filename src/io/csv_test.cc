@@ -42,6 +42,24 @@ TEST(CsvParse, ColumnsByNameCommentsAndSpaces) {
   EXPECT_DOUBLE_EQ(t.at(1, 1), 3.0);
 }
 
+TEST(CsvParse, ByteOrderMarkIsNotPartOfTheFirstName) {
+  // GIVEN a spreadsheet export that starts with a UTF-8 BOM WHEN parsed
+  CsvTable t;
+  const auto e = parse_csv("\xEF\xBB\xBFt,a\n0,1\n", "bom.csv", t);
+  // THEN the first column is "t"
+  ASSERT_FALSE(e) << e->to_string();
+  EXPECT_EQ(t.find("t"), 0);
+}
+
+TEST(CsvParse, ErrorsSayHowToFixThemAndCutLongEchoes) {
+  // GIVEN a 10 000-character field WHEN parsed THEN the message is short and has a fix line
+  CsvTable t;
+  const auto e = parse_csv("t,a\n0," + std::string(10000, 'x') + "\n", "in.csv", t);
+  ASSERT_TRUE(e);
+  EXPECT_LT(e->to_string().size(), 400u);
+  EXPECT_THAT(e->to_string(), HasSubstr("\n  fix: "));
+}
+
 TEST(CsvParse, NonFiniteOnlyWhenAllowed) {
   // GIVEN a NaN and an infinity WHEN parsed with allow_non_finite THEN they are kept.
   CsvTable t;
@@ -83,7 +101,9 @@ INSTANTIATE_TEST_SUITE_P(
                       CsvBad{"FieldCount", "t,a\n0,1,2\n", 2, "", "3 fields"},
                       CsvBad{"DuplicateColumn", "t,a,a\n", 1, "a", "twice"},
                       CsvBad{"EmptyColumnName", "t,,a\n", 1, "field 2", "empty column name"},
-                      CsvBad{"Empty", "# nothing\n", 0, "", "empty"}),
+                      CsvBad{"Empty", "# nothing\n", 0, "", "empty"},
+                      CsvBad{"CarriageReturnsOnly", "t,a\r0,1\r1,2\r", 1, "", "carriage return"},
+                      CsvBad{"OneCarriageReturnAlone", "t,a\n0,1\r1,2\n", 2, "", "carriage return"}),
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST_F(TempDir, WriterIsAtomicAndRoundTripsDoublesExactly) {

@@ -1,5 +1,7 @@
 #include "io/matfile.h"
 
+#include "io/signal_cleanup.h"
+
 #include <unistd.h>
 
 #include <cctype>
@@ -101,6 +103,7 @@ bool write_mat_file(const std::string& path, const CsvTable& table, std::string*
   const fs::path target(path);
   const fs::path temp =
       target.parent_path() / fmt::format(".{}.tmp-{}", target.filename().string(), ::getpid());
+  const RemoveOnSignal on_signal(temp.string());
   auto fail = [&](const std::string& why) {
     std::error_code ec;
     fs::remove(temp, ec);

@@ -65,7 +65,9 @@ std::optional<CsvError> check_replay_inputs(const Model& model, const CsvTable& 
                          : fmt::format("thrust and torques of {} vehicles", N);
   auto header_error = [&](const std::string& column, const std::string& message) {
     return CsvError{table.source, table.header_line, column,
-                    fmt::format("{}; the scenario needs the columns {} ({})", message, header, kind)};
+                    fmt::format("{}; the scenario needs the columns {} ({})", message, header, kind),
+                    "write the header line with exactly these columns (docs/scenario.md, "
+                    "\"cotrans replay\")"};
   };
   layout.t = table.find("t");
   if (layout.t < 0) return header_error("t", "missing");
@@ -92,17 +94,19 @@ std::optional<CsvError> check_replay_inputs(const Model& model, const CsvTable& 
   }
   if (table.num_rows() == 0)
     return CsvError{table.source, table.header_line, "",
-                    "has no data rows; give at least the row at t = 0"};
+                    "has no data rows", "give at least the row at t = 0"};
   for (int r = 0; r < table.num_rows(); ++r) {
     const double t = table.at(r, layout.t);
     if (r == 0 && t != 0.0)
       return CsvError{table.source, table.lines[r], "t",
-                      fmt::format("the first time is {}; times must start at 0", t)};
+                      fmt::format("the first time is {}; times must start at 0", t),
+                      "make the first row the inputs at t = 0"};
     if (r > 0 && !(t > table.at(r - 1, layout.t)))
       return CsvError{table.source, table.lines[r], "t",
                       fmt::format("time {} does not increase (previous row, line {}, has {}); "
                                   "times must increase strictly",
-                                  t, table.lines[r - 1], table.at(r - 1, layout.t))};
+                                  t, table.lines[r - 1], table.at(r - 1, layout.t)),
+                      "sort the rows by time and remove repeated times"};
   }
   return std::nullopt;
 }

@@ -3,7 +3,9 @@
 #include "io/scenario_yaml.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -16,8 +18,11 @@
 #include <yaml-cpp/yaml.h>
 
 #include "io/did_you_mean.h"
+#include "text.h"
 
 namespace cotrans::io {
+
+using cotrans::clip_echo;
 
 std::string LoadError::to_string() const {
   std::string where = file;
@@ -43,7 +48,14 @@ std::string index(const std::string& path, std::size_t i) { return fmt::format("
 std::string describe(const YAML::Node& n) {
   switch (n.Type()) {
     case YAML::NodeType::Null: return "nothing (an empty value)";
-    case YAML::NodeType::Scalar: return fmt::format("'{}'", n.Scalar());
+    case YAML::NodeType::Scalar: {
+      // A quoted or tagged scalar is text, whatever it spells (YAML 1.2 core schema).
+      const std::string& tag = n.Tag();
+      std::string kind;
+      if (tag == "!") kind = "the quoted text ";
+      else if (tag != "?" && !tag.empty()) kind = "the text tagged " + clip_echo(tag) + " ";
+      return fmt::format("{}'{}'", kind, clip_echo(n.Scalar()));
+    }
     case YAML::NodeType::Sequence: return "a list";
     case YAML::NodeType::Map: return "a mapping";
     default: return "nothing";
@@ -119,7 +131,8 @@ class Loader {
       if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
         std::string list;
         for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-        fail(p, k.Mark(), fmt::format("unknown key '{}'{}", name, did_you_mean(name, allowed)),
+        fail(p, k.Mark(),
+             fmt::format("unknown key '{}'{}", clip_echo(name), did_you_mean(name, allowed)),
              fmt::format("the keys allowed {} are: {}",
                          path.empty() ? "at the top level" : "in " + path, list));
       }
@@ -144,12 +157,27 @@ class Loader {
   double number(const YAML::Node& n, const std::string& path) {
     if (!n.IsScalar())
       fail_at(path, fmt::format("expected a number, got {}", describe(n)), "write a plain number");
+    // '2.0', "2.0", !!str 2.0 and !anything 2.0 are text in YAML, not numbers.
+    const std::string& tag = n.Tag();
+    if (tag != "?" && tag != "tag:yaml.org,2002:float" && tag != "tag:yaml.org,2002:int")
+      fail_at(path, fmt::format("expected a number, got {}", describe(n)),
+              "write the number without quotes or tag, e.g. 2.5");
     double v = 0.0;
-    if (!YAML::convert<double>::decode(n, v))
+    if (!YAML::convert<double>::decode(n, v)) {
+      // A number beyond the range of a double (1.8e308) is not "not a number".
+      const std::string& text = n.Scalar();
+      char* end = nullptr;
+      errno = 0;
+      const double big = std::strtod(text.c_str(), &end);
+      if (errno == ERANGE && end == text.c_str() + text.size() && std::abs(big) > 1.0)
+        fail_at(path, fmt::format("{} is beyond the largest number cotrans can hold (about "
+                                  "1.8e308)", clip_echo(text)),
+                "give the value in SI units; no physical quantity here comes near this");
       fail_at(path, fmt::format("expected a number, got {}", describe(n)),
               "write a plain number such as 2.5 or 1e-3");
+    }
     if (!std::isfinite(v))
-      fail_at(path, fmt::format("must be a finite number (got {})", n.Scalar()),
+      fail_at(path, fmt::format("must be a finite number (got {})", clip_echo(n.Scalar())),
               "write a finite number (no .inf or .nan)");
     return v;
   }
@@ -217,7 +245,8 @@ class Loader {
     const std::string v = n.Scalar();
     for (std::size_t i = 0; i < options.size(); ++i)
       if (v == options[i]) return static_cast<int>(i);
-    fail_at(path, fmt::format("'{}' is not one of {}{}", v, list, did_you_mean(v, options)),
+    fail_at(path,
+            fmt::format("'{}' is not one of {}{}", clip_echo(v), list, did_you_mean(v, options)),
             fmt::format("write one of {}", list));
   }
 
@@ -589,6 +618,37 @@ void Loader::read_obstacles(const YAML::Node& n, Scenario& s) {
   }
 }
 
+// 1-based line where the second YAML document of `yaml` starts: the second '---' (the first
+// when content precedes it), or the first content after a '...' end marker; else the node's
+// own mark (0 when unknown).
+int second_document_line(std::string_view yaml, const YAML::Node& second) {
+  auto marker = [](std::string_view l, std::string_view m) {
+    return l.substr(0, 3) == m && (l.size() == 3 || l[3] == ' ' || l[3] == '\t' || l[3] == '\r');
+  };
+  bool content = false, ended = false;
+  int line = 0;
+  for (std::size_t pos = 0; pos <= yaml.size(); ++line) {
+    std::size_t end = yaml.find('\n', pos);
+    if (end == std::string_view::npos) end = yaml.size();
+    const std::string_view l = yaml.substr(pos, end - pos);
+    pos = end + 1;
+    const std::size_t first = l.find_first_not_of(" \t\r");
+    const bool blank = first == std::string_view::npos || l[first] == '#';
+    const bool directive = !l.empty() && l[0] == '%';
+    if (marker(l, "---")) {
+      if (content || ended) return line + 1;
+      content = true;  // the first document starts here (possibly with content on this line)
+    } else if (marker(l, "...")) {
+      ended = true;
+    } else if (!blank && !directive) {
+      if (ended) return line + 1;
+      content = true;
+    }
+    if (end == yaml.size()) break;
+  }
+  return second.Mark().line >= 0 ? second.Mark().line + 1 : 0;
+}
+
 std::optional<LoadError> load_text(std::string_view yaml, const std::string& source,
                                    const std::string& path, Scenario& out) {
   out = Scenario{};
@@ -596,8 +656,17 @@ std::optional<LoadError> load_text(std::string_view yaml, const std::string& sou
   out.source = path;
   Loader loader(source);
   try {
-    const YAML::Node root = YAML::Load(std::string(yaml));
-    loader.load(root, out);
+    const std::vector<YAML::Node> docs = YAML::LoadAll(std::string(yaml));
+    if (docs.size() > 1) {
+      const int line = second_document_line(yaml, docs[1]);
+      return LoadError{source, line, line > 0 ? 1 : 0, "",
+                       fmt::format("holds {} YAML documents; a scenario file holds exactly one",
+                                   docs.size()),
+                       line > 0 ? fmt::format("delete everything from line {} on (or split the "
+                                              "file: one scenario per file)", line)
+                                : "keep one document: delete the extra '---' and '...' lines"};
+    }
+    loader.load(docs.empty() ? YAML::Node() : docs[0], out);
   } catch (const Failure& f) {
     return f.error;
   } catch (const YAML::ParserException& e) {

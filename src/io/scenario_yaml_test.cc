@@ -243,6 +243,30 @@ std::vector<BadCase> bad_cases() {
             "  payload_position: [\"0.1*t\", \"0\", \"0\"]\n  formation: {rule: lookahead, "
             "filter_bandwidth: 2}"),
        "reference.formation.filter_bandwidth", "filter_bandwidth", "no filter"},
+      {"QuotedNumber", edit("  mass: 2.0", "  mass: '2.0'"), "payload.mass", "mass: '2.0'",
+       "quoted text"},
+      {"DoubleQuotedNumber", edit("gravity: 9.81", "gravity: \"9.81\""), "gravity", "gravity",
+       "quoted text"},
+      {"StrTaggedNumber", edit("  mass: 2.0", "  mass: !!str 2.0"), "payload.mass", "!!str",
+       "tagged"},
+      {"LocallyTaggedNumber", edit("max_thrust: 40", "max_thrust: !anything 40"),
+       "quadrotor_defaults.max_thrust", "!anything", "tagged"},
+      {"TwoVehiclesAtOnePoint",
+       edit("    attachment: [-0.25, 0.43, 0]", "    attachment: [0.5, 0, 0]"), "quadrotors[1]",
+       "", "quadrotors[0] and quadrotors[1] would start 0 m apart"},
+      {"TwoVehiclesCloserThanTheClearance",
+       edit("    attachment: [-0.25, 0.43, 0]", "    attachment: [0.45, 0, 0]"), "quadrotors[1]",
+       "", "closer than the clearance"},
+      {"UavBelowItsAttachment",
+       edit("    attachment: [-0.25, 0.43, 0]\n    cable_direction: [0, 0, 1]",
+            "    attachment: [-0.25, 0.43, 0]\n    cable_direction: [0, 0.6, -0.8]"),
+       "quadrotors[1].cable_direction", "[0, 0.6, -0.8]", "below its attachment point"},
+      {"PayloadMassBeyondADouble", edit("  mass: 2.0", "  mass: 1.8e308"), "payload.mass",
+       "mass: 1.8e308", "beyond the largest number"},
+      {"PayloadMassWhoseWeightOverflows", edit("  mass: 2.0", "  mass: 1e308"), "payload.mass",
+       "mass: 1e308", "cannot hold its weight"},
+      {"TeamTooWeakForItsLoad", edit("  mass: 2.0", "  mass: 200"), "quadrotors", "",
+       "cannot hold its weight"},
       {"FilterOrderNotWhole",
        edit("  payload_position: [\"0.1*t\", \"0\", \"0\"]",
             "  payload_position: [\"0.1*t\", \"0\", \"0\"]\n  formation: {filter_order: 2.5}"),
@@ -276,6 +300,44 @@ TEST_P(BadScenario, OneMessageNamingFileKeyAndLine) {
 
 INSTANTIATE_TEST_SUITE_P(Cases, BadScenario, ::testing::ValuesIn(bad_cases()),
                          [](const auto& info) { return std::string(info.param.name); });
+
+TEST(ScenarioYaml, OneDocumentPerFile) {
+  // GIVEN a valid scenario followed by a second document, garbage after an end marker, or
+  // preceded by an empty document
+  struct Case {
+    std::string text;
+    int line;  // where the second document starts
+  };
+  const int n = line_of(kBase, "  K_1L: 3.55") + 1;  // the line after kBase
+  for (const Case& c : {Case{kBase + "---\nduration: 5\n", n}, Case{kBase + "...\ngarbage\n", n + 1},
+                        Case{"---\n---\n" + kBase, 2}, Case{"---\n" + kBase + "---\n", n + 1}}) {
+    Scenario s;
+    const auto e = load_scenario_string(c.text, "multi.yaml", s);
+    // THEN it is refused (not silently cut, not "empty"), naming the line of the second one
+    ASSERT_TRUE(e) << c.text;
+    EXPECT_THAT(e->message, HasSubstr("YAML documents"));
+    EXPECT_THAT(e->message, ::testing::Not(HasSubstr("empty")));
+    EXPECT_EQ(e->line, c.line) << c.text;
+    EXPECT_FALSE(e->fix.empty());
+  }
+  // AND one document with explicit markers still loads
+  Scenario s;
+  EXPECT_FALSE(load_scenario_string("---\n" + kBase + "...\n# trailing comment\n", "one.yaml", s));
+}
+
+TEST(ScenarioYaml, EchoedValuesAreCut) {
+  // GIVEN a 100 000-character value where a number belongs, and as an expression
+  const std::string big(100000, '7');
+  for (const std::string& text : {edit("  mass: 2.0", "  mass: x" + big),
+                                  edit("\"0.1*t\"", "\"0.1*t +" + big + " +\"")}) {
+    Scenario s;
+    const auto e = load_scenario_string(text, "big.yaml", s);
+    // THEN the message stays short and says how long the value was
+    ASSERT_TRUE(e);
+    EXPECT_LT(e->to_string().size(), 600u) << e->to_string().substr(0, 600);
+    EXPECT_THAT(e->message, HasSubstr("bytes)"));
+  }
+}
 
 TEST(ScenarioYaml, TriangleInequalityIsAWarningNotAnError) {
   // GIVEN a positive-definite inertia with J1 + J2 < J3 on one vehicle
