@@ -56,17 +56,43 @@ if(NOT COTRANS_GIT_COMMIT)
 endif()
 configure_file(cmake/version.h.in ${CMAKE_BINARY_DIR}/generated/cotrans/version.h @ONLY)
 
-# The library: every src/**/*.cc that is not a test.
-file(GLOB_RECURSE COTRANS_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc)
-list(FILTER COTRANS_SOURCES EXCLUDE REGEX "_test\\.cc$")
-add_library(cotrans_lib ${COTRANS_SOURCES})
-set_target_properties(cotrans_lib PROPERTIES OUTPUT_NAME cotrans)
-target_include_directories(cotrans_lib PUBLIC
+include(GNUInstallDirs)
+
+# The libraries, globbed by folder so that a new file lands in the right one:
+#   cotrans_core (cotrans::core): everything in src/ outside src/io/ and src/testing/: the
+#     plant, references, controllers, simulation. Eigen and Boost headers (public), fmt;
+#     no files, no YAML, no CLI.
+#   cotrans_io (cotrans::io): src/io/: scenario files, CSV, MAT, JSON, report, figures.
+# cotrans_lib links both, for the tool, the tests and the benchmarks.
+file(GLOB_RECURSE COTRANS_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc)
+list(FILTER COTRANS_CORE_SOURCES EXCLUDE REGEX "_test\\.cc$")
+list(FILTER COTRANS_CORE_SOURCES EXCLUDE REGEX "/src/(io|testing)/")
+file(GLOB_RECURSE COTRANS_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/io/*.cc)
+list(FILTER COTRANS_IO_SOURCES EXCLUDE REGEX "_test\\.cc$")
+
+add_library(cotrans_core ${COTRANS_CORE_SOURCES})
+add_library(cotrans::core ALIAS cotrans_core)
+set_target_properties(cotrans_core PROPERTIES OUTPUT_NAME cotrans_core EXPORT_NAME core
+  POSITION_INDEPENDENT_CODE ON)
+target_compile_features(cotrans_core PUBLIC cxx_std_20)
+target_include_directories(cotrans_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(cotrans_lib PUBLIC Eigen3::Eigen Boost::headers
-  PRIVATE cotrans_warnings yaml-cpp fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(cotrans_core PUBLIC Eigen3::Eigen Boost::headers
+  PRIVATE $<BUILD_INTERFACE:cotrans_warnings> fmt::fmt)
+
+add_library(cotrans_io ${COTRANS_IO_SOURCES})
+add_library(cotrans::io ALIAS cotrans_io)
+set_target_properties(cotrans_io PROPERTIES OUTPUT_NAME cotrans_io EXPORT_NAME io
+  POSITION_INDEPENDENT_CODE ON)
+# Its headers include each other as "io/x.h": installed under include/cotrans/io/.
+target_include_directories(cotrans_io PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/src>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/cotrans>)
+target_link_libraries(cotrans_io PUBLIC cotrans_core fmt::fmt nlohmann_json::nlohmann_json
+  PRIVATE $<BUILD_INTERFACE:cotrans_warnings> yaml-cpp)
 if(MATIO_FOUND)
   # libmatio is opened on first use (dlopen), not linked: HDF5, libcurl and their TLS and
   # Kerberos libraries behind it cost every cotrans process ~18 ms of CPU before main()
@@ -85,14 +111,22 @@ if(MATIO_FOUND)
     set(COTRANS_MATIO_SONAME "libmatio.so")
   endif()
   message(STATUS "cotrans: libmatio loaded at run time as ${COTRANS_MATIO_SONAME}")
-  target_include_directories(cotrans_lib PRIVATE ${MATIO_INCLUDE_DIRS})
-  target_link_libraries(cotrans_lib PRIVATE ${CMAKE_DL_LIBS})
-  target_compile_definitions(cotrans_lib PRIVATE COTRANS_HAVE_MATIO=1
+  target_include_directories(cotrans_io PRIVATE ${MATIO_INCLUDE_DIRS})
+  target_link_libraries(cotrans_io PRIVATE ${CMAKE_DL_LIBS})
+  target_compile_definitions(cotrans_io PRIVATE COTRANS_HAVE_MATIO=1
     COTRANS_MATIO_SONAME="${COTRANS_MATIO_SONAME}")
 endif()
-target_compile_definitions(cotrans_lib PUBLIC
-  COTRANS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  COTRANS_INSTALL_DATADIR="${CMAKE_INSTALL_PREFIX}/share/cotrans")
+# The data files (plot.py, the report template) are found at run time beside the executable
+# (<exe>/../share/cotrans: an installed tree; <exe>/share/cotrans: the build tree, staged
+# below), then under the configured install prefix. Nothing points into the source tree.
+target_compile_definitions(cotrans_io PRIVATE
+  COTRANS_INSTALL_DATADIR="${CMAKE_INSTALL_FULL_DATADIR}/cotrans")
+configure_file(${CMAKE_SOURCE_DIR}/scripts/plot.py
+  ${CMAKE_BINARY_DIR}/share/cotrans/scripts/plot.py COPYONLY)
+
+add_library(cotrans_lib INTERFACE)
+target_link_libraries(cotrans_lib INTERFACE cotrans_core cotrans_io)
+target_include_directories(cotrans_lib INTERFACE ${CMAKE_SOURCE_DIR}/src)
 
 # The scenario `cotrans run` runs with no arguments, built into the binary.
 set(COTRANS_BUILTIN_SCENARIO_NAME paper)
@@ -112,10 +146,28 @@ target_include_directories(cotrans PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(cotrans PRIVATE cotrans_lib cotrans_warnings CLI11::CLI11 fmt::fmt
   nlohmann_json::nlohmann_json yaml-cpp)
 
-install(TARGETS cotrans cotrans_lib)
-install(DIRECTORY scenarios/ DESTINATION share/cotrans/scenarios)
-install(DIRECTORY scripts/ DESTINATION share/cotrans/scripts USE_SOURCE_PERMISSIONS
-  FILES_MATCHING PATTERN "*.py")
+# The package: `find_package(cotrans)` gives cotrans::core and cotrans::io (examples/embed).
+install(TARGETS cotrans)
+install(TARGETS cotrans_core cotrans_io EXPORT cotransTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/cotrans DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  FILES_MATCHING PATTERN "*.h")
+install(FILES ${CMAKE_BINARY_DIR}/generated/cotrans/version.h
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cotrans)
+install(DIRECTORY src/io/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cotrans/io
+  FILES_MATCHING PATTERN "*.h")
+set(COTRANS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/cotrans)
+install(EXPORT cotransTargets NAMESPACE cotrans:: DESTINATION ${COTRANS_CMAKE_DIR})
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/cotransConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/cotransConfig.cmake INSTALL_DESTINATION ${COTRANS_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/cotransConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/cotransConfig.cmake ${CMAKE_BINARY_DIR}/cotransConfigVersion.cmake
+  DESTINATION ${COTRANS_CMAKE_DIR})
+install(DIRECTORY scenarios/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cotrans/scenarios)
+install(DIRECTORY scripts/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cotrans/scripts
+  USE_SOURCE_PERMISSIONS FILES_MATCHING PATTERN "*.py")
 
 if(COTRANS_BUILD_TESTS)
   enable_testing()
@@ -131,7 +183,7 @@ if(COTRANS_BUILD_TESTS)
     target_link_libraries(${test_name} PRIVATE cotrans_lib cotrans_warnings GTest::gtest_main
       GTest::gmock fmt::fmt nlohmann_json::nlohmann_json yaml-cpp)
     target_compile_definitions(${test_name} PRIVATE
-      COTRANS_CLI="$<TARGET_FILE:cotrans>")
+      COTRANS_CLI="$<TARGET_FILE:cotrans>" COTRANS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
     add_dependencies(${test_name} cotrans)
     # Tests in a file ending in _long_test.cc run long closed loops: label "long", skipped under sanitizers.
     if(test_name MATCHES "_long_test$")
@@ -140,6 +192,15 @@ if(COTRANS_BUILD_TESTS)
       gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60)
     endif()
   endforeach()
+  # An outside consumer: install into a temporary prefix, then configure, build and run
+  # examples/embed against it with find_package(cotrans), compiling every installed header
+  # on its own on the way.
+  add_test(NAME embed_installed_package COMMAND ${CMAKE_COMMAND}
+    -DCOTRANS_BUILD_DIR=${CMAKE_BINARY_DIR} -DEMBED_SOURCE_DIR=${CMAKE_SOURCE_DIR}/examples/embed
+    -DWORK_DIR=${CMAKE_BINARY_DIR}/embed-test -DGENERATOR=${CMAKE_GENERATOR}
+    -DCXX=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+    -P ${CMAKE_SOURCE_DIR}/cmake/test_embed.cmake)
+  set_tests_properties(embed_installed_package PROPERTIES LABELS install TIMEOUT 1200)
 endif()
 
 # The Python package (python/). Not in the sanitizer build: an ASan-instrumented extension

@@ -6,4 +6,5 @@ file(GLOB COTRANS_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.
 add_executable(cotrans_bench ${COTRANS_BENCH_SOURCES})
 target_include_directories(cotrans_bench PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cotrans_bench PRIVATE cotrans_lib cotrans_warnings benchmark::benchmark)
+target_compile_definitions(cotrans_bench PRIVATE COTRANS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 set_target_properties(cotrans_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -9,7 +9,7 @@ set(COTRANS_REPORT_TEMPLATE ${CMAKE_CURRENT_BINARY_DIR}/report-template.html)
 set(COTRANS_REPORT_NPM_DIR ${CMAKE_CURRENT_BINARY_DIR}/npm)
 
 # The library looks for the template here first when run from the build tree.
-set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/report.cc TARGET_DIRECTORY cotrans_lib
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/report.cc TARGET_DIRECTORY cotrans_io
   PROPERTIES COMPILE_DEFINITIONS "COTRANS_REPORT_TEMPLATE_BUILD=\"${COTRANS_REPORT_TEMPLATE}\"")
 
 # matfile_test reads trajectory.mat back with libmatio itself.

@@ -17,5 +17,5 @@ if [ "${COTRANS_SKIP_SANITIZERS:-0}" != 1 ]; then
     -DCOTRANS_SANITIZE=ON -DCOTRANS_BUILD_BENCH=OFF
   (cd "$root/build-asan" && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
      UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-     ctest --output-on-failure -j "$jobs" -LE long)
+     ctest --output-on-failure -j "$jobs" -LE 'long|install')
 fi

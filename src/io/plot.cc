@@ -85,11 +85,10 @@ std::string trim(std::string s) {
 std::vector<std::string> plot_script_candidates() {
   std::vector<std::string> c;
   if (const char* env = std::getenv("COTRANS_PLOT_SCRIPT"); env && *env) c.emplace_back(env);
-  if (const fs::path exe = executable_dir(); !exe.empty())
+  if (const fs::path exe = executable_dir(); !exe.empty()) {
     c.push_back((exe.parent_path() / "share" / "cotrans" / "scripts" / "plot.py").string());
-#ifdef COTRANS_SOURCE_DIR
-  c.push_back((fs::path(COTRANS_SOURCE_DIR) / "scripts" / "plot.py").string());
-#endif
+    c.push_back((exe / "share" / "cotrans" / "scripts" / "plot.py").string());  // build tree
+  }
 #ifdef COTRANS_INSTALL_DATADIR
   c.push_back((fs::path(COTRANS_INSTALL_DATADIR) / "scripts" / "plot.py").string());
 #endif

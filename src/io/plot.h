@@ -4,8 +4,9 @@
 // Python 3, runs `python3 plot.py DIR`, and says clearly what is missing when it cannot.
 //
 // Script lookup, in order: $COTRANS_PLOT_SCRIPT; <executable>/../share/cotrans/scripts/plot.py
-// (an installed tree); COTRANS_SOURCE_DIR/scripts/plot.py (the build tree); the install
-// prefix configured at build time. Python: $COTRANS_PYTHON, else /usr/bin/python3 (Debian's,
+// (an installed tree); <executable>/share/cotrans/scripts/plot.py (the build tree, where
+// CMake stages a copy); the install prefix configured at build time. Nothing in the source
+// tree is looked at. Python: $COTRANS_PYTHON, else /usr/bin/python3 (Debian's,
 // which python3-matplotlib serves), else python3 on PATH.
 //
 // plot.py's exit statuses: 0 figures written; 2 bad input (no trajectory.csv, ...);
