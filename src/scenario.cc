@@ -94,7 +94,8 @@ std::optional<ScenarioError> check_bound(const BoundSpec& b, const std::string& 
 std::optional<ScenarioError> check_expression(const std::string& text, const std::string& key) {
   std::string error;
   if (!Expression::parse(text, &error))
-    return err(key, fmt::format("expression \"{}\" does not parse: {}", clip_echo(text), error),
+    return err(key, fmt::format("expression \"{}\" does not parse: {}", clip_echo(text),
+                                clip_echo(error, 160)),
                "write a function of t with + - * / ^, sin cos tan exp log sqrt tanh, pi "
                "and numbers, e.g. \"0.2*t - 0.35\"");
   return std::nullopt;
