@@ -616,8 +616,12 @@ TEST(Integrator, SettingsAreValidated) {
   EXPECT_EQ(validate(s), "");
   s.dt = 0.0;
   EXPECT_NE(validate(s).find("dt"), std::string::npos);
+  // (min_dt above dt is said in terms of dt, the setting a scenario or a flag can change)
   s = IntegratorSettings{};
   s.min_dt = 1.0;
+  EXPECT_NE(validate(s).find("dt = 0.001 s is below the smallest step"), std::string::npos)
+      << validate(s);
+  s.min_dt = -1.0;
   EXPECT_NE(validate(s).find("min_dt"), std::string::npos);
   s = IntegratorSettings{};
   s.rtol = -1.0;
