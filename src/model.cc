@@ -14,6 +14,13 @@ bool Model::rotor_level() const {
   return true;
 }
 
+bool Model::has_drag() const {
+  if (payload.drag_area != Vec3::Zero()) return true;
+  for (const auto& q : quadrotors)
+    if (q.drag_area != Vec3::Zero() || q.rotor_drag != 0.0) return true;
+  return false;
+}
+
 namespace {
 std::string check_inertia(const Mat3& J, const std::string& who) {
   if (!J.allFinite()) return who + " inertia has a non-finite entry";
@@ -39,6 +46,16 @@ std::string validate(const Model& m) {
     if (!(q.cable_length > 0.0 && std::isfinite(q.cable_length)))
       return who + " cable_length must be > 0";
     if (!q.attachment.allFinite()) return who + " attachment must be finite";
+  }
+  if (!(std::isfinite(m.air_density) && m.air_density > 0.0)) return "air density must be > 0";
+  if (!(m.payload.drag_area.allFinite() && m.payload.drag_area.minCoeff() >= 0.0))
+    return "payload drag areas C_d A must be finite and >= 0";
+  for (int i = 0; i < m.num_uavs(); ++i) {
+    const auto& q = m.quadrotors[i];
+    if (!(q.drag_area.allFinite() && q.drag_area.minCoeff() >= 0.0))
+      return "quadrotor " + std::to_string(i + 1) + " drag areas C_d A must be finite and >= 0";
+    if (!(std::isfinite(q.rotor_drag) && q.rotor_drag >= 0.0))
+      return "quadrotor " + std::to_string(i + 1) + " rotor_drag must be finite and >= 0";
   }
   if (m.cables.kind == CableKind::kElastic && !(m.cables.stiffness > 0.0))
     return "cable stiffness must be > 0";

@@ -30,7 +30,8 @@ namespace cotrans {
 PlantInput::PlantInput(int num_uavs)
     : thrust(Eigen::VectorXd::Zero(num_uavs)),
       torque(Eigen::Matrix3Xd::Zero(3, num_uavs)),
-      rotor_speed(Eigen::Matrix4Xd::Zero(4, num_uavs)) {}
+      rotor_speed(Eigen::Matrix4Xd::Zero(4, num_uavs)),
+      wind(Eigen::Matrix3Xd::Zero(3, num_uavs + 1)) {}
 
 PlantOutput::PlantOutput(int num_uavs)
     : x_dot(Eigen::VectorXd::Zero(kBodyStateSize * (num_uavs + 1))),
@@ -59,6 +60,7 @@ PlantWorkspace::PlantWorkspace(const Model& model) {
   inertia_inv[0] = model.payload.inertia.inverse();
   for (int i = 0; i < N; ++i) inertia_inv[i + 1] = model.quadrotors[i].inertia.inverse();
   lcp_max_pivots = detail::default_lcp_pivot_bound(N);
+  drag = model.has_drag();
 }
 
 namespace {
@@ -118,6 +120,19 @@ inline void quaternion_rate(const double* q, const Vec3& w, double* q_dot) {
 /// Rotation matrix of the normalised quaternion q = (w, x, y, z).
 inline Mat3 rotation_of(const double* q) {
   return Quat(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+}
+
+/// Drag acceleration of one body (docs/paper-notes.md, "Disturbance models"), world frame:
+/// (1/m) R f_B with f_B = -1/2 rho |v_rel| diag(C_d A) v_B - k_d (v_B,x, v_B,y, 0) and
+/// v_B = R' (v - wind), the air-relative velocity in the body frame.
+inline Vec3 drag_acceleration(const Mat3& R_WB, const Vec3& drag_area, double rotor_drag,
+                              double rho, double inv_mass, const Vec3& v_W, const Vec3& wind_W) {
+  const Vec3 v_rel_W = v_W - wind_W;
+  const Vec3 v_B = R_WB.transpose() * v_rel_W;
+  Vec3 f_B = (-0.5 * rho * v_rel_W.norm()) * drag_area.cwiseProduct(v_B);
+  f_B.x() -= rotor_drag * v_B.x();
+  f_B.y() -= rotor_drag * v_B.y();
+  return inv_mass * (R_WB * f_B);
 }
 
 /// R e_z of the normalised quaternion, without normalising: the third column of
@@ -253,6 +268,14 @@ void plant_derivative(const Model& model, const State& state, const PlantInput& 
   // Eq. (2), J_L w_L' + S(w_L) J_L w_L = (cable moments, added below).
   Vec3 w_dot_L = ws.inertia_inv[0] * (-w_L_L.cross(J_L * w_L_L));
   Vec3 v_dot_L = g_W;  // Eq. (2), m_L p_L'' = m_L g e_z - sum T_i n_i (added below)
+  // Drag (an extension of the paper): skipped entirely without drag, so that still-air
+  // models evaluate exactly the arithmetic of eqs. (1)-(2).
+  Vec3 a_drag_L = Vec3::Zero();
+  if (ws.drag) {
+    a_drag_L = drag_acceleration(R_WL, model.payload.drag_area, 0.0, model.air_density,
+                                 1.0 / model.payload.mass, v_W_L, input.wind.col(0));
+    v_dot_L += a_drag_L;
+  }
 
   // ---- Quadrotors, eq. (1) without the cable force, and the cable geometry.
   const bool rotor_level = model.rotor_level();
@@ -268,7 +291,15 @@ void plant_derivative(const Model& model, const State& state, const PlantInput& 
     out.thrust_applied[i] = F_sat;
     out.torque_applied.col(i) = tau;
     const Vec3 thrust_accel = (F_sat * ws.inv_mass[i]) * body_z_axis(xi + 6);  // sat(F) R_i e_z / m_i
-    const Vec3 a_free = g_W - thrust_accel;  // Eq. (1), first row without T_i
+    Vec3 a_free = g_W - thrust_accel;  // Eq. (1), first row without T_i
+    Vec3 a_drag_rel = Vec3::Zero();      // payload minus vehicle drag acceleration
+    if (ws.drag) {
+      const Vec3 a_drag_i = drag_acceleration(rotation_of(xi + 6), quad.drag_area, quad.rotor_drag,
+                                              model.air_density, ws.inv_mass[i], v_W_i,
+                                              input.wind.col(i + 1));
+      a_free += a_drag_i;
+      a_drag_rel = a_drag_L - a_drag_i;
+    }
     // Eq. (1), J_i w_i' + S(w_i) J_i w_i = tau_i.
     const Vec3 w_dot_i = ws.inertia_inv[i + 1] * (tau - w_B_i.cross(quad.inertia * w_B_i));
     Eigen::Map<Vec3>(xd + o) = v_W_i;
@@ -283,6 +314,7 @@ void plant_derivative(const Model& model, const State& state, const PlantInput& 
         c_i(ws.c_L.data() + 3 * i);
     ws.accel_free[i] += n_i.dot(thrust_accel) + c_i.dot(w_dot_L) +
                         e_i.dot(w_L_L.cross(w_L_L.cross(quad.attachment)));
+    if (ws.drag) ws.accel_free[i] += n_i.dot(a_drag_rel);  // n.(drag_L - drag_i) in (1*)
   }
 
   // ---- Cable tensions.

@@ -13,6 +13,7 @@
 #include "cotrans/control/simulator_bridge.h"
 #include "cotrans/expression.h"
 #include "cotrans/rotation.h"
+#include "cotrans/state.h"
 #include "text.h"
 
 namespace cotrans {
@@ -101,6 +102,58 @@ std::optional<ScenarioError> check_expression(const std::string& text, const std
   return std::nullopt;
 }
 
+std::optional<ScenarioError> check_nonnegative(const Vec3& v, const std::string& key,
+                                               const char* fix) {
+  for (int k = 0; k < 3; ++k)
+    if (!(std::isfinite(v[k]) && v[k] >= 0.0))
+      return err(fmt::format("{}[{}]", key, k),
+                 fmt::format("must be a finite number >= 0 (got {})", num(v[k])), fix);
+  return std::nullopt;
+}
+
+// The drag terms and the air density (before validate(), which would name no key).
+std::optional<ScenarioError> check_drag(const Scenario& s) {
+  const Model& m = s.model;
+  if (auto e = check_positive(m.air_density, "environment.air_density",
+                              "the air density rho in kg/m^3, e.g. 1.225 (sea level)"))
+    return e;
+  const char* drag_fix = "give C_d A per body axis [x, y, z] in m^2, each >= 0";
+  if (auto e = check_nonnegative(m.payload.drag_area, "payload.drag", drag_fix)) return e;
+  for (int i = 0; i < m.num_uavs(); ++i) {
+    const QuadrotorModel& q = m.quadrotors[i];
+    if (auto e = check_nonnegative(q.drag_area, vehicle(i) + ".drag", drag_fix)) return e;
+    if (!(std::isfinite(q.rotor_drag) && q.rotor_drag >= 0.0))
+      return err(vehicle(i) + ".rotor_drag",
+                 fmt::format("must be a finite number >= 0 (got {})", num(q.rotor_drag)),
+                 "give the linear rotor drag coefficient k_d in N s/m");
+  }
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_environment(Scenario& s) {
+  const Model& m = s.model;
+  const WindSpec& w = s.environment.wind;
+  if (!w.enabled) return std::nullopt;
+  for (std::size_t k = 0; k < w.gusts.size(); ++k) {
+    const GustSpec& g = w.gusts[k];
+    const std::string key = fmt::format("environment.wind.gusts[{}]", k);
+    if (!(std::isfinite(g.time) && g.time >= 0.0))
+      return err(key + ".time", fmt::format("must be a finite number >= 0 (got {})", num(g.time)),
+                 "give the time in s when the gust front reaches the payload");
+    if (!(std::isfinite(g.amplitude) && g.amplitude >= 0.0))
+      return err(key + ".amplitude",
+                 fmt::format("must be a finite number >= 0 (got {})", num(g.amplitude)),
+                 "give the peak gust speed in m/s; reverse `direction` for the other sense");
+  }
+  ScenarioError e;
+  if (!make_scenario_wind(s, &e)) return e;
+  if (!m.has_drag())
+    s.warnings.push_back(
+        "environment.wind is configured but no body has drag, so the wind has no effect on "
+        "the flight: give payload.drag (or payload.shape), quadrotors[*].drag or rotor_drag");
+  return std::nullopt;
+}
+
 std::optional<ScenarioError> check_model(Scenario& s) {
   Model& m = s.model;
   const int N = m.num_uavs();
@@ -177,6 +230,7 @@ std::optional<ScenarioError> check_model(Scenario& s) {
                            weight, thrust),
                "check the masses (kg) and max_thrust (N): the vehicles together must be able to "
                "lift the payload and themselves");
+  if (auto e = check_drag(s)) return e;
   // Anything the model's own check knows beyond the above.
   if (const std::string e = validate(m); !e.empty())
     return err("quadrotors", e, "see docs/scenario.md");
@@ -431,6 +485,41 @@ Vec3 principal_moments(const Mat3& J) {
   return es.eigenvalues();  // ascending
 }
 
+Vec3 shape_drag_areas(const PayloadShape& shape, double cd) {
+  if (shape.kind == PayloadShape::Kind::kBox) {
+    const Vec3& b = shape.box_sides;
+    return cd * Vec3(b.y() * b.z(), b.x() * b.z(), b.x() * b.y());
+  }
+  if (shape.kind == PayloadShape::Kind::kPrism && !shape.vertices.empty()) {
+    Eigen::Vector2d lo = shape.vertices[0], hi = shape.vertices[0];
+    double area2 = 0.0;  // shoelace
+    for (std::size_t j = 0; j < shape.vertices.size(); ++j) {
+      const auto& a = shape.vertices[j];
+      const auto& b = shape.vertices[(j + 1) % shape.vertices.size()];
+      lo = lo.cwiseMin(a);
+      hi = hi.cwiseMax(a);
+      area2 += a.x() * b.y() - b.x() * a.y();
+    }
+    return cd * Vec3((hi.y() - lo.y()) * shape.height, (hi.x() - lo.x()) * shape.height,
+                     0.5 * std::abs(area2));
+  }
+  return Vec3::Zero();
+}
+
+std::optional<WindModel> make_scenario_wind(const Scenario& s, ScenarioError* error) {
+  const Model& m = s.model;
+  const State x0 = make_initial_state(m, s.initial);
+  Eigen::Matrix3Xd p0(3, m.num_uavs() + 1);
+  double reach = 0.0;  // a vehicle stays within l_i + |r_i| of the payload's centre
+  for (int k = 0; k <= m.num_uavs(); ++k) p0.col(k) = body(x0.x, k).p;
+  for (const auto& q : m.quadrotors) reach = std::max(reach, q.cable_length + q.attachment.norm());
+  SpecError e;
+  auto w = make_wind_model(s.environment.wind, 1.0 / s.simulation.control_rate, p0,
+                           2.0 * reach + 10.0, s.disturbance_seed, &e);
+  if (!w && error) *error = err("environment.wind." + e.key, e.message, e.fix);
+  return w;
+}
+
 bool satisfies_triangle_inequality(const Mat3& J) {
   const Vec3 m = principal_moments(J);
   // Ascending order: the binding inequality is m0 + m1 >= m2.
@@ -459,6 +548,7 @@ std::optional<ScenarioError> finalize_scenario(Scenario& s) {
   if (auto e = check_reference(s)) return e;
   if (auto e = check_controller(s)) return e;
   if (auto e = check_drawing(s)) return e;
+  if (auto e = check_environment(s)) return e;
   return std::nullopt;
 }
 

@@ -33,6 +33,7 @@
 #include "cotrans/control/allocation.h"
 #include "cotrans/control/controller.h"
 #include "cotrans/control/simulator_bridge.h"
+#include "cotrans/environment.h"
 #include "cotrans/feasibility.h"
 #include "cotrans/filter_clock.h"
 #include "cotrans/integrate.h"
@@ -263,7 +264,27 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   const long out_every = std::max<long>(1, std::lround(s.simulation.control_rate /
                                                        s.simulation.output_rate));
   const double tail_start = s.duration - 10.0;
-  const auto columns = trajectory_columns(N, params);
+  // The wind (docs/paper-notes.md, "Disturbance models"): sampled at each control instant at
+  // the true positions, held over the period in input.wind. Off: input.wind stays zero.
+  std::optional<WindModel> wind_model;
+  if (s.environment.wind.enabled) {
+    ScenarioError we;
+    wind_model = make_scenario_wind(s, &we);
+    if (!wind_model) {
+      sum.numerical_failure = fmt::format("cannot start: {}: {}", we.key, we.message);
+      sum.wall_time = wall_time();
+      return sum;
+    }
+  }
+  std::optional<WindState> wind_state;
+  if (wind_model) wind_state.emplace(*wind_model);
+  Eigen::Matrix3Xd body_p(3, N + 1);
+  WindSummary wind_sum;
+  long wind_samples = 0;
+  Vec3 wind_sq = Vec3::Zero();
+  auto columns = trajectory_columns(N, params);
+  if (wind_model)
+    for (const char* c : {"wind_x", "wind_y", "wind_z"}) columns.emplace_back(c);
   std::vector<double> row(columns.size(), 0.0);
   if (sink) sink->begin(columns);
 
@@ -391,6 +412,8 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     for (int i = 0; i < N; ++i) slack += state.taut[i] ? 0 : 1;
     row[c++] = slack;
     row[c++] = cout_.deadlock_count;
+    if (wind_model)
+      for (int a = 0; a < 3; ++a) row[c++] = input.wind(a, 0);
     sink->row(row.data(), c);
   };
 
@@ -447,6 +470,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       fb_reference_failed = true;
       return false;
     }
+    if (wind_model) in.wind = input.wind;  // the wind of the period, held
     const Ratios r = constraint_ratios(model, st.x, ref_fb, p_uav);
     const double worst = std::max({r.payload, r.uav, r.separation});
     if (worst < 1.0) {
@@ -462,6 +486,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
         held_input.thrust = in.thrust;
         held_input.torque = in.torque;
         held_input.rotor_speed = in.rotor_speed;
+        held_input.wind = in.wind;
         held_estimate_dot = est_dot;
         have_held = true;
         return true;
@@ -528,6 +553,24 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       log_row(integrator.output());
   };
 
+  // The wind at the true positions at control instant t into input.wind, and its statistics.
+  auto update_wind = [&](double t) {
+    for (int k = 0; k <= N; ++k) body_p.col(k) = body(state.x, k).p;
+    Expression::EvalStatus st;
+    int axis = 0;
+    if (!wind_sample(*wind_model, *wind_state, t, body_p, input.wind, &st, &axis)) {
+      fail(t, fmt::format("environment.wind.mean[{}]: {}", axis, wind_model->mean[axis].describe(st)));
+      return false;
+    }
+    const Vec3 w = input.wind.col(0);
+    ++wind_samples;
+    wind_sum.mean += w;
+    wind_sq += w.cwiseProduct(w);
+    wind_sum.mean_speed += w.norm();
+    wind_sum.max_speed = std::max(wind_sum.max_speed, w.norm());
+    return true;
+  };
+
   // --- the loop over control instants t_k = k Tc, both modes ---
   // ZOH: the controller at t_k, its commands held over [t_k, t_k+1), the estimates by
   // forward Euler. Continuous: the controller inside every stage, at t_k only re-evaluated
@@ -537,6 +580,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     const double t = static_cast<double>(k) * Tc;
     state.t = t;  // exact control instants (advance() and advance_feedback() end on them)
     if (!sample_ref(t)) { fail(t, gen.describe(fault)); break; }
+    if (wind_model && !update_wind(t)) break;
     const PlantOutput* po = nullptr;
     if (zoh) {
       measure(model, state, meas);
@@ -591,6 +635,14 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       if (sample_ref(state.t))
         log_row(integrator.evaluate(state, zoh ? input : held_input));
     }
+  }
+  if (wind_model && wind_samples > 0) {
+    const double n = static_cast<double>(wind_samples);
+    wind_sum.mean /= n;
+    wind_sum.mean_speed /= n;
+    wind_sum.std = (wind_sq / n - wind_sum.mean.cwiseProduct(wind_sum.mean)).cwiseMax(0.0).cwiseSqrt();
+    wind_sum.window_clamped = wind_state->clamped;
+    sum.wind = wind_sum;
   }
   const auto& st = integrator.stats();
   sum.slack_events = st.slack_events;

@@ -20,6 +20,10 @@ struct RotorModel {
 struct PayloadModel {
   double mass = 2.0;          ///< m_L [kg]
   Mat3 inertia = Mat3::Identity();  ///< J_L, payload body frame [kg m^2]
+  /// Quadratic drag: C_d A per axis of the payload body frame [m^2]; zero = no drag. The
+  /// force is -1/2 rho |v_rel| R diag(C_d A) R' v_rel at the centre of mass, v_rel = v - wind
+  /// (docs/paper-notes.md, "Disturbance models").
+  Vec3 drag_area = Vec3::Zero();
 };
 
 struct QuadrotorModel {
@@ -29,6 +33,11 @@ struct QuadrotorModel {
   double cable_length = 2.5;         ///< l_i [m]
   Vec3 attachment = Vec3::Zero();    ///< r_i, payload body frame [m]
   std::optional<RotorModel> rotor;   ///< set: inputs are rotor speeds (Remark 8)
+  /// Quadratic drag: C_d A per axis of the vehicle body frame [m^2] (as the payload's).
+  Vec3 drag_area = Vec3::Zero();
+  /// Linear rotor drag k_d [N s/m = kg/s]: the force -k_d R diag(1, 1, 0) R' v_rel (blade
+  /// flapping and induced drag, proportional to the in-plane air-relative velocity).
+  double rotor_drag = 0.0;
 };
 
 enum class CableKind { kRigid, kElastic };
@@ -51,9 +60,13 @@ struct Model {
   PayloadModel payload;
   std::vector<QuadrotorModel> quadrotors;
   CableSettings cables;
+  double air_density = 1.225;  ///< rho [kg/m^3] (ISA sea level), for the drag terms
 
   int num_uavs() const { return static_cast<int>(quadrotors.size()); }
   bool rotor_level() const;  ///< true when every vehicle has a RotorModel
+  /// True when some body has a nonzero drag term; false: the wind has no effect, and the
+  /// plant evaluates exactly the still-air equations.
+  bool has_drag() const;
 };
 
 /// Checks physical validity; returns an empty string if valid, else a message.

@@ -22,6 +22,9 @@ struct PlantInput {
   Eigen::VectorXd thrust;   ///< F_i commanded, before saturation (N)  [N]
   Eigen::Matrix3Xd torque;  ///< tau_i, body frames (3 x N)  [N m]
   Eigen::Matrix4Xd rotor_speed;  ///< used instead when model.rotor_level(): (4 x N) [rad/s]
+  /// Wind velocity at each body, world frame (3 x (N+1)): column 0 the payload, column i
+  /// vehicle i [m/s]. Zeros = still air. Acts only through the drag terms of the model.
+  Eigen::Matrix3Xd wind;
   explicit PlantInput(int num_uavs = 0);
 };
 
@@ -52,6 +55,7 @@ struct PlantWorkspace {
   Eigen::VectorXd inv_mass;  ///< 1 / m_i per quadrotor (N)
   std::vector<Mat3> inertia_inv;  ///< J^-1 per body: [0] payload, [i] quadrotor i
   int lcp_max_pivots = 0;  ///< fallback bound of the LCP pivoting (set by the ctor)
+  bool drag = false;       ///< model.has_drag() (set by the ctor)
 };
 
 /// Largest cable set whose tension (and impulse) LCP is solved with the dense N x N Delassus
@@ -83,6 +87,9 @@ struct PlantOutput {
 ///   w = A T + b >= 0, T >= 0, T' w = 0 over the taut set, with w = -(g'' + 2 b g' + b^2 g)
 /// and g_i = |a_i - p_i| - l_i; slack cables carry no tension.
 /// Elastic cables: T_i = max(0, k (L - l) + c L') for L > l, else 0.
+/// Drag (model.has_drag()): on each body -1/2 rho |v_rel| R diag(C_d A) R' v_rel, plus on each
+/// vehicle -k_d R diag(1, 1, 0) R' v_rel, with v_rel = v - input.wind.col(body), at the
+/// centre of mass (no aerodynamic moment). Without drag the wind is not read.
 void plant_derivative(const Model& model, const State& state, const PlantInput& input,
                       PlantWorkspace& ws, PlantOutput& out);
 

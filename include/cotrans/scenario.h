@@ -7,6 +7,7 @@
 // in docs/scenario.md; the YAML loader lives in src/io/scenario_yaml.h. This header knows no
 // files: scenarios built in code (tests, the formation generator) are checked by the same
 // finalize_scenario() as loaded ones.
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include <Eigen/Core>
 
 #include "cotrans/control/controller.h"
+#include "cotrans/environment.h"
 #include "cotrans/integrate.h"
 #include "cotrans/model.h"
 #include "cotrans/reference.h"
@@ -50,6 +52,21 @@ struct Obstacle {
   double z_max = 1.0;                                ///< upper z of the axis range [m]
 };
 
+/// The air around the team (docs/scenario.md, `environment`); the air density is
+/// Model::air_density, the drag areas are in the payload and quadrotor models.
+struct EnvironmentSpec {
+  WindSpec wind;  ///< off unless wind.enabled
+};
+
+/// Drag coefficient of a box face-on (a flat-faced bluff body, ~1.05) used for the payload's
+/// default drag areas from its shape.
+inline constexpr double kBoxDragCoefficient = 1.05;
+
+/// C_d A per payload body axis from the drawing shape: the area projected along each axis
+/// times `drag_coefficient` (box: sy sz, sx sz, sx sy; prism: its y or x extent times the
+/// height, and the polygon's area). Zero for Kind::kNone.
+Vec3 shape_drag_areas(const PayloadShape& shape, double drag_coefficient = kBoxDragCoefficient);
+
 struct Scenario {
   std::string name = "scenario";  ///< the file stem for a loaded file
   std::string source;             ///< path of the file it was loaded from, empty if built in code
@@ -63,6 +80,11 @@ struct Scenario {
   ControllerParams controller;
   PayloadShape payload_shape;
   std::vector<Obstacle> obstacles;
+  /// The key of every random stream of the run (wind turbulence, sensor noise, ...): each
+  /// component draws from its own stream derived from it (cotrans/random.h), so the same
+  /// scenario and seed give the same outputs bit for bit, on every platform.
+  std::uint64_t disturbance_seed = 0;
+  EnvironmentSpec environment;
   std::vector<std::string> warnings;  ///< filled by finalize_scenario (and the loader)
 };
 
@@ -87,6 +109,11 @@ struct ScenarioError {
 ///    triangle inequality J1 + J2 >= J3 (positive definite, but no real rigid body has it).
 /// Returns the first error found, or nothing when the scenario is valid.
 std::optional<ScenarioError> finalize_scenario(Scenario& s);
+
+/// The scenario's wind model (environment.wind), built for its control period, initial
+/// positions and team size, keyed by disturbance_seed; nothing (and `error` set, its key a
+/// full key path) when the spec is invalid. Only meaningful when environment.wind.enabled.
+std::optional<WindModel> make_scenario_wind(const Scenario& s, ScenarioError* error);
 
 /// Principal moments (ascending) of a symmetric inertia matrix.
 Vec3 principal_moments(const Mat3& J);

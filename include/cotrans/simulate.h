@@ -58,6 +58,16 @@ struct TailStats {
   double max = 0.0;
 };
 
+/// The wind seen at the payload, over the control instants (when environment.wind is on).
+struct WindSummary {
+  Vec3 mean = Vec3::Zero();  ///< time average, world [m/s]
+  Vec3 std = Vec3::Zero();   ///< standard deviation per world axis [m/s]
+  double mean_speed = 0.0, max_speed = 0.0;  ///< of |wind| [m/s]
+  /// Turbulence lookups beyond the generated window (a body further along the wind from the
+  /// rest of the team than the window holds; served by the window's edge). Normally 0.
+  long window_clamped = 0;
+};
+
 struct Summary {
   int schema_version = 1;
   bool constraints_held = true;
@@ -77,6 +87,7 @@ struct Summary {
   std::optional<double> attitude_assumption_first_time;
   double simulated_time = 0.0, wall_time = 0.0;
   long control_steps = 0, integration_steps = 0;
+  std::optional<WindSummary> wind;  ///< set when environment.wind is on
   std::optional<std::string> numerical_failure;  ///< set: the run stopped on a NaN etc.
   double numerical_failure_time = 0.0;
 };

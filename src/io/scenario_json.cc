@@ -23,6 +23,31 @@ json inertia(const Mat3& J) {
 
 json bound(const BoundSpec& b) { return json{{"start", b.start}, {"end", b.end}, {"rate", b.rate}}; }
 
+json wind_json(const WindSpec& w) {
+  json out;
+  out["mean"] = json::array({w.mean[0], w.mean[1], w.mean[2]});
+  if (w.turbulence) {
+    const TurbulenceSpec& t = *w.turbulence;
+    json tj = json::object();
+    if (t.sigma) tj["sigma"] = vec(*t.sigma);
+    if (t.wind_speed_6m) tj["wind_speed_6m"] = *t.wind_speed_6m;
+    if (t.scale_length) tj["scale_length"] = vec(*t.scale_length);
+    if (t.altitude) tj["altitude"] = *t.altitude;
+    if (t.transport_speed) tj["transport_speed"] = *t.transport_speed;
+    out["turbulence"] = tj;
+  }
+  json gusts = json::array();
+  for (const GustSpec& g : w.gusts) {
+    json gj{{"time", g.time}, {"amplitude", g.amplitude}};
+    if (g.direction) gj["direction"] = vec(*g.direction);
+    if (g.duration) gj["duration"] = *g.duration;
+    if (g.length) gj["length"] = *g.length;
+    gusts.push_back(gj);
+  }
+  out["gusts"] = gusts;
+  return out;
+}
+
 }  // namespace
 
 json scenario_to_json(const Scenario& s) {
@@ -48,6 +73,10 @@ json scenario_to_json(const Scenario& s) {
     for (const auto& v : shape.vertices) vertices.push_back(vec2(v));
     payload["shape"] = json{{"prism", json{{"vertices", vertices}, {"height", shape.height}}}};
   }
+  // Drag and wind keys appear when they are on (the still-air file stays as it was); with
+  // wind the payload's drag is always written, since its default depends on the shape.
+  const bool wind = s.environment.wind.enabled;
+  if (wind || m.payload.drag_area != Vec3::Zero()) payload["drag"] = vec(m.payload.drag_area);
   j["payload"] = payload;
 
   auto at = [](const std::vector<Vec3>& v, int i) {
@@ -71,6 +100,8 @@ json scenario_to_json(const Scenario& s) {
                         {"thrust_factor", q.rotor->thrust_factor},
                         {"drag_factor", q.rotor->drag_factor},
                         {"max_speed", q.rotor->max_speed}};
+    if (q.drag_area != Vec3::Zero()) e["drag"] = vec(q.drag_area);
+    if (q.rotor_drag != 0.0) e["rotor_drag"] = q.rotor_drag;
     quads.push_back(e);
   }
   j["quadrotors"] = quads;
@@ -130,6 +161,13 @@ json scenario_to_json(const Scenario& s) {
                              {"radius", o.radius},
                              {"z", json::array({o.z_min, o.z_max})}});
   j["obstacles"] = obstacles;
+  j["disturbance_seed"] = s.disturbance_seed;
+  if (wind || m.air_density != Model{}.air_density) {
+    json env;
+    env["air_density"] = m.air_density;
+    if (wind) env["wind"] = wind_json(s.environment.wind);
+    j["environment"] = env;
+  }
   return j;
 }
 

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
+#include <cstdint>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -182,6 +184,24 @@ class Loader {
     return v;
   }
 
+  // A non-negative whole number below 2^64, written in decimal digits.
+  std::uint64_t seed(const YAML::Node& n, const std::string& path) {
+    const char* fix = "write a whole number from 0 to 18446744073709551615, e.g. 42";
+    if (!n.IsScalar())
+      fail_at(path, fmt::format("expected a non-negative whole number, got {}", describe(n)), fix);
+    const std::string& v = n.Scalar();
+    std::uint64_t out = 0;
+    bool ok = !v.empty() && v.size() <= 20;
+    for (char ch : v) ok = ok && ch >= '0' && ch <= '9';
+    if (ok) {
+      const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), out);
+      ok = ec == std::errc() && end == v.data() + v.size();
+    }
+    if (!ok)
+      fail_at(path, fmt::format("expected a non-negative whole number, got '{}'", v), fix);
+    return out;
+  }
+
   std::vector<double> numbers(const YAML::Node& n, const std::string& path, std::size_t size,
                               const char* what) {
     if (!n.IsSequence() || (size != 0 && n.size() != size))
@@ -251,6 +271,10 @@ class Loader {
   }
 
   void read_payload(const YAML::Node& n, Scenario& s);
+  void read_payload_drag(const YAML::Node& n, Scenario& s);
+  void read_environment(const YAML::Node& n, Scenario& s);
+  void read_turbulence(const YAML::Node& n, const std::string& path, WindSpec& spec);
+  void read_gusts(const YAML::Node& n, const std::string& path, WindSpec& spec);
   void read_shape(const YAML::Node& n, const std::string& path, PayloadShape& shape);
   void read_quadrotors(const YAML::Node& defaults, const YAML::Node& list, Scenario& s);
   void read_quadrotor_field(const YAML::Node& n, const std::string& path, const std::string& field,
@@ -268,16 +292,18 @@ class Loader {
   std::string file_;
   std::map<std::string, Where> where_;        // key path -> line/column of its key or element
   std::map<std::string, std::string> alias_;  // merged path -> path it was read from
+  bool payload_drag_given_ = false;
 };
 
 const std::vector<std::string> kTopKeys = {
     "gravity",     "duration",    "payload",    "quadrotor_defaults", "quadrotors", "cables",
-    "simulation",  "reference",   "constraints", "controller",        "obstacles"};
+    "simulation",  "reference",   "constraints", "controller",        "obstacles",
+    "disturbance_seed", "environment"};
 const std::vector<std::string> kPayloadKeys = {"mass",     "inertia",          "position", "euler",
-                                               "velocity", "angular_velocity", "shape"};
+                                               "velocity", "angular_velocity", "shape", "drag"};
 const std::vector<std::string> kQuadKeys = {
     "mass",  "inertia",  "max_thrust",       "cable_length", "attachment", "cable_direction",
-    "euler", "velocity", "angular_velocity", "rotor"};
+    "euler", "velocity", "angular_velocity", "rotor", "drag", "rotor_drag"};
 // Fields every vehicle must have, from its entry or from quadrotor_defaults.
 const std::vector<std::pair<std::string, std::string>> kQuadRequired = {
     {"mass", "the vehicle mass in kg"},
@@ -305,6 +331,9 @@ void Loader::load(const YAML::Node& root, Scenario& s) {
   if (has(root, "constraints")) read_constraints(root["constraints"], s.constraints);
   read_controller(root["controller"], s);
   if (has(root, "obstacles")) read_obstacles(root["obstacles"], s);
+  if (has(root, "disturbance_seed"))
+    s.disturbance_seed = seed(root["disturbance_seed"], "disturbance_seed");
+  if (has(root, "environment")) read_environment(root["environment"], s);
 }
 
 void Loader::read_payload(const YAML::Node& n, Scenario& s) {
@@ -321,6 +350,104 @@ void Loader::read_payload(const YAML::Node& n, Scenario& s) {
   if (has(n, "angular_velocity"))
     ic.payload_angular_velocity = vec3(n["angular_velocity"], p + ".angular_velocity");
   if (has(n, "shape")) read_shape(n["shape"], p + ".shape", s.payload_shape);
+  if (has(n, "drag")) read_payload_drag(n["drag"], s);
+}
+
+void Loader::read_payload_drag(const YAML::Node& n, Scenario& s) {
+  const std::string p = "payload.drag";
+  payload_drag_given_ = true;
+  if (n.IsSequence()) {
+    s.model.payload.drag_area = vec3(n, p);
+    return;
+  }
+  const char* fix = "write drag: [CdA_x, CdA_y, CdA_z] (m^2, payload body axes) or "
+                    "drag: {coefficient: 1.05} (areas from payload.shape)";
+  if (!n.IsMap()) fail_at(p, fmt::format("expected a list or a mapping, got {}", describe(n)), fix);
+  check_map(n, p, {"coefficient"});
+  const double cd = has(n, "coefficient") ? number(n["coefficient"], p + ".coefficient")
+                                          : kBoxDragCoefficient;
+  if (s.payload_shape.kind == PayloadShape::Kind::kNone)
+    fail_at(p, "takes its areas from payload.shape, which is not given", fix);
+  if (!(cd >= 0.0)) fail_at(p + ".coefficient", fmt::format("must be >= 0 (got {})", cd), fix);
+  s.model.payload.drag_area = shape_drag_areas(s.payload_shape, cd);
+}
+
+void Loader::read_environment(const YAML::Node& n, Scenario& s) {
+  const std::string p = "environment";
+  check_map(n, p, {"air_density", "wind"});
+  if (has(n, "air_density")) s.model.air_density = number(n["air_density"], p + ".air_density");
+  if (!has(n, "wind")) return;
+  const std::string wp = p + ".wind";
+  const YAML::Node w = n["wind"];
+  check_map(w, wp, {"mean", "turbulence", "gusts"});
+  WindSpec& spec = s.environment.wind;
+  spec.enabled = true;
+  if (has(w, "mean")) {
+    const std::string mp = wp + ".mean";
+    const YAML::Node v = w["mean"];
+    const char* three = "a list of 3 numbers or expressions of t [x, y, z] in m/s (world, z down)";
+    if (!v.IsSequence() || v.size() != 3)
+      fail_at(mp, fmt::format("expected {}, got {}", three, describe(v)), fmt::format("write {}", three));
+    for (std::size_t k = 0; k < 3; ++k) {
+      note(index(mp, k), v[k].Mark());
+      spec.mean[k] = text(v[k], index(mp, k), "a number or an expression of t");
+    }
+  }
+  if (has(w, "turbulence")) read_turbulence(w["turbulence"], wp + ".turbulence", spec);
+  if (has(w, "gusts")) read_gusts(w["gusts"], wp + ".gusts", spec);
+  // The payload's drag areas default to its shape's when the wind blows.
+  if (!payload_drag_given_) s.model.payload.drag_area = shape_drag_areas(s.payload_shape);
+}
+
+void Loader::read_turbulence(const YAML::Node& n, const std::string& p, WindSpec& spec) {
+  check_map(n, p, {"intensity", "wind_speed_6m", "sigma", "scale_length", "altitude",
+                   "transport_speed"});
+  TurbulenceSpec t;
+  if (has(n, "intensity") && has(n, "wind_speed_6m"))
+    fail_at(p + ".intensity", "is given together with wind_speed_6m",
+            "give one: intensity (light | moderate | severe) or wind_speed_6m in m/s");
+  if (has(n, "intensity")) {
+    const int c = choice(n["intensity"], p + ".intensity", {"light", "moderate", "severe"});
+    t.wind_speed_6m = c == 0 ? kWindSpeed6mLight : c == 1 ? kWindSpeed6mModerate : kWindSpeed6mSevere;
+  }
+  auto nonneg = [&](const char* key, const char* what) {
+    const double v = number(n[key], child(p, key));
+    if (!(v >= 0.0)) fail_at(child(p, key), fmt::format("must be >= 0 (got {})", v), what);
+    return v;
+  };
+  auto positive3 = [&](const char* key, bool zero_ok, const char* what) {
+    const Vec3 v = vec3(n[key], child(p, key));
+    for (int k = 0; k < 3; ++k)
+      if (!(zero_ok ? v[k] >= 0.0 : v[k] > 0.0))
+        fail_at(index(child(p, key), k), fmt::format("must be {} 0 (got {})", zero_ok ? ">=" : ">", v[k]), what);
+    return v;
+  };
+  if (has(n, "wind_speed_6m")) t.wind_speed_6m = nonneg("wind_speed_6m", "give W20, the mean wind speed at 6 m, in m/s");
+  if (has(n, "sigma")) t.sigma = positive3("sigma", true, "give [sigma_u, sigma_v, sigma_w] in m/s");
+  if (has(n, "scale_length")) t.scale_length = positive3("scale_length", false, "give [L_u, L_v, L_w] in m");
+  if (has(n, "altitude")) t.altitude = number(n["altitude"], p + ".altitude");
+  if (has(n, "transport_speed")) t.transport_speed = number(n["transport_speed"], p + ".transport_speed");
+  spec.turbulence = t;
+}
+
+void Loader::read_gusts(const YAML::Node& n, const std::string& p, WindSpec& spec) {
+  if (!n.IsSequence())
+    fail_at(p, fmt::format("expected a list of gusts, got {}", describe(n)),
+            "write '- {time: t0, amplitude: A, duration: T}' per gust");
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const std::string q = index(p, i);
+    note(q, n[i].Mark());
+    check_map(n[i], q, {"time", "amplitude", "direction", "duration", "length"});
+    GustSpec g;
+    g.time = number(required(n[i], q, "time", "when the gust front reaches the payload, in s"), q + ".time");
+    g.amplitude = number(required(n[i], q, "amplitude", "the peak gust speed in m/s"), q + ".amplitude");
+    if (has(n[i], "direction")) g.direction = vec3(n[i]["direction"], q + ".direction");
+    if (has(n[i], "duration")) g.duration = number(n[i]["duration"], q + ".duration");
+    if (has(n[i], "length")) g.length = number(n[i]["length"], q + ".length");
+    if (!g.duration && !g.length)
+      fail_at(q, "missing key 'duration' (or 'length')", "add duration: T in s, or length: in m");
+    spec.gusts.push_back(g);
+  }
 }
 
 void Loader::read_shape(const YAML::Node& n, const std::string& path, PayloadShape& shape) {
@@ -361,6 +488,8 @@ void Loader::read_quadrotor_field(const YAML::Node& n, const std::string& path,
   else if (field == "max_thrust") q.max_thrust = number(n, path);
   else if (field == "cable_length") q.cable_length = number(n, path);
   else if (field == "attachment") q.attachment = vec3(n, path);
+  else if (field == "drag") q.drag_area = vec3(n, path);
+  else if (field == "rotor_drag") q.rotor_drag = number(n, path);
   else {
     v3 = vec3(n, path);
     if (i < 0) return;

@@ -271,6 +271,51 @@ std::vector<BadCase> bad_cases() {
        edit("  payload_position: [\"0.1*t\", \"0\", \"0\"]",
             "  payload_position: [\"0.1*t\", \"0\", \"0\"]\n  formation: {filter_order: 2.5}"),
        "reference.formation.filter_order", "filter_order", "whole number"},
+      {"SeedNegative", kBase + "disturbance_seed: -1\n", "disturbance_seed",
+       "disturbance_seed", "non-negative whole number"},
+      {"SeedNotWhole", kBase + "disturbance_seed: 2.5\n", "disturbance_seed",
+       "disturbance_seed", "non-negative whole number"},
+      {"SeedTooLarge", kBase + "disturbance_seed: 18446744073709551616\n", "disturbance_seed",
+       "disturbance_seed", "non-negative whole number"},
+      {"SeedNaN", kBase + "disturbance_seed: .nan\n", "disturbance_seed", "disturbance_seed",
+       "non-negative whole number"},
+      {"SeedList", kBase + "disturbance_seed: [1]\n", "disturbance_seed", "disturbance_seed",
+       "non-negative whole number"},
+      {"NegativeSigma",
+       kBase + "environment:\n  wind:\n    turbulence: {sigma: [1, -0.5, 1], scale_length: [50, 50, 10]}\n",
+       "environment.wind.turbulence.sigma[1]", "turbulence:", ">= 0"},
+      {"NaNAirDensity", kBase + "environment:\n  air_density: .nan\n", "environment.air_density",
+       "air_density", "finite"},
+      {"NegativeAirDensity", kBase + "environment:\n  air_density: -1\n", "environment.air_density",
+       "air_density", "> 0"},
+      {"UnknownWindKey", kBase + "environment:\n  wind:\n    turbulance: {}\n",
+       "environment.wind.turbulance", "turbulance", "did you mean 'turbulence'"},
+      {"WindMeanNotThree", kBase + "environment:\n  wind:\n    mean: [1, 2]\n",
+       "environment.wind.mean", "mean:", "3 numbers or expressions"},
+      {"WindMeanBadExpression", kBase + "environment:\n  wind:\n    mean: [\"sin(\", 0, 0]\n",
+       "environment.wind.mean[0]", "mean:", "does not parse"},
+      {"TurbulenceWithoutAltitude",
+       kBase + "environment:\n  wind:\n    turbulence: {intensity: light}\n",
+       "environment.wind.turbulence.altitude", "turbulence:", "is needed"},
+      {"TurbulenceAboveTheLowAltitudeLayer",
+       kBase + "environment:\n  wind:\n    turbulence: {intensity: light, altitude: 500}\n",
+       "environment.wind.turbulence.altitude", "turbulence:", "304.8"},
+      {"TurbulenceBadIntensity",
+       kBase + "environment:\n  wind:\n    turbulence: {intensity: strong, altitude: 10}\n",
+       "environment.wind.turbulence.intensity", "turbulence:", "not one of"},
+      {"GustWithoutDuration",
+       kBase + "environment:\n  wind:\n    gusts:\n      - {time: 1, amplitude: 2}\n",
+       "environment.wind.gusts[0]", "- {time: 1", "duration"},
+      {"GustNegativeAmplitude",
+       kBase + "environment:\n  wind:\n    gusts:\n      - {time: 1, amplitude: -2, duration: 1}\n",
+       "environment.wind.gusts[0].amplitude", "amplitude: -2", ">= 0"},
+      {"NegativePayloadDrag", edit("  position: [0, 0, 0]", "  position: [0, 0, 0]\n  drag: [0.1, -0.1, 0.1]"),
+       "payload.drag[1]", "drag:", ">= 0"},
+      {"DragCoefficientWithoutShape",
+       edit("  position: [0, 0, 0]", "  position: [0, 0, 0]\n  drag: {coefficient: 1.0}"),
+       "payload.drag", "drag:", "payload.shape"},
+      {"NegativeRotorDragFromDefaults", edit("  max_thrust: 40", "  max_thrust: 40\n  rotor_drag: -0.3"),
+       "quadrotors[0].rotor_drag (set by quadrotor_defaults.rotor_drag)", "rotor_drag: -0.3", ">= 0"},
   };
 }
 
@@ -423,6 +468,69 @@ TEST(ScenarioJson, ResolvedDumpLoadsBackToTheSameScenario) {
   const auto p = scenario_provenance_json(s);
   EXPECT_EQ(p["name"], "paper-printed");
   EXPECT_EQ(p["warnings"].size(), 1u);
+}
+
+TEST(ScenarioYaml, DisturbanceSeedTakesEvery64BitValueAndRoundTrips) {
+  // GIVEN no seed, the largest seed, and a small one
+  Scenario none, big, small;
+  ASSERT_FALSE(load_scenario_string(kBase, "t.yaml", none));
+  ASSERT_FALSE(load_scenario_string(kBase + "disturbance_seed: 18446744073709551615\n", "t.yaml", big));
+  ASSERT_FALSE(load_scenario_string(kBase + "disturbance_seed: 42\n", "t.yaml", small));
+  // THEN the default is 0 and the values are exact
+  EXPECT_EQ(none.disturbance_seed, 0u);
+  EXPECT_EQ(big.disturbance_seed, 18446744073709551615ULL);
+  EXPECT_EQ(small.disturbance_seed, 42u);
+  // AND the resolved dump carries it and loads back to the same value
+  const auto j = scenario_to_json(big);
+  Scenario back;
+  const auto e = load_scenario_string(j.dump(), "dump.json", back);
+  ASSERT_FALSE(e) << e->to_string();
+  EXPECT_EQ(back.disturbance_seed, big.disturbance_seed);
+}
+
+TEST(ScenarioYaml, EnvironmentBlockLoadsAndRoundTrips) {
+  // GIVEN a box payload in wind with turbulence from the low-altitude rules and a gust
+  const std::string text =
+      edit("  euler: [0.1, -0.1, 0.3]", "  euler: [0.1, -0.1, 0.3]\n  shape: {box: [1.0, 0.8, 0.2]}") +
+      "environment:\n  air_density: 1.1\n  wind:\n    mean: [3, \"0.1*t\", 0]\n"
+      "    turbulence: {intensity: moderate, altitude: 10}\n"
+      "    gusts:\n      - {time: 2, amplitude: 4, length: 6, direction: [0, 1, 0]}\n"
+      "disturbance_seed: 9\n";
+  Scenario s;
+  const auto e = load_scenario_string(text, "t.yaml", s);
+  ASSERT_FALSE(e) << e->to_string();
+  // THEN the values are stored
+  EXPECT_EQ(s.model.air_density, 1.1);
+  const WindSpec& w = s.environment.wind;
+  EXPECT_TRUE(w.enabled);
+  EXPECT_EQ(w.mean[1], "0.1*t");
+  ASSERT_TRUE(w.turbulence);
+  EXPECT_NEAR(*w.turbulence->wind_speed_6m, 30 * 0.514444, 1e-9);
+  ASSERT_EQ(w.gusts.size(), 1u);
+  EXPECT_EQ(*w.gusts[0].length, 6.0);
+  // AND the payload's drag areas default to the box's faces times 1.05
+  EXPECT_NEAR(s.model.payload.drag_area.x(), 1.05 * 0.8 * 0.2, 1e-15);
+  EXPECT_NEAR(s.model.payload.drag_area.y(), 1.05 * 1.0 * 0.2, 1e-15);
+  EXPECT_NEAR(s.model.payload.drag_area.z(), 1.05 * 1.0 * 0.8, 1e-15);
+  // AND the resolved dump loads back to the same scenario
+  const auto j = scenario_to_json(s);
+  Scenario back;
+  const auto eb = load_scenario_string(j.dump(), "dump.json", back);
+  ASSERT_FALSE(eb) << eb->to_string();
+  EXPECT_EQ(scenario_to_json(back).dump(), j.dump());
+  EXPECT_EQ(back.model.payload.drag_area, s.model.payload.drag_area);
+  // AND a still-air scenario's dump has no environment or drag keys
+  Scenario calm;
+  ASSERT_FALSE(load_scenario_string(kBase, "t.yaml", calm));
+  const auto jc = scenario_to_json(calm);
+  EXPECT_FALSE(jc.contains("environment"));
+  EXPECT_FALSE(jc["payload"].contains("drag"));
+  EXPECT_FALSE(calm.environment.wind.enabled);
+  // AND wind without any drag is a warning
+  Scenario nodrag;
+  ASSERT_FALSE(load_scenario_string(kBase + "environment:\n  wind:\n    mean: [2, 0, 0]\n", "t.yaml", nodrag));
+  ASSERT_FALSE(nodrag.warnings.empty());
+  EXPECT_THAT(nodrag.warnings.back(), HasSubstr("no body has drag"));
 }
 
 TEST(ScenarioValidation, ScenarioBuiltInCodeIsCheckedTheSameWay) {

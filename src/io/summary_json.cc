@@ -61,6 +61,14 @@ json summary_to_json(const Summary& s, const Scenario& scenario, bool include_wa
       {"samples_outside", s.attitude_assumption_samples},
       {"first_time", s.attitude_assumption_first_time ? json(*s.attitude_assumption_first_time)
                                                       : json(nullptr)}};
+  if (s.wind) {
+    const WindSummary& w = *s.wind;
+    j["wind"] = {{"mean", {w.mean.x(), w.mean.y(), w.mean.z()}},
+                 {"std", {w.std.x(), w.std.y(), w.std.z()}},
+                 {"mean_speed", w.mean_speed},
+                 {"max_speed", w.max_speed},
+                 {"window_clamped", w.window_clamped}};
+  }
   if (s.numerical_failure)
     j["numerical_failure"] = {{"time", s.numerical_failure_time},
                               {"message", *s.numerical_failure}};
