@@ -1,0 +1,248 @@
+// Sweep files: checking (errors name file, key, line before any flight), draws that depend
+// only on (seed, member, key), factors applied at their key paths, derived keys, members'
+// rows and the summary's statistics.
+#include "io/sweep_file.h"
+
+#include <cmath>
+#include <set>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "io/sweep_members.h"
+#include "testing/temp_dir.h"
+
+namespace cotrans::io {
+namespace {
+
+using ::testing::HasSubstr;
+using json = nlohmann::ordered_json;
+
+const std::string kShort = std::string(COTRANS_SOURCE_DIR) + "/scenarios/test-short.yaml";
+
+BuiltinScenarios builtins() {
+  return [](const std::string& name) -> std::optional<std::string> {
+    if (name == "paper") return testing::slurp(std::string(COTRANS_SOURCE_DIR) + "/scenarios/paper.yaml");
+    return std::nullopt;
+  };
+}
+
+// Loads a sweep from text whose base is scenarios/test-short.yaml.
+std::optional<LoadError> load(const std::string& body, SweepPlan& plan) {
+  return load_sweep_string("base: " + kShort + "\n" + body, "s.yaml", ".", builtins(), plan);
+}
+
+TEST(SweepFile, GivenAGoodFile_WhenLoaded_ThenFactorsColumnsAndCountAreRead) {
+  SweepPlan p;
+  const auto e = load("count: 5\nseed: 9\nfactors:\n"
+                      "  payload.mass: {uniform: [1.6, 2.4]}\n"
+                      "  quadrotors[*].inertia: {scale: {loguniform: [0.1, 10]}}\n"
+                      "  initial.offset: {ball: 1.0}\n", p);
+  ASSERT_FALSE(e) << e->to_string();
+  EXPECT_EQ(p.count, 5);
+  EXPECT_EQ(p.seed, 9u);
+  EXPECT_FALSE(p.grid);
+  EXPECT_EQ(p.factor_columns(), (std::vector<std::string>{"payload.mass", "quadrotors[*].inertia",
+                                                          "initial.offset[0]", "initial.offset[1]", "initial.offset[2]"}));
+  const auto cols = members_csv_columns(p);
+  EXPECT_EQ(cols.front(), "member");
+  EXPECT_EQ(cols[1], "held");
+  EXPECT_EQ(cols[2], "verdict");
+  EXPECT_EQ(cols.back(), "wall_time");
+}
+
+struct BadCase {
+  const char* body;
+  const char* key;
+  int line;
+  const char* says;
+};
+
+class SweepFileErrors : public ::testing::TestWithParam<BadCase> {};
+
+TEST_P(SweepFileErrors, GivenABadFile_WhenLoaded_ThenTheErrorNamesFileKeyAndLine) {
+  const BadCase& c = GetParam();
+  SweepPlan p;
+  const auto e = load(c.body, p);
+  ASSERT_TRUE(e) << c.body;
+  EXPECT_EQ(e->file, "s.yaml");
+  EXPECT_THAT(e->key, HasSubstr(c.key)) << e->to_string();
+  EXPECT_EQ(e->line, c.line) << e->to_string();
+  EXPECT_THAT(e->to_string(), HasSubstr(c.says));
+  EXPECT_FALSE(e->fix.empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, SweepFileErrors,
+    ::testing::Values(
+        BadCase{"count: 0\nfactors:\n  payload.mass: {uniform: [1, 2]}\n", "count", 2, ">= 1"},
+        BadCase{"count: 3\nfactors:\n  payload.colour: {uniform: [1, 2]}\n", "payload.colour", 4, "unknown key 'colour'"},
+        BadCase{"count: 3\nfactors:\n  payload.mas: {uniform: [1, 2]}\n", "payload.mas", 4, "did you mean 'mass'"},
+        BadCase{"count: 3\nfactors:\n  quadrotors[7].mass: {uniform: [1, 2]}\n", "quadrotors[7].mass", 4, "4 entries"},
+        BadCase{"count: 3\nfactors:\n  payload.mass: {uniform: [2, 1]}\n", "payload.mass", 4, "a < b"},
+        BadCase{"count: 3\nfactors:\n  payload.mass: {normal: [2, 0]}\n", "payload.mass", 4, "sigma > 0"},
+        BadCase{"count: 3\nfactors:\n  payload.mass: {gaussian: [2, 1]}\n", "payload.mass", 4, "unknown distribution"},
+        BadCase{"count: 3\nfactors:\n  payload.mass: {uniform: [-3, -1]}\n", "payload.mass", 4, "> 0"},
+        BadCase{"count: 3\nfactors:\n  payload.position: {uniform: [0, 1]}\n", "payload.position", 4, "component"},
+        BadCase{"count: 3\nfactors:\n  team.N: {integer: [3, 6]}\n", "team.N", 4, "init base"},
+        BadCase{"count: 3\nfactors:\n  reference.formation.rule: {choice: [lookahead, lokahead]}\n",
+                "reference.formation.rule", 4, "lokahead"},
+        BadCase{"count: 3\nfactor:\n  payload.mass: {uniform: [1, 2]}\n", "factor", 3, "did you mean 'factors'"}));
+
+TEST(SweepFile, GivenAFactorPathOnTheDefaults_WhenResolved_ThenEveryVehicleTakesIt) {
+  // GIVEN test-short.yaml, whose cable lengths come from quadrotor_defaults
+  SweepPlan p;
+  ASSERT_FALSE(load("count: 4\nfactors:\n  quadrotors[*].cable_length: {uniform: [1, 2]}\n"
+                    "  quadrotors[*].mass: {scale: {uniform: [0.5, 1.5]}}\n"
+                    "  quadrotors[2].inertia: {scale: {grid: [2, 3]}}\n", p));
+  for (long k = 0; k < p.count; ++k) {
+    const MemberDraw d = draw_member(p, k);
+    Scenario s;
+    ASSERT_FALSE(member_scenario(p, d, s));
+    // THEN every vehicle has the drawn length and its mass scaled from 1 kg
+    for (const auto& q : s.model.quadrotors) {
+      EXPECT_EQ(q.cable_length, d.factors[0].numbers[0]);
+      EXPECT_DOUBLE_EQ(q.mass, d.factors[1].numbers[0]);
+    }
+    // AND only vehicle 2's inertia is scaled, by the grid value of the member
+    EXPECT_DOUBLE_EQ(s.model.quadrotors[2].inertia(0, 0), 0.109 * d.factors[2].value.get<double>());
+    EXPECT_DOUBLE_EQ(s.model.quadrotors[1].inertia(0, 0), 0.109);
+  }
+}
+
+TEST(SweepFile, GivenASeed_WhenMembersAreDrawn_ThenEachDependsOnlyOnSeedMemberAndKey) {
+  SweepPlan a, b, c;
+  ASSERT_FALSE(load("count: 50\nseed: 3\nfactors:\n  payload.mass: {uniform: [1, 3]}\n", a));
+  // b: another factor before it and a larger count; c: another seed
+  ASSERT_FALSE(load("count: 80\nseed: 3\nfactors:\n  duration: {uniform: [0.2, 0.4]}\n  payload.mass: {uniform: [1, 3]}\n", b));
+  ASSERT_FALSE(load("count: 50\nseed: 4\nfactors:\n  payload.mass: {uniform: [1, 3]}\n", c));
+  std::set<double> values;
+  int same_as_c = 0;
+  for (long k = 0; k < 50; ++k) {
+    const double x = draw_member(a, k).factors[0].numbers[0];
+    EXPECT_EQ(x, draw_member(a, k).factors[0].numbers[0]);
+    EXPECT_EQ(x, draw_member(b, k).factors[1].numbers[0]);
+    same_as_c += x == draw_member(c, k).factors[0].numbers[0];
+    values.insert(x);
+    EXPECT_GE(x, 1.0);
+    EXPECT_LT(x, 3.0);
+  }
+  EXPECT_EQ(values.size(), 50u);
+  EXPECT_EQ(same_as_c, 0);
+}
+
+TEST(SweepFile, GivenGridFactors_WhenEnumerated_ThenTheFullFactorialRepeated) {
+  SweepPlan p;
+  ASSERT_FALSE(load("count: 2\nfactors:\n  payload.mass: {grid: [1.5, 2, 2.5]}\n"
+                    "  quadrotors[*].cable_length: {grid: [1, 2]}\n", p));
+  EXPECT_TRUE(p.grid);
+  EXPECT_EQ(p.count, 12);
+  std::set<std::pair<double, double>> cells;
+  std::map<std::pair<double, double>, int> seen;
+  for (long k = 0; k < p.count; ++k) {
+    const MemberDraw d = draw_member(p, k);
+    ++seen[{d.factors[0].value.get<double>(), d.factors[1].value.get<double>()}];
+  }
+  EXPECT_EQ(seen.size(), 6u);
+  for (const auto& [cell, n] : seen) EXPECT_EQ(n, 2);
+}
+
+TEST(SweepFile, GivenOffsetAndThrustToWeight_WhenResolved_ThenTheTeamMovesAndThrustFollowsTheMasses) {
+  SweepPlan p;
+  ASSERT_FALSE(load("count: 3\nfactors:\n  initial.offset: {ball: 0.5}\n  thrust_to_weight: {uniform: [2, 3]}\n"
+                    "  payload.mass: {uniform: [1, 3]}\n", p));
+  Scenario base;
+  ASSERT_FALSE(load_scenario_file(kShort, base));
+  for (long k = 0; k < 3; ++k) {
+    const MemberDraw d = draw_member(p, k);
+    Scenario s;
+    ASSERT_FALSE(member_scenario(p, d, s));
+    const Vec3 off(d.factors[0].numbers[0], d.factors[0].numbers[1], d.factors[0].numbers[2]);
+    EXPECT_LE(off.norm(), 0.5);
+    EXPECT_TRUE(s.initial.payload_position.isApprox(base.initial.payload_position + off, 1e-15));
+    // the funnels are the base's: nothing widened
+    EXPECT_EQ(s.constraints.payload.start, base.constraints.payload.start);
+    const double r = d.factors[1].numbers[0], mL = d.factors[2].numbers[0];
+    for (const auto& q : s.model.quadrotors) EXPECT_NEAR(q.max_thrust, r * (q.mass + mL / 4) * 9.81, 1e-12);
+  }
+}
+
+TEST(SweepFile, GivenAnInitBase_WhenTeamNIsDrawn_ThenTheGeneratorBuildsThatTeam) {
+  SweepPlan p;
+  const auto e = load_sweep_string("base: {init: {N: 4, duration: 2}}\ncount: 6\nfactors:\n"
+                                   "  team.N: {choice: [3, 5, 9]}\n  team.uav_mass: {loguniform: [0.1, 2]}\n",
+                                   "t.yaml", ".", builtins(), p);
+  ASSERT_FALSE(e) << e->to_string();
+  EXPECT_TRUE(p.init_base);
+  for (long k = 0; k < p.count; ++k) {
+    const MemberDraw d = draw_member(p, k);
+    Scenario s;
+    ASSERT_FALSE(member_scenario(p, d, s));
+    EXPECT_EQ(s.model.num_uavs(), d.factors[0].value.get<int>());
+    const double m = d.factors[1].numbers[0];
+    EXPECT_DOUBLE_EQ(s.model.quadrotors[0].mass, m);
+    // geometric similarity: J scales as m^(5/3) from Section V's 1 kg vehicle
+    EXPECT_NEAR(s.model.quadrotors[0].inertia(0, 0), 0.109 * std::pow(m, 5.0 / 3.0), 1e-12);
+    EXPECT_EQ(s.duration, 2.0);
+  }
+}
+
+TEST(SweepFile, GivenADrawOutsideTheValidRange_WhenResolved_ThenTheMemberIsInfeasibleWithTheKey) {
+  SweepPlan p;
+  ASSERT_FALSE(load("count: 40\nfactors:\n  payload.mass: {normal: [0.3, 1]}\n", p));
+  int infeasible = 0;
+  for (long k = 0; k < p.count; ++k) {
+    const MemberDraw d = draw_member(p, k);
+    Scenario s;
+    const auto why = member_scenario(p, d, s);
+    if (d.factors[0].numbers[0] > 0) {
+      EXPECT_FALSE(why);
+    } else {
+      ASSERT_TRUE(why);
+      EXPECT_THAT(*why, HasSubstr("payload.mass"));
+      ++infeasible;
+    }
+  }
+  EXPECT_GT(infeasible, 0);  // N(0.3, 1) < 0 with probability 0.38
+}
+
+TEST(SweepMembers, GivenRowsWithTextAndATornLine_WhenParsed_ThenCompleteRowsKeptAndTheTornOneCut) {
+  const std::string text = "member,held,reason,wall_time\n0,true,,0.1\n1,false,\"a, \"\"b\"\"\",0.2\n2,fal";
+  MembersTable t;
+  ASSERT_FALSE(parse_members_csv(text, "m.csv", t));
+  ASSERT_EQ(t.rows.size(), 2u);
+  EXPECT_EQ(t.rows[1][2], "a, \"b\"");
+  EXPECT_EQ(t.complete_bytes, text.size() - 5);
+  EXPECT_EQ(t.torn_bytes, 5u);
+  const auto bad = parse_members_csv("member,held\n0,true,extra\n", "m.csv", t);
+  ASSERT_TRUE(bad);
+  EXPECT_THAT(*bad, HasSubstr("m.csv:2"));
+}
+
+TEST(SweepMembers, GivenARefusedAndAHeldMember_WhenRun_ThenRowsAndSummaryCountThem) {
+  // GIVEN test-short (0.5 s, inside its constraints) with the payload moved 0 or 20 m:
+  // 20 m puts it outside the 7.8 m funnel, a refused start
+  SweepPlan p;
+  ASSERT_FALSE(load("count: 1\nfactors:\n  initial.offset[0]: {grid: [0, 20]}\n", p));
+  const MemberRow held = run_member(p, 0), refused = run_member(p, 1);
+  EXPECT_EQ(held.verdict, sweep::Verdict::kHeld) << held.reason;
+  EXPECT_EQ(refused.verdict, sweep::Verdict::kRefused);
+  EXPECT_THAT(refused.reason, HasSubstr("payload"));
+  const std::string csv = members_csv_header(p) + format_member_row(p, held) + format_member_row(p, refused);
+  MembersTable t;
+  ASSERT_FALSE(parse_members_csv(csv, "m.csv", t));
+  ASSERT_EQ(t.rows.size(), 2u);
+  EXPECT_EQ(t.rows[1][static_cast<std::size_t>(t.find("verdict"))], "refused");
+  EXPECT_EQ(t.rows[1][static_cast<std::size_t>(t.find("worst_ratio_payload"))], "");
+  const json s = sweep_summary(p, t, SweepRunInfo{"cotrans sweep s.yaml", "out", 1.0, 2, 1, true});
+  EXPECT_EQ(s["counts"]["held"], 1);
+  EXPECT_EQ(s["counts"]["refused"], 1);
+  EXPECT_EQ(s["success"]["n"], 2);
+  EXPECT_DOUBLE_EQ(s["success"]["rate"].get<double>(), 0.5);
+  ASSERT_EQ(s["by_factor"][0]["bins"].size(), 2u);  // one bin per grid value
+  EXPECT_EQ(s["worst_members"][0]["member"], 1);    // the refused one first
+  EXPECT_THAT(s["worst_members"][0]["command"].get<std::string>(), HasSubstr("--member 1"));
+}
+
+}  // namespace
+}  // namespace cotrans::io
