@@ -168,6 +168,7 @@ install(FILES ${CMAKE_BINARY_DIR}/cotransConfig.cmake ${CMAKE_BINARY_DIR}/cotran
 install(DIRECTORY scenarios/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cotrans/scenarios)
 install(DIRECTORY scripts/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cotrans/scripts
   USE_SOURCE_PERMISSIONS FILES_MATCHING PATTERN "*.py")
+install(DIRECTORY sweeps/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cotrans/sweeps)
 
 if(COTRANS_BUILD_TESTS)
   enable_testing()

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "cotrans/scenario.h"
+
 namespace cotrans::cli {
 
 /// Exit statuses shared by every subcommand.
@@ -25,6 +27,15 @@ struct RunOptions {
   bool no_figures = false;    ///< skip the matplotlib figures (report, CSV and MAT still written)
 };
 int cmd_run(const RunOptions& options);  // apps/cotrans/run.cc
+
+/// A file written into the run's output folder beside summary.json.
+struct ExtraFile {
+  std::string name;
+  std::string contents;
+};
+/// `cotrans run` after loading: preflight, the output folder, the flight, the files (and
+/// `extra` ones). `cotrans sweep --member` calls it with the member's scenario.
+int run_scenario(const Scenario& scenario, const RunOptions& options, const std::vector<ExtraFile>& extra);
 
 /// `cotrans plot DIR`: redraws DIR/figures from DIR/trajectory.csv (exit 2: bad folder or
 /// matplotlib missing, with the reason).
@@ -59,12 +70,31 @@ struct InitOptions {
 };
 int cmd_init(const InitOptions& options);  // apps/cotrans/init.cc
 
+/// `cotrans sweep SWEEP.yaml [--out DIR] [--jobs J] [--resume] [--force] [--member K]
+///  [--quiet]` (docs/sweep.md). Exit 0: every member has a row; 2: bad sweep file or folder
+/// (nothing flown); 130: interrupted (rows so far kept, summary.json "complete": false).
+/// --member K: status of `cotrans run` for member K's scenario.
+struct SweepOptions {
+  std::string file;
+  std::string out;                ///< empty: out/sweeps/<sweep name> (--member: <that>/member-K)
+  int jobs = 0;                   ///< 0: every core
+  bool resume = false;            ///< keep DIR/members.csv's rows, fly only missing members
+  bool force = false;             ///< replace an existing output folder
+  bool quiet = false;             ///< no progress bar, no summary
+  bool no_figures = false;        ///< --member: as `cotrans run --no-figures`
+  std::optional<long> member;     ///< write and run this member alone
+  std::string command_line;       ///< the command, for summary.json
+};
+int cmd_sweep(const SweepOptions& options);  // apps/cotrans/sweep.cc
+
 /// `cotrans bench [--json] [--quick] [--sizes N,...]`: speed measurements (docs/benchmarks.md)
 struct BenchOptions {
   bool json = false;       ///< print one JSON document instead of the table
   bool quick = false;      ///< short budgets and N = 3, 4, 8 (a smoke test, not figures)
   std::vector<int> sizes;  ///< team sizes; empty: 3, 4, 8, 16, 32, 64 (--quick: 3, 4, 8)
+  bool sweep = false;      ///< only the sweep throughput (apps/cotrans/bench_sweep.cc)
 };
 int cmd_bench(const BenchOptions& options);  // apps/cotrans/bench.cc
+int cmd_bench_sweep(const BenchOptions& options);  // apps/cotrans/bench_sweep.cc
 
 }  // namespace cotrans::cli

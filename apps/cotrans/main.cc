@@ -93,11 +93,27 @@ int main(int argc, char** argv) {
   CLI::App* plot_cmd = app.add_subcommand("plot", "Redraw the figures of a finished run (matplotlib)");
   plot_cmd->add_option("DIR", plot_dir, "Output folder of `cotrans run`")->required();
 
+  SweepOptions sweep;
+  CLI::App* sweep_cmd = app.add_subcommand(
+      "sweep", "Fly every member of a sweep file (Monte-Carlo or grid) on all cores");
+  sweep_cmd->add_option("SWEEP", sweep.file, "Sweep file (docs/sweep.md)")->required();
+  sweep_cmd->add_option("--out", sweep.out, "Output folder (default: out/sweeps/<sweep name>)");
+  sweep_cmd->add_option("--jobs,-j", sweep.jobs, "Threads (default: every core)")->check(CLI::Range(1, 4096));
+  sweep_cmd->add_flag("--resume", sweep.resume, "Keep the rows in DIR/members.csv, fly only the missing members");
+  sweep_cmd->add_flag("--force", sweep.force, "Replace an existing output folder");
+  sweep_cmd->add_flag("--quiet", sweep.quiet, "Print nothing but errors");
+  sweep_cmd->add_option("--member", sweep.member,
+                        "Write member K's resolved scenario and fly it as `cotrans run` does")
+      ->check(CLI::NonNegativeNumber);
+  sweep_cmd->add_flag("--no-figures", sweep.no_figures, "With --member: skip the matplotlib figures");
+
   BenchOptions bench;
   CLI::App* bench_cmd = app.add_subcommand(
       "bench", "Measure the speed of the plant, references, controller and whole flights");
   bench_cmd->add_flag("--json", bench.json, "Print JSON (with the machine) instead of a table");
   bench_cmd->add_flag("--quick", bench.quick, "Short budgets, N = 3, 4, 8 (a smoke test)");
+  bench_cmd->add_flag("--sweep", bench.sweep,
+                      "Only sweep throughput: members/s on 1 and 2 threads, cost vs run --summary-only");
   bench_cmd->add_option("--sizes", bench.sizes, "Team sizes N (default 3,4,8,16,32,64)")
       ->delimiter(',')->check(CLI::Range(3, 1000));
 
@@ -112,6 +128,10 @@ int main(int argc, char** argv) {
   if (*check_cmd) return cmd_check(check);
   if (*replay_cmd) return cmd_replay(replay);
   if (*init_cmd) return cmd_init(init);
-  if (*bench_cmd) return cmd_bench(bench);
+  if (*bench_cmd) return bench.sweep ? cmd_bench_sweep(bench) : cmd_bench(bench);
+  if (*sweep_cmd) {
+    for (int i = 0; i < argc; ++i) sweep.command_line += (i ? " " : "") + std::string(i ? argv[i] : "cotrans");
+    return cmd_sweep(sweep);
+  }
   return kExitBadInput;
 }

@@ -144,6 +144,10 @@ int cmd_run(const RunOptions& opt) {
     std::fprintf(stderr, "%s\n", err->to_string().c_str());
     return kExitBadInput;
   }
+  return run_scenario(sc, opt, {});
+}
+
+int run_scenario(const Scenario& sc, const RunOptions& opt, const std::vector<ExtraFile>& extra) {
   for (const auto& w : sc.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   if (auto why = preflight(sc)) {
     const std::string file = opt.scenario.empty() ? sc.source : opt.scenario;
@@ -191,6 +195,13 @@ int cmd_run(const RunOptions& opt) {
     std::fprintf(stderr, "cotrans run: %s\n", werr.c_str());
     fs::remove_all(tmp, ec);
     return kExitNumericalFailure;
+  }
+  for (const ExtraFile& f : extra) {
+    if (!io::write_file_atomic((tmp / f.name).string(), f.contents, &werr)) {
+      std::fprintf(stderr, "cotrans run: writing %s: %s\n", f.name.c_str(), werr.c_str());
+      fs::remove_all(tmp, ec);
+      return kExitNumericalFailure;
+    }
   }
   if (!io::move_run_folder(tmp.string(), dir.string(), &werr)) {
     std::fprintf(stderr, "cotrans run: %s\n", werr.c_str());
