@@ -35,10 +35,14 @@ const char* builtin_scenario_yaml();
 namespace {
 using nlohmann::json;
 
+// The shipped sweeps: ./sweeps (the repository root), else the installed ones beside the
+// executable (<bin>/../share/cotrans/sweeps).
 std::string sweeps_dir() {
   namespace fs = std::filesystem;
-  for (const fs::path& p : {fs::path(COTRANS_SOURCE_DIR) / "sweeps", fs::path(COTRANS_INSTALL_DATADIR) / "sweeps"})
-    if (fs::exists(p / "teams.yaml")) return p.string();
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  for (const fs::path& p : {fs::path("sweeps"), exe.parent_path().parent_path() / "share" / "cotrans" / "sweeps"})
+    if (fs::exists(p / "teams.yaml", ec)) return p.string();
   return "sweeps";
 }
 
