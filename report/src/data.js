@@ -7,15 +7,10 @@
 //     shown_rows}, run_dir }.
 // The CSV header is the source of truth: every lookup here is by name and tolerates missing
 // and extra columns.
+import { inlinedJson } from './dom.js';
 
 export function loadRunData() {
-  const el = document.getElementById('cotrans-data');
-  if (!el) throw new Error('report data block #cotrans-data is missing');
-  const text = el.textContent.trim();
-  if (!text || text.startsWith('__COTRANS')) {
-    throw new Error('report data was not inlined (template opened directly?)');
-  }
-  return new RunData(JSON.parse(text));
+  return new RunData(inlinedJson('report'));
 }
 
 export class RunData {

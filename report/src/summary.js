@@ -4,6 +4,7 @@
 // (section "Other"). Every cell that shows a value from summary.json carries
 // data-key="<dotted path>" so that the browser test can compare it with the file.
 import { formatValue, getPath } from './data.js';
+import { el } from './dom.js';
 
 const FAMILIES = [
   ['payload', 'Payload tracking', 'd_eL < Ω_dHL (11)'],
@@ -19,15 +20,6 @@ const KNOWN = new Set(['schema_version', 'scenario_name', 'constraints_held', 'c
 /// The first of several candidate paths present in the summary (schema variants), else the first.
 function pick(summary, ...paths) {
   return paths.find((p) => getPath(summary, p) !== undefined) || paths[0];
-}
-
-function el(tag, attrs = {}, ...children) {
-  const e = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (k === 'class') e.className = v; else e.setAttribute(k, v);
-  }
-  for (const c of children) e.append(c instanceof Node ? c : document.createTextNode(String(c)));
-  return e;
 }
 
 /// A table cell showing summary value `path`.

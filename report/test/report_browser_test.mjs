@@ -5,34 +5,14 @@
 //        [--max-open-ms 3000] [--screenshot FILE.png] [--chromium /usr/bin/chromium]
 // Each check reads GIVEN / WHEN / THEN; the last line is "N passed, M failed".
 import { readFileSync, existsSync, writeFileSync } from 'node:fs';
-import { createRequire } from 'node:module';
 import { join, resolve } from 'node:path';
 import { pathToFileURL } from 'node:url';
+import { check, finish, getPath, launchChromium, opt, req, watch } from './browser_common.mjs';
 
-const args = process.argv.slice(2);
-const opt = (name, fallback) => {
-  const k = args.indexOf(name);
-  return k >= 0 && k + 1 < args.length ? args[k + 1] : fallback;
-};
-const modules = resolve(opt('--modules', 'node_modules'));
 const runDir = resolve(opt('--run-dir', '.'));
 const maxOpenMs = Number(opt('--max-open-ms', '3000'));
 const shotFile = opt('--screenshot', '');
-const chromiumPath = opt('--chromium', '/usr/bin/chromium');
-
-const req = createRequire(join(modules, 'noop.js'));
-const { chromium } = req('playwright-core');
 const { PNG } = req('pngjs');
-
-let passed = 0, failed = 0;
-function check(name, ok, detail = '') {
-  if (ok) { ++passed; console.log(`PASS ${name}${detail ? `: ${detail}` : ''}`); }
-  else { ++failed; console.log(`FAIL ${name}${detail ? `: ${detail}` : ''}`); }
-}
-function finish() {
-  console.log(`${passed} passed, ${failed} failed`);
-  process.exit(failed ? 1 : 0);
-}
 
 const reportPath = join(runDir, 'report.html');
 const summaryPath = join(runDir, 'summary.json');
@@ -67,14 +47,6 @@ function countDiff(pngA, pngB, bg, tol = 24) {
   return { diff: n, total: a.data.length / 4, colours: colours.size };
 }
 
-function getPath(obj, path) {
-  let v = obj;
-  for (const key of path.split('.')) {
-    if (v === null || v === undefined || typeof v !== 'object') return undefined;
-    v = v[key];
-  }
-  return v;
-}
 /// The shown text equals the summary value (numbers to the 6 significant digits shown).
 function sameValue(text, v) {
   if (v === null || v === undefined) return text === 'n/a';
@@ -93,25 +65,11 @@ function sameValue(text, v) {
   return text === String(v);
 }
 
-const browser = await chromium.launch({
-  executablePath: chromiumPath,
-  headless: true,
-  args: ['--headless', '--no-sandbox', '--use-gl=swiftshader', '--enable-unsafe-swiftshader',
-    '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run',
-    // Chromium preloads its own omnibox WebUI at start-up; it competes with the page for CPU.
-    '--disable-features=WebUIOmniboxPopup,PreloadTopChromeWebUI'],
-});
+const browser = await launchChromium(['--use-gl=swiftshader', '--enable-unsafe-swiftshader']);
 try {
   const context = await browser.newContext({ viewport: { width: 1400, height: 1000 } });
   const page = await context.newPage();
-  const consoleErrors = [];
-  const requests = [];
-  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
-  page.on('pageerror', (e) => consoleErrors.push(`uncaught: ${e.message}`));
-  context.on('request', (r) => {
-    const u = r.url();
-    if (u !== reportUrl && !u.startsWith('data:') && !u.startsWith('blob:')) requests.push(u);
-  });
+  const { consoleErrors, requests } = watch(context, page, reportUrl);
 
   // Let the browser finish its own start-up work before timing the page.
   await page.goto('about:blank');

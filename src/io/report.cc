@@ -52,18 +52,39 @@ fs::path executable_dir() {
 
 }  // namespace
 
-std::vector<std::string> report_template_candidates() {
+std::vector<std::string> template_candidates(const std::string& file_name, const char* env_var,
+                                             const char* build_path) {
   std::vector<std::string> c;
-  if (const char* env = std::getenv("COTRANS_REPORT_TEMPLATE"); env && *env) c.emplace_back(env);
+  if (const char* env = env_var ? std::getenv(env_var) : nullptr; env && *env) c.emplace_back(env);
   if (const fs::path exe = executable_dir(); !exe.empty())
-    c.push_back((exe.parent_path() / "share" / "cotrans" / kTemplateName).string());
-#ifdef COTRANS_REPORT_TEMPLATE_BUILD
-  c.emplace_back(COTRANS_REPORT_TEMPLATE_BUILD);
-#endif
+    c.push_back((exe.parent_path() / "share" / "cotrans" / file_name).string());
+  if (build_path && *build_path) c.emplace_back(build_path);
 #ifdef COTRANS_INSTALL_DATADIR
-  c.push_back((fs::path(COTRANS_INSTALL_DATADIR) / kTemplateName).string());
+  c.push_back((fs::path(COTRANS_INSTALL_DATADIR) / file_name).string());
 #endif
   return c;
+}
+
+std::vector<std::string> report_template_candidates() {
+#ifdef COTRANS_REPORT_TEMPLATE_BUILD
+  const char* build = COTRANS_REPORT_TEMPLATE_BUILD;
+#else
+  const char* build = nullptr;
+#endif
+  return template_candidates(kTemplateName, "COTRANS_REPORT_TEMPLATE", build);
+}
+
+std::string script_safe(std::string_view json_text) {
+  // No '<' in the inlined text: it could only be inside a JSON string, where \u003c is equal.
+  std::string safe;
+  safe.reserve(json_text.size() + json_text.size() / 64);
+  for (char ch : json_text) {
+    if (ch == '<')
+      safe += "\\u003c";
+    else
+      safe += ch;
+  }
+  return safe;
 }
 
 std::string find_report_template() {
@@ -131,16 +152,7 @@ std::string report_data_json(const CsvTable& table, const std::string& summary_j
   fmt::format_to(out, R"(}},"decimation":{{"stride":{},"source_rows":{},"shown_rows":{}}}}})",
                  stride, table.lines.size(), shown.size());
 
-  // No '<' in the inlined text: it could only be inside a JSON string, where \u003c is equal.
-  std::string safe;
-  safe.reserve(s.size());
-  for (char ch : s) {
-    if (ch == '<')
-      safe += "\\u003c";
-    else
-      safe += ch;
-  }
-  return safe;
+  return script_safe(s);
 }
 
 bool write_report(const std::string& dir, const ReportOptions& options, std::string* message) {

@@ -19,6 +19,7 @@
 // configured at build time (COTRANS_INSTALL_DATADIR).
 #include <cstddef>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "io/csv.h"
@@ -30,7 +31,12 @@ struct ReportOptions {
   std::size_t max_samples = 4000;  ///< at most this many rows per series are inlined
 };
 
-/// Where the template is looked for, in search order (existing or not).
+/// Where a page template named `file_name` is looked for, in search order (existing or not):
+/// $env_var (when set), <executable>/../share/cotrans/file_name, build_path (when non-empty),
+/// the install prefix's share/cotrans/file_name.
+std::vector<std::string> template_candidates(const std::string& file_name, const char* env_var,
+                                             const char* build_path);
+/// Where the run report's template is looked for, in search order (existing or not).
 std::vector<std::string> report_template_candidates();
 /// The first existing candidate, or "" when there is none (report disabled).
 std::string find_report_template();
@@ -38,6 +44,10 @@ std::string find_report_template();
 /// The rows shown for a log of `rows` rows: 0, k, 2k, ... and the last row, with the
 /// smallest stride k that keeps the count <= max_samples (max_samples >= 2).
 std::vector<std::size_t> display_rows(std::size_t rows, std::size_t max_samples);
+
+/// JSON text made safe to inline in a <script> element: every '<' written as \u003c (JSON has
+/// '<' only inside strings, where the escape is the same character).
+std::string script_safe(std::string_view json_text);
 
 /// The data object described above, as JSON text safe to inline in a <script> element.
 /// `summary_json`: the text of summary.json ("" -> null); an unparsable text -> null and
