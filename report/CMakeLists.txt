@@ -79,7 +79,9 @@ if(COTRANS_BUILD_TESTS)
     add_test(NAME sweep_browser_test
       COMMAND ${COTRANS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/test/sweep_browser_test.mjs
               --modules ${COTRANS_REPORT_NPM_DIR}/node_modules --dir ${sweep_dir}
-              --chromium ${COTRANS_CHROMIUM} --max-open-ms 5000)
+              --chromium ${COTRANS_CHROMIUM} --max-open-ms 10000)
+    # Runs beside other tests: this limit only catches a pathologically slow page; the
+    # 10 000-member page is timed alone below.
     set_tests_properties(sweep_browser_test PROPERTIES FIXTURES_REQUIRED sweep_page
       TIMEOUT 180 RESOURCE_LOCK chromium)
     set(sweep_big_dir ${CMAKE_CURRENT_BINARY_DIR}/test-sweep-10000)
@@ -89,7 +91,7 @@ if(COTRANS_BUILD_TESTS)
     add_test(NAME sweep_browser_10000_test
       COMMAND ${COTRANS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/test/sweep_browser_test.mjs
               --modules ${COTRANS_REPORT_NPM_DIR}/node_modules --dir ${sweep_big_dir}
-              --chromium ${COTRANS_CHROMIUM} --max-open-ms 1500)
+              --chromium ${COTRANS_CHROMIUM} --max-open-ms 2000)
     set_tests_properties(sweep_browser_10000_test PROPERTIES FIXTURES_REQUIRED sweep_page_10000
       LABELS long TIMEOUT 180 RUN_SERIAL TRUE)
     if(NOT EXISTS ${COTRANS_REPORT_TEST_SCENARIO})

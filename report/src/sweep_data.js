@@ -70,13 +70,14 @@ export class SweepData {
   factorColumns() {
     const f = Array.isArray(this.summary.factors) ? this.summary.factors : [];
     const cols = [];
+    const add = (c) => { if (typeof c === 'string' && this.has(c) && !cols.includes(c)) cols.push(c); };
     for (const x of f) {
-      const c = x && (x.column || x.key);
-      if (typeof c === 'string' && this.has(c) && !cols.includes(c)) cols.push(c);
-      // A vector-valued draw: key[0], key[1], ...
-      for (let k = 0; typeof c === 'string' && this.has(`${c}[${k}]`); ++k) {
-        if (!cols.includes(`${c}[${k}]`)) cols.push(`${c}[${k}]`);
-      }
+      if (!x) continue;
+      // A vector-valued draw has one column per element (columns: [key[0], key[1], ...]).
+      if (Array.isArray(x.columns)) x.columns.forEach(add);
+      const c = x.column || x.key;
+      add(c);
+      for (let k = 0; typeof c === 'string' && this.has(`${c}[${k}]`); ++k) add(`${c}[${k}]`);
     }
     return cols;
   }

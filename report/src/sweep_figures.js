@@ -12,9 +12,9 @@ const LOG_DISTRIBUTIONS = new Set(['loguniform', 'lognormal', 'scale']);
 
 /// How values are placed on an axis: linear, or log10 for positive values of a log-spread
 /// factor spanning more than a factor of 20. Returns {f (value -> coordinate), ticks, fmt, log}.
-export function axisFor(values, { distribution } = {}) {
+export function axisFor(values, { distribution, of } = {}) {
   const [lo, hi] = extent(values) || [0, 1];
-  const log = lo > 0 && hi / lo > 20 && (LOG_DISTRIBUTIONS.has(distribution) || hi / lo > 1e3);
+  const log = lo > 0 && hi / lo > 20 && (LOG_DISTRIBUTIONS.has(distribution) || LOG_DISTRIBUTIONS.has(of) || hi / lo > 1e3);
   if (!log) return { log, f: (v) => v, lo, hi, ticks: null, fmt: tickLabel };
   const a = Math.log10(lo), b = Math.log10(hi);
   const ticks = [];
@@ -43,7 +43,8 @@ function pad(lo, hi, frac = 0.04) {
 export function successFigure(entry, overall, factor, { zoom = false } = {}) {
   const bins = Array.isArray(entry.bins) ? entry.bins : [];
   const key = entry.column || entry.key || '?';
-  const dist = factor ? ` (${factor.distribution}${Array.isArray(factor.params) ? ` ${JSON.stringify(factor.params)}` : ''})` : '';
+  const dist = factor ? ` (${factor.distribution}${factor.of ? ` ${factor.of}` : ''}` +
+    `${Array.isArray(factor.params) ? ` ${JSON.stringify(factor.params)}` : ''})` : '';
   const numericBins = bins.length > 0 && bins.every((b) => typeof b.lo === 'number' && typeof b.hi === 'number' && b.hi > b.lo);
   // Category labels that do not fit their band are written at a slant, below a deeper margin.
   const bandsLong = !numericBins && bins.some((b) => String(b.label ?? '').length * 6.5 > 388 / bins.length);

@@ -132,7 +132,11 @@ function start() {
   $('run').append(el('details', {}, el('summary', {}, 'Run details'), run));
 
   const factorOf = {};
-  for (const f of Array.isArray(s.factors) ? s.factors : []) if (f) factorOf[f.column || f.key] = f;
+  for (const f of Array.isArray(s.factors) ? s.factors : []) {
+    if (!f) continue;
+    factorOf[f.column || f.key] = f;
+    if (Array.isArray(f.columns)) for (const c of f.columns) factorOf[c] = f;
+  }
   const zoom = $('success-zoom');
   const successCount = renderSuccess(s, factorOf, zoom.checked);
   performance.mark('cotrans:success');

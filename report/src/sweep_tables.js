@@ -86,7 +86,7 @@ export function factorTable(s) {
   const infl = Array.isArray(s.influence) ? s.influence : [];
   const rows = f.map((x, k) => {
     const r = infl.findIndex((i) => i && (i.column === x.column || i.key === x.key));
-    return el('tr', {}, el('td', { class: 'mono' }, String(x.key ?? '')), el('td', {}, String(x.distribution ?? '')),
+    return el('tr', {}, el('td', { class: 'mono' }, String(x.key ?? '')), el('td', {}, `${x.distribution ?? ''}${x.of ? ` (${x.of})` : ''}`),
       el('td', { class: 'mono', 'data-key': `factors.${k}.params` }, x.params === undefined ? '' : JSON.stringify(x.params)),
       el('td', { class: 'num' }, r >= 0 ? `${fmtNum(infl[r].score, 3)} (#${r + 1})` : ''));
   });
