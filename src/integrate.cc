@@ -704,6 +704,15 @@ const PlantOutput& Integrator::output() const { return impl_->out; }
 const PlantInput& Integrator::feedback_input() const { return impl_->fb_input; }
 int Integrator::aux_size() const { return impl_->na; }
 
+void Integrator::set_limits(const Model& model) {
+  Impl& m = *impl_;
+  for (int i = 0; i < m.N; ++i) {
+    m.model.quadrotors[i].cable_length = model.quadrotors[i].cable_length;
+    m.model.quadrotors[i].max_thrust = model.quadrotors[i].max_thrust;
+  }
+  m.cache_valid = false;
+}
+
 bool Integrator::advance(State& state, const PlantInput& input, double t_end,
                          const StepObserver& observer) {
   Impl& m = *impl_;

@@ -424,8 +424,8 @@ std::optional<ScenarioError> check_controller(Scenario& s) {
       if (k == key) set_controller_param(s.controller, k, v, N, nullptr);
     });
   std::string error;
-  ControllerModel known = known_parameters(s.model);
-  known.J_L_prior = shape_inertia(s.payload_shape, s.model.payload.mass);  // zero: no shape
+  ControllerModel known = known_parameters(s.model, s.known);  // controller.known
+  known.J_L_prior = shape_inertia(s.payload_shape, known.m_L);  // zero: no shape
   if (!resolve_controller_params(s.controller, known, &error)) {
     // The message starts with the parameter's key ("K_2i: expects ...", "K_1L must be ...").
     std::string key = "controller";
@@ -441,6 +441,163 @@ std::optional<ScenarioError> check_controller(Scenario& s) {
     return err(key, error,
                "give a finite number (> 0 for gains), or one per vehicle for per-vehicle "
                "parameters; see docs/scenario.md");
+  }
+  return std::nullopt;
+}
+
+// controller.known: the told masses, lengths and limits, as the plant's would be checked.
+std::optional<ScenarioError> check_known(const Scenario& s) {
+  const KnownModel& k = s.known;
+  const std::size_t N = static_cast<std::size_t>(s.model.num_uavs());
+  if (k.payload_mass)
+    if (auto e = check_positive(*k.payload_mass, "controller.known.payload_mass",
+                                "the payload mass the controller is told, in kg"))
+      return e;
+  const std::pair<const std::vector<double>*, const char*> vectors[] = {
+      {&k.mass, "mass"}, {&k.cable_length, "cable_length"}, {&k.max_thrust, "max_thrust"}};
+  for (const auto& [v, name] : vectors) {
+    const std::string key = fmt::format("controller.known.{}", name);
+    if (!v->empty() && v->size() != 1 && v->size() != N)
+      return err(key, fmt::format("has {} values for {} vehicles", v->size(), N),
+                 "give one number for every vehicle or a list with one per vehicle");
+    for (std::size_t i = 0; i < v->size(); ++i)
+      if (auto e = check_positive((*v)[i], v->size() == 1 ? key : fmt::format("{}[{}]", key, i),
+                                  "a positive value in SI units"))
+        return e;
+  }
+  if (!k.attachment.empty() && k.attachment.size() != N)
+    return err("controller.known.attachment",
+               fmt::format("has {} points for {} vehicles", k.attachment.size(), N),
+               "give one [x, y, z] per vehicle, payload frame, in m");
+  for (std::size_t i = 0; i < k.attachment.size(); ++i)
+    if (!k.attachment[i].allFinite())
+      return err(fmt::format("controller.known.attachment[{}]", i), "has a non-finite entry",
+                 "give [x, y, z] in m, payload frame");
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_noise(const QuantityNoise& n, const std::string& key,
+                                         const char* unit) {
+  if (!(std::isfinite(n.sigma) && n.sigma >= 0.0))
+    return err(key + ".sigma", fmt::format("must be a finite number >= 0 (got {})", num(n.sigma)),
+               fmt::format("give the white-noise standard deviation in {}, or 0 for none", unit));
+  if (!n.bias.allFinite())
+    return err(key + ".bias", "has a non-finite entry",
+               fmt::format("give the constant bias in {}, one number or [x, y, z]", unit));
+  if (!(std::isfinite(n.bias_walk) && n.bias_walk >= 0.0))
+    return err(key + ".bias_walk",
+               fmt::format("must be a finite number >= 0 (got {})", num(n.bias_walk)),
+               fmt::format("give the bias random-walk intensity in {}/sqrt(s), or 0 for none", unit));
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_sensing(const Scenario& s) {
+  const SensingSpec& g = s.sensing;
+  const std::pair<const BodyNoise*, const char*> bodies[] = {{&g.payload, "payload"},
+                                                             {&g.vehicles, "vehicles"}};
+  for (const auto& [b, name] : bodies) {
+    const std::string k = fmt::format("sensing.{}", name);
+    if (auto e = check_noise(b->position, k + ".position", "m")) return e;
+    if (auto e = check_noise(b->velocity, k + ".velocity", "m/s")) return e;
+    if (auto e = check_noise(b->attitude, k + ".attitude", "rad")) return e;
+    if (auto e = check_noise(b->angular_rate, k + ".angular_rate", "rad/s")) return e;
+  }
+  if (auto e = check_noise(g.cable_direction, "sensing.cable_direction", "(unit vector)")) return e;
+  if (!(std::isfinite(g.delay) && g.delay >= 0.0))
+    return err("sensing.delay", fmt::format("must be a finite number >= 0 (got {})", num(g.delay)),
+               "give the measurement delay in s, or 0 for none");
+  if (!(std::isfinite(g.rate) && g.rate >= 0.0 && g.rate <= s.simulation.control_rate))
+    return err("sensing.rate",
+               fmt::format("must be >= 0 and at most simulation.control_rate = {} Hz (got {})",
+                           num(s.simulation.control_rate), num(g.rate)),
+               "give the sample-and-hold rate in Hz (below the control rate), or 0 for a sample "
+               "at every control instant");
+  if (g.enabled() && s.simulation.mode != ControlMode::kZoh)
+    return err("sensing", "needs simulation.mode: zoh (the controller samples a sensor)",
+               "remove the sensing block or set simulation.mode: zoh");
+  return std::nullopt;
+}
+
+// Per-vehicle actuator vectors: size 0, 1 or N, each value checked by ok(); resolved to N.
+std::optional<ScenarioError> resolve_per_vehicle(std::vector<double>& v, int N,
+                                                 const std::string& key, bool positive,
+                                                 const char* what) {
+  if (!v.empty() && v.size() != 1 && v.size() != static_cast<std::size_t>(N))
+    return err(key, fmt::format("has {} values for {} vehicles", v.size(), N),
+               "give one number for every vehicle or a list with one per vehicle");
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const bool ok = std::isfinite(v[i]) && (positive ? v[i] > 0.0 : v[i] >= 0.0);
+    if (!ok)
+      return err(v.size() == 1 ? key : fmt::format("{}[{}]", key, i),
+                 fmt::format("must be a finite number {} 0 (got {})", positive ? ">" : ">=",
+                             num(v[i])),
+                 fmt::format("give {}", what));
+  }
+  if (v.size() == 1) v.assign(static_cast<std::size_t>(N), v[0]);
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_actuators(Scenario& s) {
+  ActuatorSpec& a = s.actuators;
+  const int N = s.model.num_uavs();
+  if (auto e = resolve_per_vehicle(a.thrust_time_constant, N, "actuators.thrust_time_constant",
+                                   false, "the thrust lag time constant in s, or 0 for none"))
+    return e;
+  if (auto e = resolve_per_vehicle(a.torque_time_constant, N, "actuators.torque_time_constant",
+                                   false, "the torque lag time constant in s, or 0 for none"))
+    return e;
+  if (auto e = resolve_per_vehicle(a.thrust_rate_limit, N, "actuators.thrust_rate_limit", true,
+                                   "the largest thrust rate in N/s (leave the key out for none)"))
+    return e;
+  for (std::size_t i = 0; i < a.thrust_rate_limit.size(); ++i)
+    if (a.thrust_time_constant.empty() || !(a.thrust_time_constant[i] > 0.0))
+      return err("actuators.thrust_rate_limit",
+                 fmt::format("needs a thrust lag: thrust_time_constant of vehicle {} is 0", i + 1),
+                 "give actuators.thrust_time_constant > 0 (the rate limit acts on the lag)");
+  if (!(std::isfinite(a.computation_delay) && a.computation_delay >= 0.0))
+    return err("actuators.computation_delay",
+               fmt::format("must be a finite number >= 0 (got {})", num(a.computation_delay)),
+               "give the delay between measurement and command in s, or 0 for none");
+  if (a.enabled() && s.simulation.mode != ControlMode::kZoh)
+    return err("actuators", "needs simulation.mode: zoh (commands computed at control instants)",
+               "remove the actuators block or set simulation.mode: zoh");
+  if (a.enabled() && s.environment.wind.enabled)
+    return err("actuators", "cannot yet be combined with environment.wind (the wind would not "
+                            "reach the lagged plant input)",
+               "remove the actuators block or the wind");
+  if (a.enabled() && s.model.rotor_level())
+    return err("actuators", "is not available with rotor-level (Remark 8) vehicles",
+               "remove the actuators block or the vehicles' rotor blocks");
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_events(const Scenario& s) {
+  double last = -std::numeric_limits<double>::infinity();
+  std::vector<char> broken(static_cast<std::size_t>(s.model.num_uavs()), 0);
+  for (std::size_t j = 0; j < s.events.size(); ++j) {
+    const Event& e = s.events[j];
+    const std::string k = fmt::format("events[{}]", j);
+    if (!(std::isfinite(e.time) && e.time >= 0.0))
+      return err(k + ".time", fmt::format("must be a finite time >= 0 (got {})", num(e.time)),
+                 "give the time of the failure in s");
+    if (e.time < last)
+      return err(k + ".time", fmt::format("is before the previous event's {} s", num(last)),
+                 "list the events in time order");
+    last = e.time;
+    if (e.uav < 0 || e.uav >= s.model.num_uavs())
+      return err(k + ".uav",
+                 fmt::format("must name a vehicle from 1 to {} (got {})", s.model.num_uavs(),
+                             e.uav + 1),
+                 "give the 1-based vehicle number, as in the trajectory columns");
+    if (e.kind == Event::Kind::kThrustLoss && !(e.fraction > 0.0 && e.fraction <= 1.0))
+      return err(k + ".fraction", fmt::format("must be in (0, 1] (got {})", num(e.fraction)),
+                 "give the share of the thrust limit lost, e.g. 0.3");
+    if (e.kind == Event::Kind::kCableBreak) {
+      if (broken[static_cast<std::size_t>(e.uav)])
+        return err(k + ".uav", fmt::format("cable {} is already broken", e.uav + 1),
+                   "break each cable at most once");
+      broken[static_cast<std::size_t>(e.uav)] = 1;
+    }
   }
   return std::nullopt;
 }
@@ -546,6 +703,10 @@ std::optional<ScenarioError> finalize_scenario(Scenario& s) {
                "s, or 0 to derive it from the team");
   if (auto e = check_settings(s)) return e;
   if (auto e = check_reference(s)) return e;
+  if (auto e = check_known(s)) return e;
+  if (auto e = check_sensing(s)) return e;
+  if (auto e = check_actuators(s)) return e;
+  if (auto e = check_events(s)) return e;
   if (auto e = check_controller(s)) return e;
   if (auto e = check_drawing(s)) return e;
   if (auto e = check_environment(s)) return e;

@@ -30,6 +30,7 @@
 
 #include <fmt/format.h>
 
+#include "cotrans/actuators.h"
 #include "cotrans/control/allocation.h"
 #include "cotrans/control/controller.h"
 #include "cotrans/control/simulator_bridge.h"
@@ -39,6 +40,7 @@
 #include "cotrans/integrate.h"
 #include "cotrans/plant.h"
 #include "cotrans/reference.h"
+#include "cotrans/sensing.h"
 
 namespace cotrans {
 
@@ -85,7 +87,37 @@ std::vector<std::string> trajectory_columns(int N, const ControllerParams& param
   return c;
 }
 
+std::vector<std::string> measured_columns(int N) {
+  std::vector<std::string> c;
+  for (const char* s : {"xL", "yL", "zL", "phiL", "thetaL", "psiL", "vxL", "vyL", "vzL", "wxL",
+                        "wyL", "wzL"})
+    c.push_back(fmt::format("{}_meas", s));
+  for (int i = 1; i <= N; ++i)
+    for (const char* s : {"x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "wx", "wy", "wz"})
+      c.push_back(fmt::format("{}{}_meas", s, i));
+  return c;
+}
+
 namespace {
+
+/// Writes the measured state (measured_columns' order) into row from column c; returns the
+/// next column.
+int log_measured(const Measurement& m, std::vector<double>& row, int c) {
+  auto put = [&](const auto& v) {
+    for (int a = 0; a < 3; ++a) row[c++] = v[a];
+  };
+  put(m.p_L);
+  put(m.Theta_L);
+  put(m.v_L);
+  put(m.w_L);
+  for (int i = 0; i < m.p_i.cols(); ++i) {
+    put(m.p_i.col(i));
+    put(m.Theta_i.col(i));
+    put(m.v_i.col(i));
+    put(m.w_i.col(i));
+  }
+  return c;
+}
 
 /// Constraint ratios of (11)-(13) at one instant: d/Omega (pairs: the larger of
 /// d_eij/Omega_H and -d_eij/Omega_W). Below 1 means held.
@@ -95,15 +127,17 @@ struct Ratios {
 };
 
 /// `p` is scratch for the N UAV positions (3 x N, sized once by the caller): the O(N^2) pair
-/// loop reads them from there, and divides by no bound.
+/// loop reads them from there, and divides by no bound. `dropped` (empty, or one flag per
+/// vehicle): a vehicle whose cable broke is judged by neither (12) nor (13) (events.h).
 Ratios constraint_ratios(const Model& model, const Eigen::VectorXd& x, const ReferenceSample& ref,
-                         Eigen::Matrix3Xd& p) {
+                         Eigen::Matrix3Xd& p, const std::vector<char>& dropped) {
   const int N = model.num_uavs();
   Ratios r;
   const auto L = body(x, 0);
   r.payload = (L.p - ref.p_dL.col(0)).norm() / ref.Omega_dHL(0);       // (7), (11)
   for (int i = 0; i < N; ++i) {
     p.col(i) = body(x, i + 1).p;
+    if (!dropped.empty() && dropped[i]) continue;
     const double d = (p.col(i) - ref.p_di[i].col(0)).norm();            // (8)
     const double ratio = d / ref.Omega_dHi(0);                          // (12)
     if (ratio > r.uav || r.uav_index < 0) { r.uav = ratio; r.uav_index = i; }
@@ -111,6 +145,7 @@ Ratios constraint_ratios(const Model& model, const Eigen::VectorXd& x, const Ref
   const double inv_H = 1.0 / ref.Omega_Hij(0), inv_W = 1.0 / ref.Omega_Wij(0);
   for (int i = 0; i < N; ++i)
     for (int j = i + 1; j < N; ++j) {
+      if (!dropped.empty() && (dropped[i] || dropped[j])) continue;
       const double d_ij = (p.col(i) - p.col(j)).norm();                              // (10)
       const double th = (ref.p_di[i].col(0) - ref.p_di[j].col(0)).norm();            // (9)
       const double d_eij = d_ij - th;
@@ -148,7 +183,7 @@ LoopSetup::LoopSetup(const Scenario& s) : params(s.controller) {
     error = std::move(e);
     return;
   }
-  known = known_parameters(s.model);
+  known = known_parameters(s.model, s.known);  // controller.known (default: the plant's)
   std::string err;
   if (!resolve_controller_params(params, known, &err)) {
     error = fmt::format("controller: {}", err);
@@ -203,7 +238,7 @@ std::optional<std::string> preflight(const Scenario& s) {
   if (!filter.start(0.0, &fault) || !gen.sample(0.0, ref, &fault, filter.state_at(0.0)))
     return gen.describe(fault);
   Eigen::Matrix3Xd p_scratch(3, model.num_uavs());
-  const Ratios r = constraint_ratios(model, state.x, ref, p_scratch);
+  const Ratios r = constraint_ratios(model, state.x, ref, p_scratch, {});
   if (r.payload >= 1.0)
     return fmt::format("the initial payload error d_eL = {:.4g} m already violates (11): "
                        "Omega_dHL(0) = {:.4g} m; start closer to the reference or widen "
@@ -223,7 +258,8 @@ std::optional<std::string> preflight(const Scenario& s) {
 
 Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
-  const Model& model = s.model;
+  Model plant = s.model;  // the plant: failures (events) change its limits during the flight
+  const Model& model = plant;
   const int N = model.num_uavs();
   Summary sum;
   auto wall_time = [&] {
@@ -250,13 +286,29 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   ReferenceSample ref = gen.make_sample();
   FilterClock filter(gen);
   ReferenceFault fault;
-  Integrator integrator(model, s.integrator, estimate_count(params, N));  // aux: estimates (continuous)
+  // aux: the estimates (continuous), or the actuators' lag and commands (actuators.h).
+  const bool sensed = s.sensing.enabled(), actuated = s.actuators.enabled();
+  Integrator integrator(model, s.integrator,
+                        actuated && s.actuators.lagged() ? actuator_aux_size(N)
+                                                         : estimate_count(params, N));
   PlantInput input(N);
   State state = make_initial_state(model, s.initial);
   PlantWorkspace pws(model);
   resolve_cable_impulses(model, state, pws);  // consistent initial velocities
   measure(model, state, meas);
   Eigen::VectorXd estimates = initial_estimates(params, known, meas);
+  // Sensing and actuators (zoh only; finalize_scenario refuses them in continuous mode).
+  std::optional<SensingData> sensing;
+  if (sensed) sensing.emplace(s.sensing, model, s.simulation.control_rate, s.disturbance_seed);
+  std::optional<ActuatorData> actuators;
+  if (actuated) actuators.emplace(s.actuators, N, s.simulation.control_rate);
+  std::vector<char> dropped;  // per vehicle: its cable broke (events.h); empty: none
+  if (!s.events.empty()) dropped.assign(N, 0);
+  std::size_t next_event = 0;
+  bool any_dropped = false;
+  Measurement team_view(N);          // what the team law is fed once a vehicle is freed
+  Eigen::Matrix3Xd hold_p(3, N);     // a freed vehicle's hold point and yaw
+  Eigen::VectorXd hold_psi(N);
 
   const bool zoh = s.simulation.mode == ControlMode::kZoh;
   const double Tc = 1.0 / s.simulation.control_rate;
@@ -285,6 +337,8 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   auto columns = trajectory_columns(N, params);
   if (wind_model)
     for (const char* c : {"wind_x", "wind_y", "wind_z"}) columns.emplace_back(c);
+  if (sensed)
+    for (auto& c : measured_columns(N)) columns.push_back(std::move(c));
   std::vector<double> row(columns.size(), 0.0);
   if (sink) sink->begin(columns);
 
@@ -346,7 +400,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   auto monitor = [&](const State& st, const PlantOutput& po) {
     ++sum.integration_steps;
     if (!sample_ref(st.t)) return;
-    const Ratios r = constraint_ratios(model, st.x, ref, p_uav);
+    const Ratios r = constraint_ratios(model, st.x, ref, p_uav, dropped);
     record(ConstraintFamily::kPayload, r.payload, st.t, {0, 0}, 0, last_ratios.payload,
            last_ratio_t, have_last);
     record(ConstraintFamily::kUav, r.uav, st.t, {r.uav_index + 1, 0}, 1, last_ratios.uav,
@@ -414,7 +468,49 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     row[c++] = cout_.deadlock_count;
     if (wind_model)
       for (int a = 0; a < 3; ++a) row[c++] = input.wind(a, 0);
+    if (sensed) c = log_measured(sensing->held, row, c);
     sink->row(row.data(), c);
+  };
+
+  // Failures due by the control instant t act on the plant (events.h) and are recorded; a
+  // freed vehicle holds the position and yaw it had when its cable broke.
+  auto apply_due_events = [&](double t) {
+    while (next_event < s.events.size() && s.events[next_event].time <= t + 1e-9 * Tc) {
+      const Event& e = s.events[next_event++];
+      apply_event(e, plant, state);
+      integrator.set_limits(plant);
+      if (e.kind == Event::Kind::kCableBreak) {
+        dropped[e.uav] = 1;
+        any_dropped = true;
+        const BodyView b = body(state.x, e.uav + 1);
+        hold_p.col(e.uav) = b.p;
+        hold_psi[e.uav] = euler_from_rotation(b.R()).z();
+      }
+      sum.events.push_back(EventRecord{e, t});
+    }
+  };
+  // The team law's view: a freed vehicle's slot is fed its own reference (events.h).
+  auto team_measurement = [&](const Measurement& m, const ReferenceSample& r) -> const Measurement& {
+    if (!any_dropped) return m;
+    team_view = m;
+    for (int i = 0; i < N; ++i)
+      if (dropped[i]) {
+        team_view.p_i.col(i) = r.p_di[i].col(0);
+        team_view.v_i.col(i) = r.p_di[i].col(1);
+      }
+    return team_view;
+  };
+  // A freed vehicle's commands: its own position hold, from its own measurement m.
+  auto fly_freed = [&](const Measurement& m) {
+    if (!any_dropped) return;
+    for (int i = 0; i < N; ++i)
+      if (dropped[i]) {
+        const HoldCommand c = free_flight_hold(known.m_i[i], known.g, hold_p.col(i), hold_psi[i],
+                                               m.p_i.col(i), m.v_i.col(i), m.Theta_i.col(i),
+                                               m.w_i.col(i));
+        cout_.F[i] = c.F;
+        cout_.tau.col(i) = c.tau;
+      }
   };
 
   // Statistics at a control instant t, the same in both modes: from the controller output
@@ -471,11 +567,12 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       return false;
     }
     if (wind_model) in.wind = input.wind;  // the wind of the period, held
-    const Ratios r = constraint_ratios(model, st.x, ref_fb, p_uav);
+    const Ratios r = constraint_ratios(model, st.x, ref_fb, p_uav, dropped);
     const double worst = std::max({r.payload, r.uav, r.separation});
     if (worst < 1.0) {
       measure(model, st, meas);
-      controller_step(params, known, ref_fb, meas, est_, cws, cout_);
+      controller_step(params, known, ref_fb, team_measurement(meas, ref_fb), est_, cws, cout_);
+      fly_freed(meas);
       ++sum.control_steps;
       if (cout_.ok && cout_.F.allFinite() && cout_.tau.allFinite() &&
           cout_.estimate_dot.allFinite()) {
@@ -581,21 +678,30 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     state.t = t;  // exact control instants (advance() and advance_feedback() end on them)
     if (!sample_ref(t)) { fail(t, gen.describe(fault)); break; }
     if (wind_model && !update_wind(t)) break;
+    apply_due_events(t);
     const PlantOutput* po = nullptr;
     if (zoh) {
       measure(model, state, meas);
-      controller_step(params, known, ref, meas, estimates, cws, cout_);
+      // What the controller is given: the true state, or the sensed one (sensing.h).
+      const Measurement& seen = sensed ? measure(s.sensing, *sensing, model, state) : meas;
+      controller_step(params, known, ref, team_measurement(seen, ref), estimates, cws, cout_);
+      fly_freed(seen);
       if (!cout_.ok || !cout_.F.allFinite() || !cout_.tau.allFinite() ||
           !cout_.estimate_dot.allFinite()) {
         fail(t, fmt::format("controller: {}", cout_.ok ? "non-finite command" : cout_.failure));
         break;
       }
       ++sum.control_steps;
-      // Hold the commands.
-      input.thrust = cout_.F;
-      input.torque = cout_.tau;
-      if (model.rotor_level()) input.rotor_speed = cout_.rotor_speed;
-      po = &integrator.evaluate(state, input);
+      if (actuated) {  // the commands on their way through the actuators (actuators.h)
+        command(*actuators, t, cout_.F, cout_.tau);
+        po = evaluate(*actuators, integrator, state);
+        if (!po) { fail(t, integrator.error()); break; }
+      } else {  // hold the commands
+        input.thrust = cout_.F;
+        input.torque = cout_.tau;
+        if (model.rotor_level()) input.rotor_speed = cout_.rotor_speed;
+        po = &integrator.evaluate(state, input);
+      }
     } else {
       // The controller at the logged state: cout_ and meas for the statistics and the row.
       if (!integrator.evaluate(state, estimates, feedback)) { fail(t, feedback_error()); break; }
@@ -617,7 +723,8 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     // monitor's reference sample at the period's end is then always the next instant's.
     const double t_next = static_cast<double>(k + 1) * Tc;
     if (zoh) {
-      if (!integrator.advance(state, input, t_next, observer)) {
+      if (!(actuated ? advance(*actuators, integrator, state, t_next, observer)
+                     : integrator.advance(state, input, t_next, observer))) {
         fail(state.t, integrator.error());
         break;
       }
@@ -632,8 +739,11 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       // Log the state at the end of the period in which the constraint was crossed, with
       // the plant input held from the last evaluation inside the constraints (the barriers,
       // and so the law, are undefined beyond the crossing).
-      if (sample_ref(state.t))
-        log_row(integrator.evaluate(state, zoh ? input : held_input));
+      if (sample_ref(state.t)) {
+        const PlantOutput* end = actuated ? evaluate(*actuators, integrator, state)
+                                          : &integrator.evaluate(state, zoh ? input : held_input);
+        if (end) log_row(*end);
+      }
     }
   }
   if (wind_model && wind_samples > 0) {

@@ -141,6 +141,11 @@ class Integrator {
   const PlantInput& feedback_input() const;
   int aux_size() const;
 
+  /// Replaces the plant's cable lengths and thrust limits by those of `model` (a failure
+  /// during the flight, cotrans/events.h). Everything else must be unchanged: same N,
+  /// masses, inertias and cable settings (the workspace caches the inverse inertias).
+  void set_limits(const Model& model);
+
   const IntegrationStats& stats() const { return stats_; }
   const std::string& error() const { return error_; }
   /// The kind of the last failure (kOk after a call that succeeded).

@@ -14,11 +14,15 @@
 
 #include <Eigen/Core>
 
+#include "cotrans/actuators.h"
 #include "cotrans/control/controller.h"
 #include "cotrans/environment.h"
+#include "cotrans/control/simulator_bridge.h"
+#include "cotrans/events.h"
 #include "cotrans/integrate.h"
 #include "cotrans/model.h"
 #include "cotrans/reference.h"
+#include "cotrans/sensing.h"
 #include "cotrans/state.h"
 
 namespace cotrans {
@@ -78,6 +82,11 @@ struct Scenario {
   ReferenceSpec reference;
   ConstraintSpec constraints;
   ControllerParams controller;
+  /// What the controller is told about the plant (default: the plant's own values).
+  KnownModel known;
+  SensingSpec sensing;        ///< what the controller is given instead of the true state
+  ActuatorSpec actuators;     ///< between the command and the plant's input
+  std::vector<Event> events;  ///< failures during the flight, in time order
   PayloadShape payload_shape;
   std::vector<Obstacle> obstacles;
   /// The key of every random stream of the run (wind turbulence, sensor noise, ...): each

@@ -29,6 +29,10 @@ class TrajectorySink {
 std::vector<std::string> trajectory_columns(int num_uavs);
 std::vector<std::string> trajectory_columns(int num_uavs, const ControllerParams& params);
 
+/// The measured-state columns appended when sensing is on: the true state's names with the
+/// suffix `_meas` (xL_meas ... wzL_meas, then x1_meas ... wz1_meas per vehicle; no tension).
+std::vector<std::string> measured_columns(int num_uavs);
+
 enum class ConstraintFamily { kPayload, kUav, kSeparation };
 const char* family_name(ConstraintFamily f);
 
@@ -88,6 +92,7 @@ struct Summary {
   double simulated_time = 0.0, wall_time = 0.0;
   long control_steps = 0, integration_steps = 0;
   std::optional<WindSummary> wind;  ///< set when environment.wind is on
+  std::vector<EventRecord> events;  ///< failures that happened (cotrans/events.h), in order
   std::optional<std::string> numerical_failure;  ///< set: the run stopped on a NaN etc.
   double numerical_failure_time = 0.0;
 };

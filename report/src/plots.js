@@ -150,6 +150,31 @@ export function plotSpecs(data) {
   add('estimates', 'Adaptive estimates', 'estimate [-]',
     data.hatColumns.map((c, k) => line(c, data.col(c), uavColor(k + 1))));
 
+  // Disturbed runs only (the columns exist when the scenario has wind or sensing).
+  add('wind', 'Wind at the payload (world frame)', 'wind [m/s]', [
+    line('wind_x', data.col('wind_x'), '#1f77b4'), line('wind_y', data.col('wind_y'), '#ff7f0e'),
+    line('wind_z', data.col('wind_z'), '#2ca02c'),
+  ]);
+  if (data.has('xL_meas')) {
+    // Norm of measured − true over the named columns (angles wrapped to (−π, π]).
+    const wrap = (d) => d - 2 * Math.PI * Math.round(d / (2 * Math.PI));
+    const err = (names, angle = false) => {
+      const cols = names.map((c) => [data.col(`${c}_meas`), data.col(c)]);
+      if (cols.some(([a, b]) => !a || !b)) return null;
+      return data.t.map((_, k) => Math.hypot(...cols.map(([a, b]) => (angle ? wrap(a[k] - b[k]) : a[k] - b[k]))));
+    };
+    const maxOver = (f) => maxOf(uavs.map(f).filter((v) => v), data.n);
+    add('sensing-position', 'Sensing: measured − true position (norm; the controller sees the measured)', 'error [m]', [
+      line('payload ‖p̃_L − p_L‖', err(['xL', 'yL', 'zL']), PAYLOAD_COLOR, { width: 2 }),
+      line('UAVs max_i ‖p̃_i − p_i‖', maxOver((i) => err([`x${i}`, `y${i}`, `z${i}`])), '#1f77b4'),
+    ]);
+    add('sensing-attitude', 'Sensing: measured − true attitude and velocity (norms)', 'error [rad], [m/s]', [
+      line('payload ‖Θ̃_L − Θ_L‖ [rad]', err(['phiL', 'thetaL', 'psiL'], true), PAYLOAD_COLOR, { width: 2 }),
+      line('UAVs max_i ‖Θ̃_i − Θ_i‖ [rad]', maxOver((i) => err([`phi${i}`, `theta${i}`, `psi${i}`], true)), '#1f77b4'),
+      line('payload ‖ṽ_L − v_L‖ [m/s]', err(['vxL', 'vyL', 'vzL']), '#ff7f0e', { dash: UAV_DASH }),
+    ]);
+  }
+
   return specs;
 }
 

@@ -54,4 +54,19 @@ void measure(const Model& model, const State& state, Measurement& out) {
   }
 }
 
+ControllerModel known_parameters(const Model& model, const KnownModel& told) {
+  ControllerModel c = known_parameters(model);
+  auto told_value = [](const std::vector<double>& v, int i, double plant) {
+    return v.empty() ? plant : v[v.size() == 1 ? 0 : static_cast<std::size_t>(i)];
+  };
+  if (told.payload_mass) c.m_L = *told.payload_mass;
+  for (int i = 0; i < c.num_uavs; ++i) {
+    c.m_i[i] = told_value(told.mass, i, c.m_i[i]);
+    c.l_i[i] = told_value(told.cable_length, i, c.l_i[i]);
+    c.F_Mi[i] = told_value(told.max_thrust, i, c.F_Mi[i]);
+    if (!told.attachment.empty()) c.r_i.col(i) = told.attachment[static_cast<std::size_t>(i)];
+  }
+  return c;
+}
+
 }  // namespace cotrans

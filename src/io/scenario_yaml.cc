@@ -288,6 +288,17 @@ class Loader {
   void read_bound(const YAML::Node& n, const std::string& path, BoundSpec& b);
   void read_controller(const YAML::Node& n, Scenario& s);
   void read_obstacles(const YAML::Node& n, Scenario& s);
+  void read_known(const YAML::Node& n, Scenario& s);
+  void read_noise(const YAML::Node& n, const std::string& path, QuantityNoise& q);
+  void read_body_noise(const YAML::Node& n, const std::string& path, BodyNoise& b);
+  void read_sensing(const YAML::Node& n, SensingSpec& g);
+  void read_actuators(const YAML::Node& n, ActuatorSpec& a);
+  void read_events(const YAML::Node& n, Scenario& s);
+  // One number (every vehicle) or a list of numbers (one per vehicle).
+  std::vector<double> per_vehicle(const YAML::Node& n, const std::string& path) {
+    if (n.IsSequence()) return numbers(n, path, 0, "a number or a list with one number per vehicle");
+    return {number(n, path)};
+  }
 
   std::string file_;
   std::map<std::string, Where> where_;        // key path -> line/column of its key or element
@@ -298,7 +309,7 @@ class Loader {
 const std::vector<std::string> kTopKeys = {
     "gravity",     "duration",    "payload",    "quadrotor_defaults", "quadrotors", "cables",
     "simulation",  "reference",   "constraints", "controller",        "obstacles",
-    "disturbance_seed", "environment"};
+    "disturbance_seed", "environment", "sensing", "actuators", "events"};
 const std::vector<std::string> kPayloadKeys = {"mass",     "inertia",          "position", "euler",
                                                "velocity", "angular_velocity", "shape", "drag"};
 const std::vector<std::string> kQuadKeys = {
@@ -334,6 +345,9 @@ void Loader::load(const YAML::Node& root, Scenario& s) {
   if (has(root, "disturbance_seed"))
     s.disturbance_seed = seed(root["disturbance_seed"], "disturbance_seed");
   if (has(root, "environment")) read_environment(root["environment"], s);
+  if (has(root, "sensing")) read_sensing(root["sensing"], s.sensing);
+  if (has(root, "actuators")) read_actuators(root["actuators"], s.actuators);
+  if (has(root, "events")) read_events(root["events"], s);
 }
 
 void Loader::read_payload(const YAML::Node& n, Scenario& s) {
@@ -701,7 +715,7 @@ void Loader::read_controller(const YAML::Node& n, Scenario& s) {
     s.controller = default_params(variant, N);
     return;
   }
-  std::vector<std::string> keys = {"variant"};
+  std::vector<std::string> keys = {"variant", "known"};
   for_each_controller_param(default_params(variant, N),
                             [&](std::string_view k, const std::vector<double>&) { keys.emplace_back(k); });
   check_map(n, p, keys);
@@ -714,6 +728,10 @@ void Loader::read_controller(const YAML::Node& n, Scenario& s) {
     const YAML::Node k = kv.first;
     const std::string key = k.Scalar();
     if (key == "variant") continue;
+    if (key == "known") {
+      read_known(kv.second, s);
+      continue;
+    }
     const std::string kp = child(p, key);
     const YAML::Node v = kv.second;
     std::vector<double> values;
@@ -724,6 +742,107 @@ void Loader::read_controller(const YAML::Node& n, Scenario& s) {
       fail_at(kp, error,
               "payload gains take one number; per-vehicle parameters (suffix i) take one number "
               "for all vehicles or a list with one per vehicle");
+  }
+}
+
+void Loader::read_known(const YAML::Node& n, Scenario& s) {
+  const std::string p = "controller.known";
+  check_map(n, p, {"payload_mass", "mass", "cable_length", "max_thrust", "attachment"});
+  KnownModel& k = s.known;
+  if (has(n, "payload_mass")) k.payload_mass = number(n["payload_mass"], p + ".payload_mass");
+  if (has(n, "mass")) k.mass = per_vehicle(n["mass"], p + ".mass");
+  if (has(n, "cable_length")) k.cable_length = per_vehicle(n["cable_length"], p + ".cable_length");
+  if (has(n, "max_thrust")) k.max_thrust = per_vehicle(n["max_thrust"], p + ".max_thrust");
+  if (has(n, "attachment")) {
+    const YAML::Node a = n["attachment"];
+    const std::string ap = p + ".attachment";
+    if (!a.IsSequence())
+      fail_at(ap, fmt::format("expected a list of [x, y, z], got {}", describe(a)),
+              "give one [x, y, z] per vehicle, payload frame, in m");
+    k.attachment.clear();
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      note(index(ap, i), a[i].Mark());
+      k.attachment.push_back(vec3(a[i], index(ap, i)));
+    }
+  }
+}
+
+// A quantity's errors: a number (the white-noise sigma) or {sigma, bias, bias_walk}.
+void Loader::read_noise(const YAML::Node& n, const std::string& p, QuantityNoise& q) {
+  if (n.IsScalar()) {
+    q.sigma = number(n, p);
+    return;
+  }
+  check_map(n, p, {"sigma", "bias", "bias_walk"});
+  if (has(n, "sigma")) q.sigma = number(n["sigma"], p + ".sigma");
+  if (has(n, "bias")) {
+    const YAML::Node b = n["bias"];
+    q.bias = b.IsSequence() ? vec3(b, p + ".bias") : Vec3::Constant(number(b, p + ".bias"));
+  }
+  if (has(n, "bias_walk")) q.bias_walk = number(n["bias_walk"], p + ".bias_walk");
+}
+
+void Loader::read_body_noise(const YAML::Node& n, const std::string& p, BodyNoise& b) {
+  check_map(n, p, {"position", "velocity", "attitude", "angular_rate"});
+  if (has(n, "position")) read_noise(n["position"], p + ".position", b.position);
+  if (has(n, "velocity")) read_noise(n["velocity"], p + ".velocity", b.velocity);
+  if (has(n, "attitude")) read_noise(n["attitude"], p + ".attitude", b.attitude);
+  if (has(n, "angular_rate")) read_noise(n["angular_rate"], p + ".angular_rate", b.angular_rate);
+}
+
+void Loader::read_sensing(const YAML::Node& n, SensingSpec& g) {
+  const std::string p = "sensing";
+  check_map(n, p, {"payload", "vehicles", "cable_direction", "delay", "rate"});
+  if (has(n, "payload")) read_body_noise(n["payload"], p + ".payload", g.payload);
+  if (has(n, "vehicles")) read_body_noise(n["vehicles"], p + ".vehicles", g.vehicles);
+  if (has(n, "cable_direction"))
+    read_noise(n["cable_direction"], p + ".cable_direction", g.cable_direction);
+  if (has(n, "delay")) g.delay = number(n["delay"], p + ".delay");
+  if (has(n, "rate")) g.rate = number(n["rate"], p + ".rate");
+}
+
+void Loader::read_actuators(const YAML::Node& n, ActuatorSpec& a) {
+  const std::string p = "actuators";
+  check_map(n, p, {"thrust_time_constant", "torque_time_constant", "thrust_rate_limit",
+                   "computation_delay"});
+  if (has(n, "thrust_time_constant"))
+    a.thrust_time_constant = per_vehicle(n["thrust_time_constant"], p + ".thrust_time_constant");
+  if (has(n, "torque_time_constant"))
+    a.torque_time_constant = per_vehicle(n["torque_time_constant"], p + ".torque_time_constant");
+  if (has(n, "thrust_rate_limit"))
+    a.thrust_rate_limit = per_vehicle(n["thrust_rate_limit"], p + ".thrust_rate_limit");
+  if (has(n, "computation_delay"))
+    a.computation_delay = number(n["computation_delay"], p + ".computation_delay");
+}
+
+void Loader::read_events(const YAML::Node& n, Scenario& s) {
+  const char* fix = "write '- {time: t, kind: cable_break, uav: i}' or "
+                    "'- {time: t, kind: thrust_loss, uav: i, fraction: f}' per event";
+  if (!n.IsSequence())
+    fail_at("events", fmt::format("expected a list of events, got {}", describe(n)), fix);
+  s.events.clear();
+  for (std::size_t j = 0; j < n.size(); ++j) {
+    const std::string p = index("events", j);
+    note(p, n[j].Mark());
+    check_map(n[j], p, {"time", "kind", "uav", "fraction"});
+    Event e;
+    e.time = number(required(n[j], p, "time", "the time of the failure in s"), p + ".time");
+    e.kind = choice(required(n[j], p, "kind", "cable_break or thrust_loss"), p + ".kind",
+                    {"cable_break", "thrust_loss"}) == 0
+                 ? Event::Kind::kCableBreak
+                 : Event::Kind::kThrustLoss;
+    const double uav = number(required(n[j], p, "uav", "the 1-based vehicle number"), p + ".uav");
+    if (uav != std::floor(uav) || uav < 1 || uav > s.model.num_uavs())
+      fail_at(p + ".uav",
+              fmt::format("must be a vehicle number from 1 to {} (got {})", s.model.num_uavs(), uav),
+              "give the 1-based vehicle number, as in the trajectory columns");
+    e.uav = static_cast<int>(uav) - 1;
+    if (e.kind == Event::Kind::kThrustLoss)
+      e.fraction = number(required(n[j], p, "fraction", "the share of the thrust limit lost"),
+                          p + ".fraction");
+    else if (has(n[j], "fraction"))
+      fail_at(p + ".fraction", "applies to thrust_loss only", "remove it from the cable_break");
+    s.events.push_back(e);
   }
 }
 

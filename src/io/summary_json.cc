@@ -74,6 +74,18 @@ json summary_to_json(const Summary& s, const Scenario& scenario, bool include_wa
                               {"message", *s.numerical_failure}};
   else
     j["numerical_failure"] = nullptr;
+  if (!scenario.events.empty()) {  // failures (events.h): only when the scenario has some
+    json ev = json::array();
+    for (const EventRecord& r : s.events) {
+      json e = {{"kind", event_kind_name(r.event.kind)},
+                {"uav", r.event.uav + 1},
+                {"time", r.event.time},
+                {"applied_time", r.applied_time}};
+      if (r.event.kind == Event::Kind::kThrustLoss) e["fraction"] = r.event.fraction;
+      ev.push_back(std::move(e));
+    }
+    j["events"] = std::move(ev);
+  }
   j["simulated_time"] = s.simulated_time;
   if (include_wall_time) {
     j["wall_time"] = s.wall_time;

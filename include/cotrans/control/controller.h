@@ -15,6 +15,7 @@
 // Symbols keep the paper's names (K_1L, eta_eL, rho_hat_mi); Section V's K_vi, K_Theta_i,
 // K_omega_i, v_i are Section IV's K_2i, K_3i, K_4i, nu_i and are stored under those names.
 #include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -170,6 +171,7 @@ struct ControllerModel {
   Eigen::VectorXd rotor_thrust_factor;  ///< Remark 8's v_i (N) [N s^2]
   Eigen::VectorXd rotor_drag_factor;    ///< Remark 8's drag factor (N) [N m s^2]
 };
+
 
 /// The corrected variant's scale-free defaults (docs/paper-notes.md, "Scale-free
 /// defaults"): each parameter left NaN is set from the team's physics and its key appended
