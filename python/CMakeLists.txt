@@ -29,7 +29,11 @@ endforeach()
 configure_file(builtin_scenarios.cc.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_scenarios.cc @ONLY)
 
 # The library goes into a shared object: position-independent code.
-set_property(TARGET cotrans_lib PROPERTY POSITION_INDEPENDENT_CODE ON)
+foreach(_lib cotrans_core cotrans_io)
+  if(TARGET ${_lib})
+    set_property(TARGET ${_lib} PROPERTY POSITION_INDEPENDENT_CODE ON)
+  endif()
+endforeach()
 
 file(GLOB _py_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 # The sweep bindings need the sweep engine (src/io/sweep_members.h).
