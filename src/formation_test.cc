@@ -117,6 +117,8 @@ Scenario lively(int N) {
   s.reference.payload_euler = {"0.1*sin(0.5*t)", "-0.08*cos(0.7*t)", "0.2*t"};
   s.reference.uav_yaw = {"0.3*sin(0.2*t)"};
   s.reference.formation.nominal_inertia = s.model.payload.inertia;
+  // The balanced formation itself, from t = 0 (not the blend from the initial configuration).
+  s.reference.formation.start = FormationSpec::Start::kBalanced;
   return s;
 }
 

@@ -48,6 +48,8 @@ Scenario tilted_hover(const std::array<std::string, 3>& euler, double duration,
   s.reference.formation.rule = FormationRule::kBalanced;
   s.reference.formation.spread = 0.0;
   s.reference.formation.filter_bandwidth = 0.0;
+  // These checks are of the balanced formation itself, from t = 0 (not the start blend).
+  s.reference.formation.start = FormationSpec::Start::kBalanced;
   s.constraints.payload = BoundSpec{2.0, 2.0, 0.0};
   s.constraints.uav = BoundSpec{2.0, 2.0, 0.0};
   s.constraints.separation_upper = BoundSpec{1.0, 1.0, 0.0};
