@@ -137,15 +137,25 @@ try {
   const wall = (Date.now() - tPlay) / 1000;
   check('play advances the replay in real time', played.time >= 0.5 * Math.min(wall, played.end) &&
     played.time <= 1.6 * wall + 0.05, `t = ${played.time.toFixed(2)} s after ${wall.toFixed(2)} s wall (run ends at ${played.end} s)`);
-  // GIVEN playback WHEN pause is pressed THEN the replay stays on its frame.
-  await page.evaluate(() => window.cotransReport.setIndex(0));
-  if (!(await page.evaluate(() => window.cotransReport.playing))) await page.locator('#play').click();
-  await page.waitForTimeout(100);
-  await page.locator('#play').click();
-  const paused = await page.evaluate(() => ({ playing: window.cotransReport.playing, index: window.cotransReport.index }));
-  await page.waitForTimeout(300);
-  const still = await page.evaluate(() => window.cotransReport.index);
-  check('pause stops it', !paused.playing && still === paused.index, `index ${paused.index} -> ${still}`);
+  // GIVEN playback WHEN pause is pressed THEN the replay stays on its frame. The button is
+  // pressed from inside the page (a DOM click through its own handler): a mouse click at
+  // coordinates can land beside it while the lazily built plots still move the layout, which
+  // made this check fail on a loaded machine without the replay being at fault.
+  const pause = await page.evaluate(() => new Promise((resolve) => {
+    const r = window.cotransReport;
+    const button = document.getElementById('play');
+    r.setIndex(0);
+    if (!r.playing) button.click();
+    setTimeout(() => {
+      const wasPlaying = r.playing;
+      button.click();
+      const at = { playing: r.playing, index: r.index };
+      setTimeout(() => resolve({ wasPlaying, at, still: r.index, playingAfter: r.playing }), 300);
+    }, 100);
+  }));
+  check('pause stops it', pause.wasPlaying && !pause.at.playing && !pause.playingAfter && pause.still === pause.at.index,
+    `playing before the press ${pause.wasPlaying}, after ${pause.at.playing} / ${pause.playingAfter} (300 ms later); ` +
+    `index ${pause.at.index} -> ${pause.still}`);
 
   // GIVEN a still frame WHEN the camera is dragged THEN the view orbits (the picture changes).
   await page.evaluate(() => window.cotransReport.setIndex(0));
