@@ -12,5 +12,7 @@ from ._cotrans import git_commit, version as __version__  # noqa: F401
 from ._scenario import Scenario, ScenarioError, ScenarioWarning, init  # noqa: F401
 from ._run import Result, run  # noqa: F401
 from ._sweep import SweepError, SweepResult, sweep  # noqa: F401
+from ._loop import Controller, Measurement, Plant, References, ReferenceSample  # noqa: F401
 
-__all__ = ["Scenario", "ScenarioError", "ScenarioWarning", "init", "run", "Result", "sweep", "SweepResult", "SweepError", "__version__", "git_commit"]
+__all__ = ["Scenario", "ScenarioError", "ScenarioWarning", "init", "run", "Result", "sweep", "SweepResult", "SweepError", "Plant", "Controller",
+           "References", "Measurement", "ReferenceSample", "__version__", "git_commit"]

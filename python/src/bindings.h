@@ -11,6 +11,7 @@ namespace cotrans::python {
 void bind_scenarios(pybind11::module_& m);  // scenario_bindings.cc
 void bind_run(pybind11::module_& m);        // run_bindings.cc
 void bind_sweep(pybind11::module_& m);      // sweep_bindings.cc (with the sweep engine)
+void bind_loop(pybind11::module_& m);       // loop_bindings.cc (Plant, Controller, References)
 
 /// A loader error as {file, line, column, key, message, fix, text} (cotrans.ScenarioError).
 pybind11::dict load_error_dict(const io::LoadError& e);

@@ -11,6 +11,7 @@ PYBIND11_MODULE(_cotrans, m) {
   m.attr("git_commit") = cotrans::kGitCommit;
   cotrans::python::bind_scenarios(m);
   cotrans::python::bind_run(m);
+  cotrans::python::bind_loop(m);
 #ifdef COTRANS_PY_SWEEP
   cotrans::python::bind_sweep(m);
 #else
