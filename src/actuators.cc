@@ -49,11 +49,13 @@ void arrive_until(ActuatorData& d, double t) {
   }
 }
 
-// (t, x, aux) => (input, aux'): the lag of eq. F' = sat_r((F_c - F) / tau_F), per vehicle.
-FeedbackFn make_feedback(const ActuatorSpec& spec, int N) {
-  return [&spec, N](double, const State&, const Eigen::VectorXd& aux, PlantInput& in,
-                    Eigen::VectorXd& aux_dot) {
+// (t, x, aux) => (input, aux'): the lag of eq. F' = sat_r((F_c - F) / tau_F), per vehicle,
+// and the held wind (hold_wind()).
+FeedbackFn make_feedback(const ActuatorSpec& spec, int N, const Eigen::Matrix3Xd& wind) {
+  return [&spec, N, &wind](double, const State&, const Eigen::VectorXd& aux, PlantInput& in,
+                           Eigen::VectorXd& aux_dot) {
     aux_dot.setZero();
+    in.wind = wind;
     for (int i = 0; i < N; ++i) {
       const double tF = at(spec.thrust_time_constant, i, 0.0);
       const double r = at(spec.thrust_rate_limit, i, std::numeric_limits<double>::infinity());
@@ -98,7 +100,7 @@ ActuatorData::ActuatorData(const ActuatorSpec& spec_, int num_uavs, double contr
   queue_t = Eigen::VectorXd::Zero(cap);
   queue_u = Eigen::MatrixXd::Zero(4 * N, cap);
   aux = Eigen::VectorXd::Zero(spec.lagged() ? actuator_aux_size(N) : 0);
-  if (spec.lagged()) feedback = make_feedback(spec, N);
+  if (spec.lagged()) feedback = make_feedback(spec, N, input.wind);
 }
 
 void command(ActuatorData& d, double t, const Eigen::VectorXd& F, const Eigen::Matrix3Xd& tau) {
@@ -114,6 +116,12 @@ void command(ActuatorData& d, double t, const Eigen::VectorXd& F, const Eigen::M
   ++d.size;
   if (!d.started) put_in_force(d, c);  // before the first arrival: the first command
   arrive_until(d, t);
+}
+
+void hold_wind(ActuatorData& d, Integrator& integrator, const Eigen::Matrix3Xd& wind) {
+  d.input.wind = wind;
+  // The lag's feedback reads the wind from here, not from its arguments.
+  if (d.spec.lagged()) integrator.forget_evaluation();
 }
 
 bool advance(ActuatorData& d, Integrator& integrator, State& state, double t_end,

@@ -448,7 +448,8 @@ struct Integrator::Impl {
     return cache_valid && !cache_feedback && s.taut == cache_taut &&
            s.x.cwiseEqual(cache_x).all() && in.thrust.cwiseEqual(cache_input.thrust).all() &&
            in.torque.cwiseEqual(cache_input.torque).all() &&
-           in.rotor_speed.cwiseEqual(cache_input.rotor_speed).all();
+           in.rotor_speed.cwiseEqual(cache_input.rotor_speed).all() &&
+           in.wind.cwiseEqual(cache_input.wind).all();
   }
 
   bool cache_matches(const State& s, const Eigen::VectorXd& aux, const FeedbackFn* fn) const {
@@ -462,6 +463,7 @@ struct Integrator::Impl {
     cache_input.thrust = in.thrust;
     cache_input.torque = in.torque;
     cache_input.rotor_speed = in.rotor_speed;
+    cache_input.wind = in.wind;
     cache_feedback = nullptr;
     cache_valid = true;
   }
@@ -712,6 +714,8 @@ void Integrator::set_limits(const Model& model) {
   }
   m.cache_valid = false;
 }
+
+void Integrator::forget_evaluation() { impl_->cache_valid = false; }
 
 bool Integrator::advance(State& state, const PlantInput& input, double t_end,
                          const StepObserver& observer) {

@@ -561,10 +561,6 @@ std::optional<ScenarioError> check_actuators(Scenario& s) {
   if (a.enabled() && s.simulation.mode != ControlMode::kZoh)
     return err("actuators", "needs simulation.mode: zoh (commands computed at control instants)",
                "remove the actuators block or set simulation.mode: zoh");
-  if (a.enabled() && s.environment.wind.enabled)
-    return err("actuators", "cannot yet be combined with environment.wind (the wind would not "
-                            "reach the lagged plant input)",
-               "remove the actuators block or the wind");
   if (a.enabled() && s.model.rotor_level())
     return err("actuators", "is not available with rotor-level (Remark 8) vehicles",
                "remove the actuators block or the vehicles' rotor blocks");

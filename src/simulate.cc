@@ -304,6 +304,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   if (actuated) actuators.emplace(s.actuators, N, s.simulation.control_rate);
   std::vector<char> dropped;  // per vehicle: its cable broke (events.h); empty: none
   if (!s.events.empty()) dropped.assign(N, 0);
+  sum.events.reserve(s.events.size());  // recorded as they happen, without allocating
   std::size_t next_event = 0;
   bool any_dropped = false;
   Measurement team_view(N);          // what the team law is fed once a vehicle is freed
@@ -355,8 +356,10 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
                                              : sum.separation;
   };
   // Records a family's ratio; the first crossing ends the run. `idx` holds n_idx 1-based
-  // vehicle indices (none for the payload); a vector is made only when one is kept, so the
-  // monitor allocates nothing per step.
+  // vehicle indices (none for the payload), copied into worst_indices' own storage (reserved
+  // here for a pair), so a new worst vehicle or pair allocates nothing; a vector is made only
+  // for the first crossing.
+  for (FamilyStats* f : {&sum.payload, &sum.uav, &sum.separation}) f->worst_indices.reserve(2);
   auto record = [&](ConstraintFamily fam, double ratio, double t, std::array<int, 2> idx_arr,
                     int n_idx, double prev_ratio, double prev_t, bool have_prev) {
     FamilyStats& f = family_stats(fam);
@@ -366,7 +369,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       f.worst_time = t;
       if (static_cast<int>(f.worst_indices.size()) != n_idx ||
           !std::equal(f.worst_indices.begin(), f.worst_indices.end(), idx_arr.begin()))
-        f.worst_indices = idx_vector();
+        f.worst_indices.assign(idx_arr.begin(), idx_arr.begin() + n_idx);
     }
     if (ratio >= 1.0) {
       f.held = false;
@@ -677,7 +680,12 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     const double t = static_cast<double>(k) * Tc;
     state.t = t;  // exact control instants (advance() and advance_feedback() end on them)
     if (!sample_ref(t)) { fail(t, gen.describe(fault)); break; }
-    if (wind_model && !update_wind(t)) break;
+    if (wind_model) {
+      if (!update_wind(t)) break;
+      if (actuated) hold_wind(*actuators, integrator, input.wind);
+      // The continuous law's feedback reads the held wind: no reuse of the last evaluation.
+      if (!zoh) integrator.forget_evaluation();
+    }
     apply_due_events(t);
     const PlantOutput* po = nullptr;
     if (zoh) {

@@ -1,13 +1,17 @@
 // Closed-loop tests of the disturbed world: model mismatch (controller.known), sensing in
 // the loop (true and measured columns, transparency when ideal, reproducibility from the
-// seed), and failures (a broken cable, a thrust loss).
+// seed), failures (a broken cable, a thrust loss), and every disturbance at once (finite,
+// deterministic, no allocation per control period, the wind reaching a plant behind
+// actuators).
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "cotrans/simulate.h"
+#include "testing/alloc_guard.h"  // this executable's only inclusion
 #include "testing/closed_loop.h"
 
 namespace cotrans {
@@ -161,6 +165,116 @@ TEST(Events, ThrustLossCapsTheAppliedThrust) {
     if (r[0] >= 0.5) {
       ASSERT_LE(r[sink.col("Fsat1")], 16.0 + 1e-12) << r[0];
     }
+}
+
+// scenarios/test-disturbed.yaml: wind (mean, turbulence, gust), drag, sensing (noise, bias,
+// bias walk, delay, hold), actuators (lag, rate limit, computation delay), controller.known,
+// a thrust loss and a cable break, all at once, 3 s.
+Scenario everything() {
+  Scenario s = load_shipped_scenario("test-disturbed.yaml");
+  EXPECT_TRUE(s.environment.wind.enabled && s.sensing.enabled() && s.actuators.lagged() &&
+              s.actuators.computation_delay > 0.0 && !s.known.empty() && s.events.size() == 2);
+  return s;
+}
+
+TEST(EveryDisturbance, FliesFiniteAndTheSameForASeed) {
+  // GIVEN every disturbance on at once
+  const Scenario s = everything();
+  // WHEN flown twice
+  MemorySink a, b;
+  const Summary sa = simulate(s, &a);
+  const Summary sb = simulate(s, &b);
+  // THEN it flies its whole duration with finite rows...
+  ASSERT_FALSE(sa.numerical_failure) << *sa.numerical_failure;
+  EXPECT_TRUE(sa.completed);
+  for (const auto& r : a.rows())
+    for (double v : r) ASSERT_TRUE(std::isfinite(v)) << "t = " << r[0];
+  // ... both failures happened, the wind blew and the controller saw a measurement that is
+  // not the true state
+  ASSERT_EQ(sa.events.size(), 2u);
+  ASSERT_TRUE(sa.wind);
+  EXPECT_GT(sa.wind->mean.x(), 1.0);
+  const auto& last = a.rows().back();
+  EXPECT_NE(last[a.col("xL_meas")], last[a.col("xL")]);
+  // AND the two flights are byte-identical, row by row
+  ASSERT_EQ(a.rows().size(), b.rows().size());
+  for (std::size_t k = 0; k < a.rows().size(); ++k)
+    ASSERT_EQ(std::memcmp(a.rows()[k].data(), b.rows()[k].data(), a.rows()[k].size() * sizeof(double)), 0)
+        << "row " << k;
+  EXPECT_EQ(sa.d_eL.max, sb.d_eL.max);
+  // AND another seed gives another flight
+  Scenario other = s;
+  other.disturbance_seed = s.disturbance_seed + 1;
+  MemorySink c;
+  simulate(other, &c);
+  EXPECT_NE(c.rows(), a.rows());
+}
+
+// Records the allocation count at every row: with a row per control period, the difference
+// of two neighbours is one whole period of the loop (integration, reference, wind, events,
+// sensing, controller, actuators, statistics, the row itself).
+class AllocationSink final : public TrajectorySink {
+ public:
+  explicit AllocationSink(std::size_t rows) { counts_.reserve(rows); }
+  void begin(const std::vector<std::string>&) override {}
+  void row(const double*, int) override {
+    if (counts_.size() < counts_.capacity()) counts_.push_back(testing::g_heap_allocations.load());
+  }
+  const std::vector<long>& counts() const { return counts_; }
+
+ private:
+  std::vector<long> counts_;
+};
+
+TEST(EveryDisturbance, AControlPeriodAllocatesNothing) {
+  ASSERT_TRUE(testing::allocation_counter_works());
+  // GIVEN every disturbance on, a row at every control period
+  Scenario s = everything();
+  s.simulation.output_rate = s.simulation.control_rate;
+  const auto periods = static_cast<std::size_t>(std::lround(s.duration * s.simulation.control_rate));
+  AllocationSink sink(periods + 1);
+  // WHEN it flies
+  const Summary sum = simulate(s, &sink);
+  ASSERT_FALSE(sum.numerical_failure) << *sum.numerical_failure;
+  // THEN no period after the first allocated, including those of the two failures
+  ASSERT_EQ(sink.counts().size(), periods + 1);
+  long allocated = 0;
+  std::string where;  // the periods that allocated: "t = ... s: n"
+  for (std::size_t k = 2; k < sink.counts().size(); ++k) {
+    const long d = sink.counts()[k] - sink.counts()[k - 1];
+    if (d != 0 && where.size() < 200)
+      where += " t = " + std::to_string(static_cast<double>(k) / s.simulation.control_rate) + " s: " + std::to_string(d);
+    allocated += d;
+  }
+  EXPECT_EQ(allocated, 0) << "periods ending at" << where;
+}
+
+// Mean of x_L over the last second of a steady wind towards +x, for the hover team.
+double downwind_drift(bool with_actuators) {
+  Scenario s = load_shipped_scenario("example-hover.yaml");
+  s.duration = 4.0;
+  s.environment.wind.enabled = true;
+  s.environment.wind.mean = {"4", "0", "0"};
+  s.model.payload.drag_area = Vec3(0.3, 0.3, 1.0);
+  if (with_actuators) {
+    s.actuators.thrust_time_constant = {0.002};
+    s.actuators.torque_time_constant = {0.002};
+  }
+  EXPECT_FALSE(finalize_scenario(s));
+  MemorySink sink;
+  const Summary sum = simulate(s, &sink);
+  EXPECT_FALSE(sum.numerical_failure);
+  return tail_mean(sink, "xL", 3.0);
+}
+
+TEST(EveryDisturbance, TheWindReachesAPlantBehindActuators) {
+  // GIVEN the hover team in a 4 m/s wind towards +x, its commands applied at once or
+  // through a 2 ms lag
+  const double direct = downwind_drift(false), lagged = downwind_drift(true);
+  // THEN the payload is blown downwind either way, by nearly the same amount
+  EXPECT_GT(direct, 0.01);
+  EXPECT_GT(lagged, 0.01);
+  EXPECT_NEAR(lagged, direct, 0.1 * direct);
 }
 
 }  // namespace

@@ -20,7 +20,8 @@
 // taken to have run on the initial state before t = 0.
 //
 //   const ActuatorSpec (the scenario) + ActuatorData (sized once)
-//   command() at each control instant, advance() over the period, evaluate() for a log row.
+//   command() at each control instant, advance() over the period, evaluate() for a log row;
+//   hold_wind() when the air moves (the wind reaches the plant beside the lagged commands).
 #include <functional>
 #include <vector>
 
@@ -65,13 +66,18 @@ struct ActuatorData {
   int front = 0, size = 0;
   bool started = false;
   Eigen::VectorXd aux;         ///< [F, tau, F_c, tau_c] (lagged), the integrator's aux state
-  PlantInput input;            ///< unlagged: the command in force
+  PlantInput input;            ///< unlagged: the command in force; both: the wind held
   FeedbackFn feedback;         ///< lagged: (t, x, aux) => (input, aux')
 };
 
 /// The controller's command at control instant t (F_i, tau_i). Commands already due
 /// (arrival <= t) are put in force. No allocation.
 void command(ActuatorData& data, double t, const Eigen::VectorXd& F, const Eigen::Matrix3Xd& tau);
+
+/// The wind (PlantInput::wind, 3 x (N + 1)) held over the coming control period: the
+/// actuators pass it to the plant with the commands. Call before advance() / evaluate()
+/// whenever it changes.
+void hold_wind(ActuatorData& data, Integrator& integrator, const Eigen::Matrix3Xd& wind);
 
 /// Integrates the plant from state.t to t_end with the actuators between the commands and
 /// the plant (see the top). integrator must have been built with aux size

@@ -90,7 +90,8 @@ using StepObserver = std::function<void(const State&, const PlantOutput&)>;
 ///   torque, or rotor_speed when model.rotor_level()); [out] aux_dot: size aux_size.
 /// Returns false on a failure (the integrator then fails, naming the time; the callable keeps
 /// its own reason). Must be a pure function of its arguments: an evaluation at the same
-/// (t, state, aux) is reused instead of repeated. Built once outside the loop (std::function
+/// (t, state, aux) is reused instead of repeated (Integrator::forget_evaluation() when data
+/// it reads from elsewhere, such as the held wind, changes). Built once outside the loop (std::function
 /// may allocate when constructed, never when called).
 using FeedbackFn = std::function<bool(double t, const State& state, const Eigen::VectorXd& aux,
                                       PlantInput& input, Eigen::VectorXd& aux_dot)>;
@@ -145,6 +146,11 @@ class Integrator {
   /// during the flight, cotrans/events.h). Everything else must be unchanged: same N,
   /// masses, inertias and cable settings (the workspace caches the inverse inertias).
   void set_limits(const Model& model);
+
+  /// Something a FeedbackFn reads besides its arguments changed between two calls (the wind
+  /// held over a control period): the next evaluation at the same point is made afresh
+  /// instead of reused.
+  void forget_evaluation();
 
   const IntegrationStats& stats() const { return stats_; }
   const std::string& error() const { return error_; }
