@@ -4,12 +4,15 @@
 
 #include <cmath>
 #include <algorithm>
+#include <filesystem>
+#include <vector>
 #include <string>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "cotrans/plant.h"
+#include "cotrans/simulate.h"
 #include <fmt/format.h>
 
 #include "io/scenario_json.h"
@@ -468,6 +471,30 @@ TEST(ScenarioJson, ResolvedDumpLoadsBackToTheSameScenario) {
   const auto p = scenario_provenance_json(s);
   EXPECT_EQ(p["name"], "paper-printed");
   EXPECT_EQ(p["warnings"].size(), 1u);
+}
+
+TEST(ScenarioYaml, EveryShippedScenarioLoadsStartsAndRoundTrips) {
+  // GIVEN every scenario file shipped in scenarios/
+  std::vector<std::string> names;
+  for (const auto& f : std::filesystem::directory_iterator(std::string(COTRANS_SOURCE_DIR) + "/scenarios"))
+    if (f.path().extension() == ".yaml") names.push_back(f.path().string());
+  std::sort(names.begin(), names.end());
+  ASSERT_GE(names.size(), 6u);
+  for (const std::string& name : names) {
+    SCOPED_TRACE(name);
+    // WHEN each is loaded THEN it is valid, its start is not refused...
+    Scenario s;
+    const auto e = load_scenario_file(name, s);
+    ASSERT_FALSE(e) << e->to_string();
+    const auto refused = preflight(s);
+    EXPECT_FALSE(refused) << *refused;
+    // ... and its resolved dump loads back to the same resolved scenario
+    const auto j = scenario_to_json(s);
+    Scenario back;
+    const auto eb = load_scenario_string(j.dump(), "dump.json", back);
+    ASSERT_FALSE(eb) << eb->to_string();
+    EXPECT_EQ(scenario_to_json(back).dump(), j.dump());
+  }
 }
 
 TEST(ScenarioYaml, DisturbanceSeedTakesEvery64BitValueAndRoundTrips) {

@@ -115,7 +115,7 @@ std::optional<std::string> multiply(json& node, double factor, const std::string
     node = node.get<double>() * factor;
     return std::nullopt;
   }
-  if (node.is_array()) {
+  if (node.is_array() || (node.is_object() && !node.empty())) {
     for (auto& e : node)
       if (auto err = multiply(e, factor, key)) return err;
     return std::nullopt;
@@ -523,6 +523,19 @@ void SweepLoader::read_factor(const YAML::Node& keynode, const YAML::Node& spec,
   } else if (f.key == "thrust_to_weight") {
     f.target = SweepFactor::Target::kThrustToWeight;
     if (ball || f.scale) fail(keynode.Mark(), f.key, "takes a scalar distribution of the ratio", "write {uniform: [1.7, 4]}");
+  } else if (f.key == "wind.speed" || f.key == "wind.direction" || f.key == "noise_scale") {
+    f.target = f.key == "noise_scale" ? SweepFactor::Target::kNoiseScale : SweepFactor::Target::kWind;
+    f.component = f.key == "wind.direction" ? 1 : 0;
+    const char* example = f.key == "wind.speed" ? "write {uniform: [0, 8]}"
+                          : f.key == "wind.direction" ? "write {uniform: [0, 360]}"
+                                                      : "write {uniform: [0, 3]}";
+    if (ball || f.scale) fail(keynode.Mark(), f.key, "takes a scalar distribution of the value itself", example);
+    for (const auto& v : f.values)
+      if (!v.is_number()) fail(keynode.Mark(), f.key, "takes numbers", example);
+  } else if (f.key.rfind("wind.", 0) == 0) {
+    const std::string k = f.key.substr(5);
+    fail(keynode.Mark(), f.key, fmt::format("unknown wind key '{}'{}", k, did_you_mean(k, {"speed", "direction"})),
+         "wind.* keys are speed [m/s] and direction [deg]; other wind keys are under environment.wind");
   } else {
     f.target = SweepFactor::Target::kScenario;
     if (ball) fail(keynode.Mark(), f.key, "a ball is for initial.offset", "draw components one by one, e.g. payload.position[0]");
@@ -534,6 +547,53 @@ void SweepLoader::read_factor(const YAML::Node& keynode, const YAML::Node& spec,
   }
   if (f.target != SweepFactor::Target::kTeam) check_factor_on_base(plan, f);
   plan.factors.push_back(std::move(f));
+}
+
+// wind.speed V [m/s] and wind.direction psi [deg, from world x towards world y] set the
+// horizontal mean wind to V (cos psi, sin psi); the one not drawn keeps the base's (none: 0),
+// the vertical component stays. The base's mean must be constant (numbers).
+std::optional<std::string> apply_wind(json& tree, std::optional<double> speed, std::optional<double> direction) {
+  json& env = tree["environment"];
+  if (env.is_null()) env = json::object();
+  json& wind = env["wind"];
+  if (wind.is_null()) wind = json::object();
+  json& mean = wind["mean"];
+  if (mean.is_null()) mean = json::array({0.0, 0.0, 0.0});
+  std::array<double, 3> m{0, 0, 0};
+  for (std::size_t a = 0; a < 3; ++a) {
+    const json& e = mean[a];
+    if (e.is_number()) { m[a] = e.get<double>(); continue; }
+    const std::string text = e.is_string() ? e.get<std::string>() : e.dump();
+    char* end = nullptr;
+    m[a] = std::strtod(text.c_str(), &end);
+    if (text.empty() || end != text.c_str() + text.size())
+      return fmt::format("the base's environment.wind.mean[{}] is '{}', not a number: wind.speed and "
+                         "wind.direction set a constant mean", a, text);
+  }
+  constexpr double kDeg = M_PI / 180.0;
+  const double V = speed ? *speed : std::hypot(m[0], m[1]);
+  const double psi = direction ? *direction * kDeg : std::atan2(m[1], m[0]);
+  if (!(V >= 0.0) || !std::isfinite(V)) return fmt::format("wind.speed must be a finite number >= 0 (got {})", V);
+  if (!std::isfinite(psi)) return "wind.direction must be a finite angle in degrees";
+  mean = json::array({V * std::cos(psi), V * std::sin(psi), m[2]});
+  return std::nullopt;
+}
+
+// noise_scale c: every number of sensing.payload, sensing.vehicles and
+// sensing.cable_direction (sigma, bias, bias_walk) times c; delay and rate unchanged.
+std::optional<std::string> apply_noise_scale(json& tree, double c) {
+  if (!tree.contains("sensing") || !tree["sensing"].is_object())
+    return "the base has no sensing errors to scale (no sensing block)";
+  if (!(c >= 0.0) || !std::isfinite(c)) return fmt::format("noise_scale must be a finite number >= 0 (got {})", c);
+  json& g = tree["sensing"];
+  bool any = false;
+  for (const char* k : {"payload", "vehicles", "cable_direction"}) {
+    if (!g.contains(k)) continue;
+    any = true;
+    if (auto err = multiply(g[k], c, "noise_scale")) return err;
+  }
+  if (!any) return "the base's sensing block has no errors to scale (only a delay or a rate)";
+  return std::nullopt;
 }
 
 // Applies one factor's value to a tree (scenario paths only).
@@ -572,6 +632,18 @@ void SweepLoader::check_factor_on_base(const SweepPlan& plan, const SweepFactor&
       if (auto err = apply_scenario_factor(f, c, tree))
         throw Failure{LoadError{file_, f.line, f.column, f.key, *err,
                                 "name a key of the scenario format (docs/scenario.md); lists take [i] or [*]"}};
+    }
+    if (f.target == SweepFactor::Target::kWind || f.target == SweepFactor::Target::kNoiseScale) {
+      const double v = c.value.is_null() ? c.numbers[0] : c.value.get<double>();
+      std::optional<double> speed, direction;
+      (f.component == 1 ? direction : speed) = v;
+      auto err = f.target == SweepFactor::Target::kWind ? apply_wind(tree, speed, direction)
+                                                        : apply_noise_scale(tree, v);
+      if (err)
+        throw Failure{LoadError{file_, f.line, f.column, f.key, *err,
+                                f.target == SweepFactor::Target::kWind
+                                    ? "give the base a constant environment.wind.mean (numbers), or none"
+                                    : "give the base a sensing block with the errors to scale"}};
     }
     Scenario sc;
     const std::string shown = c.value.is_null() ? fmt::format("{:.6g}", c.numbers[0]) : cell_of(c.value);
@@ -744,7 +816,7 @@ std::optional<std::string> member_tree(const SweepPlan& plan, const MemberDraw& 
       return "set." + key + ": " + *err;
   }
   std::array<double, 3> offset{0, 0, 0};
-  std::optional<double> ttw;
+  std::optional<double> ttw, wind_speed, wind_direction, noise;
   bool seed_drawn = false;
   for (std::size_t j = 0; j < plan.factors.size(); ++j) {
     const SweepFactor& f = plan.factors[j];
@@ -762,8 +834,18 @@ std::optional<std::string> member_tree(const SweepPlan& plan, const MemberDraw& 
       case SweepFactor::Target::kThrustToWeight:
         ttw = d.value.is_null() ? d.numbers[0] : d.value.get<double>();
         break;
+      case SweepFactor::Target::kWind:
+        (f.component == 1 ? wind_direction : wind_speed) = d.value.is_null() ? d.numbers[0] : d.value.get<double>();
+        break;
+      case SweepFactor::Target::kNoiseScale:
+        noise = d.value.is_null() ? d.numbers[0] : d.value.get<double>();
+        break;
     }
   }
+  if (wind_speed || wind_direction)
+    if (auto err = apply_wind(tree, wind_speed, wind_direction)) return err;
+  if (noise)
+    if (auto err = apply_noise_scale(tree, *noise)) return err;
   // initial.offset: the payload moves, and with it every vehicle (their positions follow
   // from the payload pose, attachments, cable lengths and directions); no funnel changes.
   for (int c = 0; c < 3; ++c) {

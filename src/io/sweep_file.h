@@ -7,8 +7,9 @@
 //   1. the base tree (an init base: the generator run on the TeamSpec with the member's
 //      team.* values, exactly as `cotrans init` does);
 //   2. the `set` values, then every factor at its key path, in file order;
-//   3. initial.offset (the payload, hence the whole team, moved; no funnel widened), then
-//      thrust_to_weight (every max_thrust from the member's masses);
+//   3. wind.speed / wind.direction (the horizontal mean wind), noise_scale (every sensing
+//      error), initial.offset (the payload, hence the whole team, moved; no funnel widened),
+//      then thrust_to_weight (every max_thrust from the member's masses);
 //   4. the tree loaded by the same loader as `cotrans run` (load_scenario_string), so every
 //      value a member draws is checked like a value in a scenario file.
 // The draws come from include/cotrans/sweep.h's streams: they depend only on (seed, k, key).
@@ -33,6 +34,8 @@ struct SweepFactor {
     kTeam,            ///< team.*: a TeamSpec field of an init base
     kOffset,          ///< initial.offset or initial.offset[c]
     kThrustToWeight,  ///< thrust_to_weight
+    kWind,            ///< wind.speed (component 0) or wind.direction (component 1)
+    kNoiseScale,      ///< noise_scale: every sensing error multiplied
   };
   std::string key;  ///< as written, e.g. "quadrotors[*].mass"
   int line = 0, column = 0;
@@ -41,7 +44,7 @@ struct SweepFactor {
   bool scale = false;  ///< the drawn number multiplies the base value
   std::vector<nlohmann::ordered_json> values;  ///< choice / grid values
   std::vector<std::string> columns;             ///< members.csv columns (ball: key[0..2])
-  int component = -1;                           ///< initial.offset[c]: c
+  int component = -1;                           ///< initial.offset[c]: c; wind.*: 0 speed, 1 direction
 };
 
 struct SweepPlan {

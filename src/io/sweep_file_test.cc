@@ -4,6 +4,7 @@
 #include "io/sweep_file.h"
 
 #include <cmath>
+#include <filesystem>
 #include <set>
 
 #include <gmock/gmock.h>
@@ -87,7 +88,11 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"count: 3\nfactors:\n  team.N: {integer: [3, 6]}\n", "team.N", 4, "init base"},
         BadCase{"count: 3\nfactors:\n  reference.formation.rule: {choice: [lookahead, lokahead]}\n",
                 "reference.formation.rule", 4, "lokahead"},
-        BadCase{"count: 3\nfactor:\n  payload.mass: {uniform: [1, 2]}\n", "factor", 3, "did you mean 'factors'"}));
+        BadCase{"count: 3\nfactor:\n  payload.mass: {uniform: [1, 2]}\n", "factor", 3, "did you mean 'factors'"},
+        BadCase{"count: 3\nfactors:\n  wind.sped: {uniform: [0, 8]}\n", "wind.sped", 4, "did you mean 'speed'"},
+        BadCase{"count: 3\nfactors:\n  wind.speed: {scale: {uniform: [0, 2]}}\n", "wind.speed", 4, "value itself"},
+        BadCase{"count: 3\nfactors:\n  wind.speed: {uniform: [-2, -1]}\n", "wind.speed", 4, ">= 0"},
+        BadCase{"count: 3\nfactors:\n  noise_scale: {uniform: [0, 3]}\n", "noise_scale", 4, "no sensing"}));
 
 TEST(SweepFile, GivenAFactorPathOnTheDefaults_WhenResolved_ThenEveryVehicleTakesIt) {
   // GIVEN test-short.yaml, whose cable lengths come from quadrotor_defaults
@@ -145,6 +150,50 @@ TEST(SweepFile, GivenGridFactors_WhenEnumerated_ThenTheFullFactorialRepeated) {
   }
   EXPECT_EQ(seen.size(), 6u);
   for (const auto& [cell, n] : seen) EXPECT_EQ(n, 2);
+}
+
+TEST(SweepFile, GivenWindAndNoiseKeys_WhenResolved_ThenTheMeanWindTurnsAndEverySensingErrorScales) {
+  // GIVEN scenarios/paper-windy.yaml (3 m/s towards +x, sensing errors) as the base
+  SweepPlan p;
+  const std::string windy = std::string(COTRANS_SOURCE_DIR) + "/scenarios/paper-windy.yaml";
+  const auto e = load_sweep_string("base: " + windy + "\ncount: 4\nfactors:\n"
+                                   "  wind.speed: {uniform: [0, 8]}\n  wind.direction: {uniform: [0, 360]}\n"
+                                   "  noise_scale: {uniform: [0, 3]}\n"
+                                   "  sensing.payload: {scale: {uniform: [1, 2]}}\n",
+                                   "s.yaml", ".", builtins(), p);
+  ASSERT_FALSE(e) << e->to_string();
+  Scenario base;
+  ASSERT_FALSE(load_scenario_file(windy, base));
+  for (long k = 0; k < p.count; ++k) {
+    const MemberDraw d = draw_member(p, k);
+    Scenario s;
+    ASSERT_FALSE(member_scenario(p, d, s));
+    // THEN the mean wind has the drawn speed, blowing towards the drawn heading
+    const double V = d.factors[0].numbers[0], psi = d.factors[1].numbers[0] * M_PI / 180;
+    EXPECT_DOUBLE_EQ(std::stod(s.environment.wind.mean[0]), V * std::cos(psi));
+    EXPECT_DOUBLE_EQ(std::stod(s.environment.wind.mean[1]), V * std::sin(psi));
+    EXPECT_EQ(std::stod(s.environment.wind.mean[2]), 0.0);
+    // AND every sensing sigma is the base's times noise_scale (the payload's also times its
+    // own scale of the whole block), the delay unchanged
+    const double c = d.factors[2].numbers[0], cp = d.factors[3].numbers[0];
+    EXPECT_DOUBLE_EQ(s.sensing.vehicles.angular_rate.sigma, base.sensing.vehicles.angular_rate.sigma * c);
+    EXPECT_DOUBLE_EQ(s.sensing.vehicles.position.sigma, base.sensing.vehicles.position.sigma * c);
+    EXPECT_NEAR(s.sensing.payload.velocity.sigma, base.sensing.payload.velocity.sigma * c * cp, 1e-15);
+    EXPECT_EQ(s.sensing.delay, base.sensing.delay);
+  }
+}
+
+TEST(SweepFile, EveryShippedSweepLoads) {
+  int n = 0;
+  for (const auto& f : std::filesystem::directory_iterator(std::string(COTRANS_SOURCE_DIR) + "/sweeps")) {
+    if (f.path().extension() != ".yaml") continue;
+    ++n;
+    SweepPlan p;
+    const auto e = load_sweep_file(f.path().string(), builtins(), p);
+    EXPECT_FALSE(e) << e->to_string();
+    EXPECT_GE(p.count, 1000) << f.path();
+  }
+  EXPECT_GE(n, 3);
 }
 
 TEST(SweepFile, GivenOffsetAndThrustToWeight_WhenResolved_ThenTheTeamMovesAndThrustFollowsTheMasses) {
