@@ -48,6 +48,70 @@ json wind_json(const WindSpec& w) {
   return out;
 }
 
+// One value per vehicle: a number when one value stands for every vehicle.
+json per_vehicle(const std::vector<double>& v) {
+  if (v.size() == 1) return v[0];
+  return v;
+}
+
+// A quantity's errors in their full form (sigma, bias, bias_walk), so that a sweep's scale
+// of the block multiplies every one of them.
+json noise_json(const QuantityNoise& q) {
+  return json{{"sigma", q.sigma}, {"bias", vec(q.bias)}, {"bias_walk", q.bias_walk}};
+}
+
+json body_noise_json(const BodyNoise& b) {
+  json out = json::object();
+  if (b.position.active()) out["position"] = noise_json(b.position);
+  if (b.velocity.active()) out["velocity"] = noise_json(b.velocity);
+  if (b.attitude.active()) out["attitude"] = noise_json(b.attitude);
+  if (b.angular_rate.active()) out["angular_rate"] = noise_json(b.angular_rate);
+  return out;
+}
+
+json sensing_json(const SensingSpec& g) {
+  json out = json::object();
+  if (g.payload.active()) out["payload"] = body_noise_json(g.payload);
+  if (g.vehicles.active()) out["vehicles"] = body_noise_json(g.vehicles);
+  if (g.cable_direction.active()) out["cable_direction"] = noise_json(g.cable_direction);
+  out["delay"] = g.delay;
+  out["rate"] = g.rate;
+  return out;
+}
+
+json actuators_json(const ActuatorSpec& a) {
+  json out = json::object();
+  if (!a.thrust_time_constant.empty()) out["thrust_time_constant"] = per_vehicle(a.thrust_time_constant);
+  if (!a.torque_time_constant.empty()) out["torque_time_constant"] = per_vehicle(a.torque_time_constant);
+  if (!a.thrust_rate_limit.empty()) out["thrust_rate_limit"] = per_vehicle(a.thrust_rate_limit);
+  out["computation_delay"] = a.computation_delay;
+  return out;
+}
+
+json events_json(const std::vector<Event>& events) {
+  json out = json::array();
+  for (const Event& e : events) {
+    json ej{{"time", e.time}, {"kind", event_kind_name(e.kind)}, {"uav", e.uav + 1}};
+    if (e.kind == Event::Kind::kThrustLoss) ej["fraction"] = e.fraction;
+    out.push_back(ej);
+  }
+  return out;
+}
+
+json known_json(const KnownModel& k) {
+  json out = json::object();
+  if (k.payload_mass) out["payload_mass"] = *k.payload_mass;
+  if (!k.mass.empty()) out["mass"] = per_vehicle(k.mass);
+  if (!k.cable_length.empty()) out["cable_length"] = per_vehicle(k.cable_length);
+  if (!k.max_thrust.empty()) out["max_thrust"] = per_vehicle(k.max_thrust);
+  if (!k.attachment.empty()) {
+    json a = json::array();
+    for (const Vec3& r : k.attachment) a.push_back(vec(r));
+    out["attachment"] = a;
+  }
+  return out;
+}
+
 }  // namespace
 
 json scenario_to_json(const Scenario& s) {
@@ -153,6 +217,7 @@ json scenario_to_json(const Scenario& s) {
     if (v.size() == 1) ctl[std::string(key)] = v[0];
     else ctl[std::string(key)] = v;
   });
+  if (!s.known.empty()) ctl["known"] = known_json(s.known);
   j["controller"] = ctl;
 
   json obstacles = json::array();
@@ -168,6 +233,10 @@ json scenario_to_json(const Scenario& s) {
     if (wind) env["wind"] = wind_json(s.environment.wind);
     j["environment"] = env;
   }
+  // The disturbed world's other blocks, when on (still-air, ideal files stay as they were).
+  if (s.sensing.enabled()) j["sensing"] = sensing_json(s.sensing);
+  if (s.actuators.enabled()) j["actuators"] = actuators_json(s.actuators);
+  if (!s.events.empty()) j["events"] = events_json(s.events);
   return j;
 }
 

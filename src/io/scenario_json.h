@@ -6,7 +6,9 @@
 // YAML, so the dump loads back as a scenario file with the same values: every quadrotor is
 // written out in full (no quadrotor_defaults), cable directions normalised, inertias as a
 // diagonal [a, b, c] when diagonal and as a 3x3 list otherwise, controller parameters as a
-// number (payload keys) or a list of N (per-vehicle keys). Name, source and warnings are not
+// number (payload keys) or a list of N (per-vehicle keys), and the disturbed world's blocks
+// that are on (environment, sensing, actuators, events, controller.known), so that a
+// resolved file flies the same flight. Name, source and warnings are not
 // part of the file format: scenario_provenance_json() wraps them around the tree.
 #include <nlohmann/json.hpp>
 

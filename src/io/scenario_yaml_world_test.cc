@@ -2,6 +2,7 @@
 // Each bad value is one error naming the key (and its line) with a fix; good blocks land in
 // the scenario's structs.
 #include <algorithm>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -9,7 +10,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "cotrans/simulate.h"
+#include "io/scenario_json.h"
 #include "io/scenario_yaml.h"
+#include "testing/closed_loop.h"
 
 namespace cotrans::io {
 namespace {
@@ -163,6 +167,37 @@ TEST(ScenarioYamlWorld, SensingAndActuatorsNeedZoh) {
     // THEN the block is refused, naming it
     ASSERT_TRUE(e) << block;
     EXPECT_THAT(e->message, HasSubstr("simulation.mode: zoh"));
+  }
+}
+
+TEST(ScenarioYamlWorld, ResolvedScenarioRoundTripsEveryDisturbance) {
+  for (const char* name : {"test-disturbed.yaml", "paper-windy.yaml"}) {
+    SCOPED_TRACE(name);
+    // GIVEN a shipped scenario with disturbances, loaded and resolved
+    const Scenario s = testing::load_shipped_scenario(name);
+    const auto j = scenario_to_json(s);
+    // THEN the resolved tree carries every disturbance block that is on
+    EXPECT_TRUE(j.contains("environment"));
+    EXPECT_TRUE(j.contains("sensing"));
+    EXPECT_EQ(j.contains("actuators"), s.actuators.enabled());
+    EXPECT_EQ(j.contains("events"), !s.events.empty());
+    EXPECT_EQ(j["controller"].contains("known"), !s.known.empty());
+    // WHEN it is written and loaded again (JSON is YAML)
+    Scenario back;
+    const auto e = load_scenario_string(j.dump(), "resolved.json", back);
+    ASSERT_FALSE(e) << e->to_string();
+    // THEN it resolves to the same tree, and flies the same trajectory to the byte
+    EXPECT_EQ(scenario_to_json(back).dump(), j.dump());
+    Scenario a = s;
+    a.duration = back.duration = 1.0;
+    testing::MemorySink ra, rb;
+    simulate(a, &ra);
+    simulate(back, &rb);
+    ASSERT_EQ(ra.rows().size(), rb.rows().size());
+    ASSERT_FALSE(ra.rows().empty());
+    for (std::size_t k = 0; k < ra.rows().size(); ++k)
+      ASSERT_EQ(std::memcmp(ra.rows()[k].data(), rb.rows()[k].data(), ra.rows()[k].size() * sizeof(double)), 0)
+          << "row " << k;
   }
 }
 
