@@ -2,13 +2,17 @@
 // (docs/paper-notes.md, "Scale-free defaults", C10, "A formation that starts where the team
 // is"): a Crazyflie-size team, a heavy-lift team, a team that starts off its formation, and
 // a payload with a small yaw inertia on short cables whose inertia (and the vehicles') the
-// controller does not know. Each is made by the formation generator, flown 40 s, and must
-// keep every constraint at every step with no numerical failure, its tail errors below
+// controller does not know, and Section V with a light payload whose torsional mode the
+// reference's fast term would pump (C11). Each (Section V's aside) is made by the formation
+// generator, flown 40 s, and must keep every constraint at every step with no numerical failure, its tail errors below
 // half the final bound, and its inertia estimates moving towards the truth.
 //
 // Label "long" (the file name): Release CI only, skipped under sanitizers.
+#include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -17,6 +21,7 @@
 #include "cotrans/feasibility.h"
 #include "cotrans/formation.h"
 #include "cotrans/simulate.h"
+#include "io/scenario_yaml.h"
 #include "testing/closed_loop.h"
 
 namespace cotrans {
@@ -147,6 +152,51 @@ TEST(RobustClosedLoop, SmallYawInertiaPayloadOnShortCablesHoldsWithUnknownInerti
   MemorySink sink;
   fly("small-yaw-inertia", s, sink);
   // THEN every objective holds (the payload attitude error of the last 10 s included).
+}
+
+/// Peak-to-peak payload yaw error psi_L - psi_dL over t >= t0 [rad].
+double yaw_error_peak_to_peak(const MemorySink& sink, double t0) {
+  const auto t = static_cast<std::size_t>(sink.col("t"));
+  const auto psi = static_cast<std::size_t>(sink.col("psiL"));
+  const auto psi_d = static_cast<std::size_t>(sink.col("psidL"));
+  double lo = INFINITY, hi = -INFINITY;
+  for (const auto& row : sink.rows()) {
+    if (row[t] < t0) continue;
+    lo = std::min(lo, row[psi] - row[psi_d]);
+    hi = std::max(hi, row[psi] - row[psi_d]);
+  }
+  return hi - lo;
+}
+
+TEST(RobustClosedLoop, FastReferenceTermDoesNotPumpALightPayloadsTorsionalMode) {
+  // GIVEN Section V (scenarios/paper.yaml, its 0.01 sin(25 t) term of z_dL: 6.25 m/s^2, so
+  //       the cable tensions swing by ~60 % at 25 rad/s) with a payload inertia 0.134 x
+  //       Section V's, unknown to the controller: the payload's torsional pendulum mode on
+  //       its four 2.5 m cables then lies near half that frequency, where a modulated
+  //       stiffness pumps it (parametric resonance)
+  Scenario with;
+  std::ifstream in(std::string(COTRANS_SOURCE_DIR) + "/scenarios/paper.yaml");
+  std::stringstream text;
+  text << in.rdbuf();
+  const auto err = io::load_scenario_string(text.str(), "paper.yaml", with);
+  ASSERT_FALSE(err) << err->to_string();
+  with.model.payload.inertia *= 0.134;
+  ASSERT_FALSE(finalize_scenario(with));
+  Scenario without = with;
+  without.controller.use_C11 = 0.0;
+  // WHEN flown with C11 (the path's rates fed forward through the 6 rad/s filter) and
+  //      without it (the reference's own rates fed forward)
+  MemorySink sink_with, sink_without;
+  fly("light payload, fast term, C11", with, sink_with);
+  const Summary r = simulate(without, &sink_without, {});
+  // THEN with C11 every objective holds and the yaw settles; without it the yaw mode is
+  //      pumped into a sustained oscillation: the mechanism is real
+  const double pp_with = yaw_error_peak_to_peak(sink_with, 10.0);
+  const double pp_without = yaw_error_peak_to_peak(sink_without, 10.0);
+  std::cout << "[fast-term] yaw p-p after 10 s: with C11 " << pp_with << " rad, without "
+            << pp_without << " rad (held without C11: " << r.constraints_held << ")\n";
+  EXPECT_LT(pp_with, 0.02);
+  EXPECT_GT(pp_without, 0.2);
 }
 
 }  // namespace

@@ -72,6 +72,7 @@ constexpr ScalarKey kScalarCorrected[] = {
     {"a_max_L", &ControllerParams::a_max_L, true},
     {"rho_JL_min", &ControllerParams::rho_JL_min, true},
     {"rho_JL_max", &ControllerParams::rho_JL_max, true},
+    {"omega_ffL", &ControllerParams::omega_ffL, true},
 };
 constexpr VectorKey kVectorCorrected[] = {
     {"kappa_i", &ControllerParams::kappa_i, true},
@@ -97,6 +98,7 @@ constexpr ScalarKey kSwitches[] = {
     {"use_C5", &ControllerParams::use_C5, false}, {"use_C6", &ControllerParams::use_C6, false},
     {"use_C7", &ControllerParams::use_C7, false}, {"use_C8", &ControllerParams::use_C8, false},
     {"use_C9", &ControllerParams::use_C9, false}, {"use_C10", &ControllerParams::use_C10, false},
+    {"use_C11", &ControllerParams::use_C11, false},
 };
 constexpr ScalarKey kScalarEstimates[] = {
     {"delta_hat_1L0", &ControllerParams::delta_hat_1L0, false},
@@ -466,6 +468,8 @@ std::vector<std::string> estimate_names(const ControllerParams& params, int num_
       for (const char* a : {"x", "y", "z"}) names.push_back(std::string("w") + a + "_f" + s);
       for (const char* a : {"x", "y", "z"}) names.push_back(std::string("tau") + a + "_f" + s);
     }
+    for (const char* a : {"x", "y", "z"}) names.push_back(std::string("v") + a + "L_ff");
+    for (const char* a : {"x", "y", "z"}) names.push_back(std::string("a") + a + "L_ff");
   }
   return names;
 }
@@ -487,6 +491,8 @@ Eigen::VectorXd initial_estimates(const ControllerParams& p, const ControllerMod
       x[est::filter(i, est::kThetaF, N)] = meas0.Theta_i(1, i);
       for (int a = 0; a < 3; ++a) x[est::filter(i, est::kWf + a, N)] = meas0.w_i(a, i);
     }
+    // C11: the feedforward starts at the payload's measured velocity, at rest in acceleration.
+    for (int a = 0; a < 3; ++a) x[est::feedforward(est::kVf + a, N)] = meas0.v_L(a);
   }
   return x;
 }

@@ -205,6 +205,7 @@ Problem random_problem(Rng& rng, int N, ControllerVariant variant, Switches sw,
       *s = sw == Switches::kAllOn ? 1.0 : sw == Switches::kAllOff ? 0.0
                                                                  : (rng.u(0, 1) < 0.5 ? 1.0 : 0.0);
     p.use_C10 = 0.0;  // the frozen step predates C10 (its law is C6's gradient with the leak)
+    p.use_C11 = 0.0;  // and C11 (it feeds the reference's own path rates forward)
   }
   std::string err;
   EXPECT_TRUE(resolve_controller_params(p, m, &err)) << err;

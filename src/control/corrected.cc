@@ -150,7 +150,7 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
   const bool C1 = prm.use_C1 != 0.0, C2 = prm.use_C2 != 0.0, C3 = prm.use_C3 != 0.0,
              C4 = prm.use_C4 != 0.0, C5 = prm.use_C5 != 0.0, C6 = prm.use_C6 != 0.0,
              C7 = prm.use_C7 != 0.0, C8 = prm.use_C8 != 0.0, C9 = prm.use_C9 != 0.0,
-             C10 = prm.use_C10 != 0.0;
+             C10 = prm.use_C10 != 0.0, C11 = prm.use_C11 != 0.0;
   if (est.size() != est::size_corrected(N) || out.estimate_dot.size() != est.size()) {
     fail("estimate vector of the wrong size for the corrected variant");
     return;
@@ -163,7 +163,22 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
   // ===== Step 1: payload position kinematics ==============================================
   const Vec3D p_L = make_dual(ms.p_L, ms.v_L);
   const Vec3D p_dL = make_dual(ref.p_dL.col(0), ref.p_dL.col(1));
-  const Vec3D p_dot_dL = make_dual(ref.p_dL.col(1), ref.p_dL.col(2));
+  // C11: the path velocity fed forward is v_f, the reference's passed through
+  // v_f'' = w^2 (p_dot_dL - v_f) - 2 w v_f' (critically damped, state in the estimate
+  // vector: no measurement is differentiated); its exact rate is the state a_f. The errors
+  // e_L, e_i keep the true reference, so (11)-(13) are judged and enforced on it.
+  const Vec3 v_f = est.segment<3>(est::feedforward(est::kVf, N));
+  const Vec3 a_f = est.segment<3>(est::feedforward(est::kAf, N));
+  {
+    const double w_ff = prm.omega_ffL;
+    out.estimate_dot.segment<3>(est::feedforward(est::kVf, N)) = a_f;
+    out.estimate_dot.segment<3>(est::feedforward(est::kAf, N)) =
+        w_ff * w_ff * (ref.p_dL.col(1) - v_f) - 2.0 * w_ff * a_f;    // C11
+  }
+  // What is fed forward in place of p_dot_dL, p_ddot_dL (C11 off: the reference's own).
+  const Vec3 v_ff = C11 ? v_f : Vec3(ref.p_dL.col(1));
+  const Vec3 a_ff = C11 ? a_f : Vec3(ref.p_dL.col(2));
+  const Vec3D p_dot_dL = make_dual(v_ff, a_ff);                     // (18), C11
   const Dual Omega_dHL(ref.Omega_dHL(0), ref.Omega_dHL(1));
   const Dual Omega_dot_dHL(ref.Omega_dHL(1), ref.Omega_dHL(2));
   const Vec3D e_L = p_L - p_dL;                                      // (x_L - x_dL, ...)
@@ -282,8 +297,11 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
           C7 ? capped_gain(d_ei, Omega_dHi, inv_Omega_dHi, Omega_dot_dHi, prm.K_ei[i],
                            prm.v_max_i[i], prm.a_br_i[i])            // C7
              : ubf::alpha_gain(d_ei, Omega_dHi, Omega_dot_dHi, prm.K_ei[i]);
-      Vec3 alpha = e_i * gain.v + P_di.col(1);                       // C4, replaces (38)
-      Vec3 alpha_dot = e_dot_i * gain.v + e_i * gain.d + P_di.col(2);
+      // C11: p_di's path part fed forward through the filter (p_di - p_dL is the formation).
+      const Vec3 p_dot_di_ff = P_di.col(1) - ref.p_dL.col(1) + v_ff;
+      const Vec3 p_ddot_di_ff = P_di.col(2) - ref.p_dL.col(2) + a_ff;
+      Vec3 alpha = e_i * gain.v + p_dot_di_ff;                       // C4, replaces (38)
+      Vec3 alpha_dot = e_dot_i * gain.v + e_i * gain.d + p_ddot_di_ff;
       if (C9) {
         // C9: swing damping. The measured cable direction n_i (UAV -> attachment point
         // a_i = p_L + R_L r_i) and its exact rate from measured velocities

@@ -24,11 +24,11 @@ ControllerParams resolved(ControllerParams p, const ControllerModel& m) {
 
 void all_corrections(ControllerParams& p, double on) {
   p.use_C1 = p.use_C2 = p.use_C3 = p.use_C4 = p.use_C5 = p.use_C6 = p.use_C7 = p.use_C8 =
-      p.use_C9 = on;
+      p.use_C9 = p.use_C11 = on;
 }
 
 TEST(CorrectedStep, WithEveryCorrectionOffAndPrintedGainsItIsThePrintedLaw) {
-  // GIVEN random states, the printed gains, and the corrected variant with C1-C9 off
+  // GIVEN random states, the printed gains, and the corrected variant with C1-C9, C11 off
   for (int trial = 0; trial < 20; ++trial) {
     std::mt19937 rng(100 + trial);
     const testing::Scenario sc = testing::random_scenario(rng);
@@ -248,6 +248,50 @@ TEST(CorrectedStep, CommandFilterIsTheDocumentedSecondOrderSystem) {
     EXPECT_EQ(out.Theta_ci(0, i), x[f]);
     EXPECT_EQ(out.Theta_ci(1, i), x[th]);
   }
+}
+
+TEST(CorrectedStep, PathFeedforwardIsTheDocumentedFilterAndTheOnlyPathRateFedForward) {
+  // GIVEN a random state, and the C11 filter's state away from the reference's path rates
+  std::mt19937 rng(21);
+  const testing::Scenario sc = testing::random_scenario(rng);
+  const ControllerParams p =
+      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.2, ref, meas);
+  Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+  const int vf = est::feedforward(est::kVf, sc.N), af = est::feedforward(est::kAf, sc.N);
+  x.segment<3>(vf) = Vec3(ref.p_dL.col(1)) + Vec3(0.3, -0.2, 0.1);
+  x.segment<3>(af) = Vec3(0.5, 0.4, -0.6);
+  Eigen::VectorXd x2 = x;
+  const Vec3 dv(0.05, -0.03, 0.02);
+  x2.segment<3>(vf) += dv;
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput out(sc.N, estimate_count(p, sc.N)), out2(sc.N, estimate_count(p, sc.N));
+  // WHEN stepped from both estimate vectors (differing in v_f only)
+  controller_step(p, sc.model, ref, meas, x, ws, out);
+  controller_step(p, sc.model, ref, meas, x2, ws, out2);
+  ASSERT_TRUE(out.ok && out2.ok) << out.failure << out2.failure;
+  // THEN v_f' = a_f, a_f' = w^2 (p_dot_dL - v_f) - 2 w a_f
+  const double w = p.omega_ffL;
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_DOUBLE_EQ(out.estimate_dot[vf + a], x[af + a]);
+    EXPECT_NEAR(out.estimate_dot[af + a],
+                w * w * (ref.p_dL(a, 1) - x[vf + a]) - 2.0 * w * x[af + a], 1e-12);
+  }
+  // AND the kinematic laws (18), (38) feed v_f forward one for one (the errors, judged on
+  // the true reference, are unchanged), while a_f is alpha_pL's rate
+  EXPECT_NEAR((out2.alpha_pL - out.alpha_pL - dv).norm(), 0.0, 1e-12);
+  for (int i = 0; i < sc.N; ++i)
+    EXPECT_NEAR((out2.alpha_pi.col(i) - out.alpha_pi.col(i) - dv).norm(), 0.0, 1e-12);
+  EXPECT_EQ(out2.d_eL, out.d_eL);
+  // AND with C11 off the filter state changes no command
+  ControllerParams off = p;
+  off.use_C11 = 0.0;
+  controller_step(off, sc.model, ref, meas, x, ws, out);
+  controller_step(off, sc.model, ref, meas, x2, ws, out2);
+  EXPECT_EQ(out.F, out2.F);
+  EXPECT_EQ(out.tau, out2.tau);
 }
 
 TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {

@@ -117,6 +117,11 @@ struct ControllerParams {
   std::vector<double> gamma_Ji;    ///< C10: prediction-error adaptation rate [1/s]
   std::vector<double> lambda_Ji;   ///< C10: regressor filter bandwidth [rad/s]
   std::vector<double> y0_Ji;       ///< C10: excitation floor of the normalisation [rad/s^2]
+  /// C11: the payload path's velocity and acceleration are fed forward (18), (21), (38), (42)
+  /// through a critically damped second-order filter, so reference content faster than the
+  /// team's loops is not turned into tension swings (the errors keep the true reference).
+  double use_C11 = 1.0;
+  double omega_ffL = 6.0;          ///< C11: bandwidth of that filter [rad/s]
 
   /// Keys whose values resolve_controller_params derived from the known model (the
   /// corrected defaults that scale with the team: docs/paper-notes.md, "Scale-free
@@ -226,8 +231,15 @@ inline constexpr int kWf = 4, kTauf = 7;
 inline constexpr int filter(int i, int k, int num_uavs) {
   return size(num_uavs) + kFilterPerUav * i + k;
 }
+/// Then C11's feedforward filter of the payload path velocity (docs/paper-notes.md, C11), at
+/// feedforward(k): k = 0..2 the filtered velocity v_f (x, y, z), k = 3..5 its rate a_f.
+inline constexpr int kFeedforwardCount = 6;
+inline constexpr int kVf = 0, kAf = 3;
+inline constexpr int feedforward(int k, int num_uavs) {
+  return size(num_uavs) + kFilterPerUav * num_uavs + k;
+}
 inline constexpr int size_corrected(int num_uavs) {
-  return size(num_uavs) + kFilterPerUav * num_uavs;
+  return size(num_uavs) + kFilterPerUav * num_uavs + kFeedforwardCount;
 }
 }  // namespace est
 /// Names for logging, in layout order: delta_hat_1L, rho_hat_JL, zeta_hat_L, delta_hat_2L,

@@ -32,6 +32,10 @@
 //     (entering (35) as M_dL = -tau_L: the cables' moment on the payload is -M_dL by (2)).
 //  C9 (38), not in the paper: swing damping alpha_pi += k_sw g (n_i - e_di) from the
 //     measured cable direction (and its exact rate), which damps the payload's pendulum mode.
+//  C10 (60), not in the paper: a prediction-error term in the rho_hat_Ji update.
+//  C11 (18), (21), (38), (42), not in the paper: the path's velocity and acceleration fed
+//     forward through a critically damped filter at omega_ffL (state in the estimate
+//     vector); the errors and constraints keep the true reference.
 //  The C7 caps also bound the velocity feedback K_2 z_2 of (21), (42) at a_max.
 #include <Eigen/Core>
 
@@ -40,7 +44,7 @@
 namespace cotrans {
 
 /// The corrected law. Same contract as controller_step; estimates in the
-/// est::size_corrected layout (the printed estimates, then the command filters).
+/// est::size_corrected layout (the printed estimates, the command filters, C11's filter).
 void corrected_step(const ControllerParams& params, const ControllerModel& model,
                     const ReferenceSample& ref, const Measurement& meas,
                     const Eigen::VectorXd& estimates, ControllerWorkspace& ws,
