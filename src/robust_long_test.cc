@@ -184,7 +184,7 @@ TEST(RobustClosedLoop, FastReferenceTermDoesNotPumpALightPayloadsTorsionalMode) 
   ASSERT_FALSE(finalize_scenario(with));
   Scenario without = with;
   without.controller.use_C11 = 0.0;
-  // WHEN flown with C11 (the path's rates fed forward through the 6 rad/s filter) and
+  // WHEN flown with C11 (the path's rates fed forward through the 10 rad/s filter) and
   //      without it (the reference's own rates fed forward)
   MemorySink sink_with, sink_without;
   fly("light payload, fast term, C11", with, sink_with);

@@ -174,6 +174,7 @@ ControllerParams default_params(ControllerVariant variant, int num_uavs) {
     p.K_2i.assign(n, 6.0);
     p.K_3i.assign(n, 12.0);
     p.K_4i.assign(n, 24.0);
+    p.omega_ffL = 10.0;  // C11: above the position loops, below the attitude loop
     p.nu_i.assign(n, 0.5);  // unused while C6 is on
     p.n_rhomi.assign(n, kNaN);  // derived: 0.005 m_i (Section V's 0.005 at 1 kg)
     // Scale-free defaults (docs/paper-notes.md, "Scale-free defaults"): NaN = derived from
