@@ -36,14 +36,7 @@ foreach(_lib cotrans_core cotrans_io)
 endforeach()
 
 file(GLOB _py_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
-# The sweep bindings need the sweep engine (src/io/sweep_members.h).
-if(NOT EXISTS ${CMAKE_SOURCE_DIR}/src/io/sweep_members.h)
-  list(FILTER _py_sources EXCLUDE REGEX "sweep_bindings\\.cc$")
-endif()
 pybind11_add_module(_cotrans MODULE ${_py_sources} ${CMAKE_CURRENT_BINARY_DIR}/builtin_scenarios.cc)
-if(EXISTS ${CMAKE_SOURCE_DIR}/src/io/sweep_members.h)
-  target_compile_definitions(_cotrans PRIVATE COTRANS_PY_SWEEP=1)
-endif()
 target_include_directories(_cotrans PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(_cotrans PRIVATE cotrans_lib cotrans_warnings fmt::fmt
   nlohmann_json::nlohmann_json yaml-cpp)

@@ -2,13 +2,12 @@
 // a sweep (docs/sweep.md) on a pool of threads, one row per member streamed to
 // DIR/members.csv as members finish, then DIR/summary.json and DIR/sweep.html.
 //
-// Durability: rows are appended with one write each and the file is fsynced every
-// kSyncRows rows or kSyncSeconds, so a killed sweep loses at most the members in flight and
+// Durability (io::MembersFile, src/io/sweep_folder.h): rows are appended with one write each
+// and the file is fsynced every kSyncRows rows or kSyncSeconds, so a killed sweep loses at most the members in flight and
 // those since the last sync; --resume keeps every complete row (a torn last line is cut
 // off) and flies only the missing members. SIGINT / SIGTERM: no new member starts, the
 // members in flight finish and are written, then summary.json ("complete": false) and the
 // page; a second signal ends the process at once (default action).
-#include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -17,12 +16,9 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <mutex>
 #include <set>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -34,6 +30,7 @@
 #include "io/atomic_file.h"
 #include "io/scenario_json.h"
 #include "io/sweep_file.h"
+#include "io/sweep_folder.h"
 #include "io/sweep_members.h"
 #include "io/sweep_report.h"
 
@@ -46,8 +43,6 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-constexpr int kSyncRows = 32;
-constexpr double kSyncSeconds = 2.0;
 constexpr int kExitInterrupted = 130;
 
 std::atomic<bool> g_stop{false};  // lock-free: safe to set from a signal handler
@@ -63,50 +58,6 @@ io::BuiltinScenarios builtins() {
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
-
-// Appends rows to members.csv (one write per row) and syncs in batches.
-class RowFile {
- public:
-  bool open(const fs::path& path, std::size_t keep_bytes, const std::string& header, std::string* error) {
-    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT, 0644);
-    if (fd_ < 0) return fail(path, error);
-    if (::ftruncate(fd_, static_cast<off_t>(keep_bytes)) != 0 || ::lseek(fd_, 0, SEEK_END) < 0) return fail(path, error);
-    if (keep_bytes == 0 && !write(header)) return fail(path, error);
-    sync();
-    return true;
-  }
-  bool write(const std::string& line) {
-    std::size_t done = 0;
-    while (done < line.size()) {
-      const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
-      if (n < 0) return false;
-      done += static_cast<std::size_t>(n);
-    }
-    ++unsynced_;
-    if (unsynced_ >= kSyncRows || seconds_since(last_sync_) >= kSyncSeconds) sync();
-    return true;
-  }
-  void sync() {
-    if (fd_ >= 0) ::fsync(fd_);
-    unsynced_ = 0;
-    last_sync_ = Clock::now();
-  }
-  ~RowFile() {
-    if (fd_ >= 0) {
-      sync();
-      ::close(fd_);
-    }
-  }
-
- private:
-  bool fail(const fs::path& path, std::string* error) {
-    *error = fmt::format("{}: {}", path.string(), std::strerror(errno));
-    return false;
-  }
-  int fd_ = -1;
-  int unsynced_ = 0;
-  Clock::time_point last_sync_ = Clock::now();
-};
 
 struct Counts {
   long done = 0, held = 0, crossed = 0, failed = 0, other = 0;
@@ -125,14 +76,6 @@ void draw_progress(const Counts& c, long todo, long total, double wall, bool fin
               c.crossed, c.failed, c.other ? fmt::format("  other {}", c.other).c_str() : "", rate,
               static_cast<int>(eta) / 60, static_cast<int>(eta) % 60, final_draw ? "\n" : "   ");
   std::fflush(stdout);
-}
-
-std::optional<std::string> read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 // --member K: the member's resolved scenario, flown exactly as `cotrans run` flies a file.
@@ -156,55 +99,6 @@ int run_one_member(const io::SweepPlan& plan, const SweepOptions& opt) {
   const std::string yaml = fmt::format("# Member {} of the sweep {} (seed {}), resolved: `cotrans run` flies it.\n{}\n", k,
                                        plan.file, plan.seed, io::scenario_to_json(sc).dump(2));
   return run_scenario(sc, run, {{"scenario.yaml", yaml}});
-}
-
-// The output folder: fresh, replaced (--force) or resumed. Returns the bytes of complete rows
-// to keep and the members they hold.
-std::optional<std::string> prepare_folder(const io::SweepPlan& plan, const SweepOptions& opt, const fs::path& dir,
-                                          std::size_t* keep, std::set<long>* done) {
-  std::error_code ec;
-  const fs::path csv = dir / "members.csv";
-  if (opt.resume && fs::exists(csv, ec)) {
-    const auto prior = read_text(dir / "summary.json");
-    nlohmann::json s = prior ? nlohmann::json::parse(*prior, nullptr, false) : nlohmann::json();
-    const std::string want = fmt::format("{:016x}", plan.fingerprint);
-    if (!s.is_object() || !s.contains("sweep") || s["sweep"].value("fingerprint", "") != want)
-      return fmt::format("{}: was written by a different sweep file or base scenario (fingerprint); "
-                         "give another --out, or --force to start again", dir.string());
-    io::MembersTable t;
-    if (auto err = io::parse_members_csv(read_text(csv).value_or(""), csv.string(), t)) return *err;
-    if (t.columns != io::members_csv_columns(plan))
-      return fmt::format("{}: its columns are not this sweep's; give another --out, or --force", csv.string());
-    for (const auto& r : t.rows) done->insert(std::stol(r[0]));
-    *keep = t.complete_bytes;
-    return std::nullopt;
-  }
-  if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) {
-    if (!opt.force)
-      return fmt::format("output folder {} exists; pass --resume to continue it, --force to replace it or --out to "
-                         "choose another", dir.string());
-    fs::remove_all(dir, ec);
-  }
-  fs::create_directories(dir, ec);
-  if (ec) return fmt::format("cannot create {}: {}", dir.string(), ec.message());
-  *keep = 0;
-  return std::nullopt;
-}
-
-bool write_summary(const io::SweepPlan& plan, const fs::path& dir, const io::SweepRunInfo& info, nlohmann::ordered_json* out) {
-  io::MembersTable t;
-  const fs::path csv = dir / "members.csv";
-  if (auto err = io::parse_members_csv(read_text(csv).value_or(""), csv.string(), t)) {
-    std::fprintf(stderr, "cotrans sweep: %s\n", err->c_str());
-    return false;
-  }
-  *out = io::sweep_summary(plan, t, info);
-  std::string werr;
-  if (!io::write_file_atomic((dir / "summary.json").string(), out->dump(2) + "\n", &werr)) {
-    std::fprintf(stderr, "cotrans sweep: writing summary.json: %s\n", werr.c_str());
-    return false;
-  }
-  return true;
 }
 
 void print_result(const nlohmann::ordered_json& s, const fs::path& dir) {
@@ -232,22 +126,25 @@ int cmd_sweep(const SweepOptions& opt) {
   if (opt.member) return run_one_member(plan, opt);
 
   const fs::path dir = opt.out.empty() ? fs::path("out") / "sweeps" / plan.name : fs::path(opt.out);
-  std::size_t keep = 0;
-  std::set<long> done;
-  if (auto err = prepare_folder(plan, opt, dir, &keep, &done)) {
+  io::SweepFolder folder;
+  const auto mode = opt.resume ? io::FolderMode::kResume : opt.force ? io::FolderMode::kReplace : io::FolderMode::kFresh;
+  if (auto err = io::prepare_sweep_folder(plan, dir, mode, &folder)) {
     std::fprintf(stderr, "cotrans sweep: %s\n", err->c_str());
     return kExitBadInput;
   }
+  const std::set<long>& done = folder.done;
   const int jobs = opt.jobs > 0 ? opt.jobs : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   io::SweepRunInfo info{opt.command_line, dir.string(), 0.0, 0, jobs, false};
   nlohmann::ordered_json summary;
-  RowFile rows;
+  io::MembersFile rows;
   std::string error;
-  if (!rows.open(dir / "members.csv", keep, io::members_csv_header(plan), &error)) {
+  if (!rows.open(dir / "members.csv", folder.keep_bytes, io::members_csv_header(plan), &error)) {
     std::fprintf(stderr, "cotrans sweep: %s\n", error.c_str());
     return kExitBadInput;
   }
-  if (done.empty()) write_summary(plan, dir, info, &summary);  // "complete": false until the end
+  if (done.empty()) {  // "complete": false until the end
+    if (auto err = io::write_sweep_summary(plan, dir, info, &summary)) std::fprintf(stderr, "cotrans sweep: %s\n", err->c_str());
+  }
 
   std::vector<long> todo;
   for (long k = 0; k < plan.count; ++k)
@@ -305,7 +202,9 @@ int cmd_sweep(const SweepOptions& opt) {
   info.wall_time = seconds_since(t0);
   info.members_run = counts.done;
   info.complete = static_cast<long>(done.size()) + counts.done == plan.count;
-  if (!write_summary(plan, dir, info, &summary) || write_failed) {
+  const auto summary_error = io::write_sweep_summary(plan, dir, info, &summary);
+  if (summary_error) std::fprintf(stderr, "cotrans sweep: %s\n", summary_error->c_str());
+  if (summary_error || write_failed) {
     if (write_failed) std::fprintf(stderr, "cotrans sweep: writing members.csv failed (disk full?)\n");
     return kExitNumericalFailure;
   }

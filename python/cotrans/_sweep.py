@@ -58,52 +58,15 @@ class SweepResult:
         return f"<cotrans.SweepResult {self.dir}: {c.get('done')} of {c.get('members')} members>"
 
 
-class _RowFile:
-    """members.csv, appended to chunk by chunk (written, flushed and fsynced)."""
-
-    def __init__(self, path, header, keep_bytes):
-        self.path = path
-        fresh = keep_bytes == 0
-        self.f = open(path, "r+b" if not fresh else "wb")
-        if fresh:
-            self.f.write(header.encode())
-        else:
-            self.f.truncate(keep_bytes)  # drop a torn last line
-            self.f.seek(keep_bytes)
-        self.sync()
-
-    def write(self, lines):
-        self.f.write("".join(lines).encode())
-        self.sync()
-
-    def sync(self):
-        self.f.flush()
-        os.fsync(self.f.fileno())
-
-    def close(self):
-        self.f.close()
-
-
 def _prepare(plan, out, resume, force):
-    """(folder, bytes of members.csv to keep, members already done)."""
+    """(folder, bytes of members.csv to keep, members already done): the CLI's rules
+    (src/io/sweep_folder.h), so a folder is refused, replaced or resumed alike."""
     out = pathlib.Path(out)
-    csv = out / "members.csv"
-    if out.exists() and not resume and not force:
-        raise SweepError(f"output folder {out} exists",
-                         fix="pass resume=True (--resume) to fly only the missing members, "
-                             "force=True to start again, or another out")
-    if resume and csv.exists():
-        text = csv.read_bytes().decode()
-        keep, done, columns = _cotrans.parse_members_csv(text, str(csv))
-        if columns != plan.columns:
-            raise SweepError(f"{csv} has other columns than {plan.file} makes",
-                             fix="resume with the sweep file that started it, or another out")
-        return out, keep, set(done)
-    if out.exists() and force:
-        for name in ("members.csv", "summary.json", "sweep.html"):
-            (out / name).unlink(missing_ok=True)
-    out.mkdir(parents=True, exist_ok=True)
-    return out, 0, set()
+    try:
+        keep, done = plan.prepare_folder(str(out), resume, force)
+    except ValueError as e:
+        raise SweepError(str(e)) from None
+    return out, keep, set(done)
 
 
 def _chunks(todo, size):
@@ -111,13 +74,7 @@ def _chunks(todo, size):
 
 
 def _write_summary(plan, out, command, wall, run, jobs, complete):
-    text = (out / "members.csv").read_bytes().decode()
-    summary = plan.summary_json(text, str(out / "members.csv"), command, str(out), wall, run,
-                                jobs, complete)
-    tmp = out / f".summary.json.tmp-{os.getpid()}"
-    tmp.write_text(summary)
-    os.replace(tmp, out / "summary.json")
-    return summary
+    return plan.write_summary(str(out), command, wall, run, jobs, complete)
 
 
 def sweep(spec, jobs=None, client=None, out=None, resume=False, force=False, chunk_size=None,
@@ -140,7 +97,7 @@ def sweep(spec, jobs=None, client=None, out=None, resume=False, force=False, chu
     slots = runner.slots()
     size = chunk_size or max(1, min(64, len(todo) // (8 * slots) or 1))
     command = command or "cotrans.sweep(" + repr(os.fspath(spec)) + ")"
-    rows = _RowFile(out / "members.csv", plan.header(), keep)
+    rows = _cotrans.MembersFile(str(out / "members.csv"), keep, plan.header())
     start = time.perf_counter()
     finished = 0
     if not done:
@@ -148,6 +105,7 @@ def sweep(spec, jobs=None, client=None, out=None, resume=False, force=False, chu
     try:
         for chunk_rows in runner.run(_chunks(todo, size)):
             rows.write([line for _, _, line in chunk_rows])
+            rows.sync()  # per chunk: a killed driver loses only the chunks in flight
             finished += len(chunk_rows)
             if progress:
                 progress(finished, len(todo))

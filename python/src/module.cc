@@ -12,9 +12,5 @@ PYBIND11_MODULE(_cotrans, m) {
   cotrans::python::bind_scenarios(m);
   cotrans::python::bind_run(m);
   cotrans::python::bind_loop(m);
-#ifdef COTRANS_PY_SWEEP
   cotrans::python::bind_sweep(m);
-#else
-  m.attr("have_sweep") = false;
-#endif
 }

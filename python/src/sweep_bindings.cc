@@ -4,20 +4,17 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include <algorithm>
-#include <atomic>
-#include <fmt/format.h>
+#include <map>
 #include <string>
-#include <thread>
 #include <vector>
+
+#include <fmt/format.h>
 
 #include "bindings.h"
 #include "io/sweep_file.h"
+#include "io/sweep_folder.h"
 #include "io/sweep_members.h"
-#if __has_include("io/sweep_report.h")
 #include "io/sweep_report.h"
-#define COTRANS_PY_SWEEP_REPORT 1
-#endif
 
 namespace py = pybind11;
 
@@ -36,39 +33,61 @@ py::tuple plan_result(const std::optional<io::LoadError>& err, io::SweepPlan&& p
   return py::make_tuple(py::cast(std::move(plan)), py::none());
 }
 
-/// Members `members` of the plan on `threads` threads: [(member, verdict, csv line)], in
-/// member order. The GIL is released while they fly.
+/// Members `members` of the plan on `threads` threads of the sweep engine's pool
+/// (io::run_members): [(member, verdict, csv line)], in member order. The GIL is released
+/// while they fly.
 std::vector<std::tuple<long, std::string, std::string>> run_chunk(const io::SweepPlan& plan,
                                                                   std::vector<long> members,
                                                                   int threads) {
-  std::vector<std::tuple<long, std::string, std::string>> out(members.size());
+  std::map<long, std::tuple<long, std::string, std::string>> rows;  // on_row: one call at a time
   {
     py::gil_scoped_release release;
-    std::atomic<std::size_t> next{0};
-    auto work = [&] {
-      for (std::size_t i; (i = next.fetch_add(1)) < members.size();) {
-        const io::MemberRow row = io::run_member(plan, members[i]);
-        out[i] = {members[i], sweep::verdict_name(row.verdict), io::format_member_row(plan, row)};
-      }
-    };
-    const int n = std::clamp<int>(threads, 1, static_cast<int>(std::max<std::size_t>(members.size(), 1)));
-    std::vector<std::thread> pool;
-    for (int j = 1; j < n; ++j) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
+    io::run_members(plan, members, threads, [&](const io::MemberRow& row) {
+      rows[row.member] = {row.member, sweep::verdict_name(row.verdict), io::format_member_row(plan, row)};
+    });
   }
+  std::vector<std::tuple<long, std::string, std::string>> out;
+  out.reserve(rows.size());
+  for (auto& [k, r] : rows) out.push_back(std::move(r));
   return out;
 }
 
-/// summary.json of the rows in `members_csv` (text of members.csv), or raises ValueError.
-std::string summary_json(const io::SweepPlan& plan, const std::string& members_csv,
-                         const std::string& source, const std::string& command,
-                         const std::string& out_dir, double wall_time, long members_run, int jobs,
-                         bool complete) {
-  io::MembersTable table;
-  if (auto err = io::parse_members_csv(members_csv, source, table)) throw py::value_error(*err);
-  io::SweepRunInfo info{command, out_dir, wall_time, members_run, jobs, complete};
-  return io::sweep_summary(plan, table, info).dump(2) + "\n";
+/// The output folder (io::prepare_sweep_folder, the CLI's rules): (bytes of members.csv to
+/// keep, members done), or raises ValueError with the reason in the Python spelling.
+py::tuple prepare_folder(const io::SweepPlan& plan, const std::string& dir, bool resume, bool force) {
+  const auto mode = resume ? io::FolderMode::kResume : force ? io::FolderMode::kReplace : io::FolderMode::kFresh;
+  io::SweepFolder folder;
+  if (auto err = io::prepare_sweep_folder(plan, dir, mode, &folder, {"resume=True", "force=True", "out="}))
+    throw py::value_error(*err);
+  return py::make_tuple(folder.keep_bytes, std::vector<long>(folder.done.begin(), folder.done.end()));
+}
+
+/// summary.json of `dir` from its members.csv (io::write_sweep_summary): its text, or raises
+/// ValueError.
+std::string write_summary(const io::SweepPlan& plan, const std::string& dir, const std::string& command,
+                          double wall_time, long members_run, int jobs, bool complete) {
+  nlohmann::ordered_json s;
+  if (auto err = io::write_sweep_summary(plan, dir, {command, dir, wall_time, members_run, jobs, complete}, &s))
+    throw py::value_error(*err);
+  return s.dump(2) + "\n";
+}
+
+/// members.csv for appending (io::MembersFile); raises ValueError when it cannot be opened.
+void bind_members_file(py::module_& m) {
+  py::class_<io::MembersFile>(m, "MembersFile")
+      .def(py::init([](const std::string& path, std::size_t keep_bytes, const std::string& header) {
+             auto f = std::make_unique<io::MembersFile>();
+             std::string err;
+             if (!f->open(path, keep_bytes, header, &err)) throw py::value_error(err);
+             return f;
+           }),
+           py::arg("path"), py::arg("keep_bytes"), py::arg("header"))
+      .def("write", [](io::MembersFile& f, const std::vector<std::string>& lines) {
+        for (const auto& l : lines)
+          if (!f.write(l)) throw std::runtime_error("writing members.csv failed (disk full?)");
+      }, py::arg("lines"))
+      .def("sync", &io::MembersFile::sync)
+      .def("close", &io::MembersFile::close);
 }
 
 /// (complete rows' byte count, members present) of a members.csv text, for --resume.
@@ -96,9 +115,10 @@ void bind_sweep(py::module_& m) {
       .def_property_readonly("columns", [](const io::SweepPlan& p) { return io::members_csv_columns(p); })
       .def("header", [](const io::SweepPlan& p) { return io::members_csv_header(p); })
       .def("run_chunk", &run_chunk, py::arg("members"), py::arg("threads") = 1)
-      .def("summary_json", &summary_json, py::arg("members_csv"), py::arg("source"),
-           py::arg("command"), py::arg("out_dir"), py::arg("wall_time"), py::arg("members_run"),
-           py::arg("jobs"), py::arg("complete"));
+      .def("prepare_folder", &prepare_folder, py::arg("dir"), py::arg("resume"), py::arg("force"))
+      .def("write_summary", &write_summary, py::arg("dir"), py::arg("command"), py::arg("wall_time"),
+           py::arg("members_run"), py::arg("jobs"), py::arg("complete"));
+  bind_members_file(m);
   m.def("load_sweep_file", [](const std::string& path) {
     io::SweepPlan plan;
     auto err = io::load_sweep_file(path, builtins(), plan);
@@ -112,13 +132,8 @@ void bind_sweep(py::module_& m) {
   }, py::arg("text"), py::arg("source_name"), py::arg("base_dir"));
   m.def("parse_members_csv", &parse_rows, py::arg("text"), py::arg("source"));
   m.def("write_sweep_report", [](const std::string& dir) -> std::optional<std::string> {
-#ifdef COTRANS_PY_SWEEP_REPORT
     py::gil_scoped_release release;
     return io::write_sweep_report(dir);
-#else
-    (void)dir;
-    return "this cotrans was built without the sweep report";
-#endif
   }, py::arg("dir"));
   m.attr("have_sweep") = true;
 }
