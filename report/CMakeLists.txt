@@ -109,6 +109,18 @@ if(COTRANS_BUILD_TESTS)
                 --chromium ${COTRANS_CHROMIUM} --max-open-ms 10000)
       set_tests_properties(report_browser_test PROPERTIES FIXTURES_REQUIRED report_run
         TIMEOUT 180 RESOURCE_LOCK chromium)
+      # A run with every disturbance on: the wind and measured-vs-true plots must be drawn.
+      set(disturbed_dir ${CMAKE_CURRENT_BINARY_DIR}/test-run-disturbed)
+      add_test(NAME report_browser_disturbed_run
+        COMMAND $<TARGET_FILE:cotrans> run ${CMAKE_SOURCE_DIR}/scenarios/test-disturbed.yaml
+                --out ${disturbed_dir} --force --quiet)
+      set_tests_properties(report_browser_disturbed_run PROPERTIES FIXTURES_SETUP report_disturbed_run TIMEOUT 300)
+      add_test(NAME report_browser_disturbed_test
+        COMMAND ${COTRANS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/test/report_browser_test.mjs
+                --modules ${COTRANS_REPORT_NPM_DIR}/node_modules --run-dir ${disturbed_dir}
+                --chromium ${COTRANS_CHROMIUM} --max-open-ms 10000 --expect disturbed)
+      set_tests_properties(report_browser_disturbed_test PROPERTIES FIXTURES_REQUIRED report_disturbed_run
+        TIMEOUT 180 RESOURCE_LOCK chromium)
       # The paper's 40 s run must open and play within 3 s (label "long").
       if(EXISTS ${COTRANS_REPORT_PERF_SCENARIO})
         set(perf_dir ${CMAKE_CURRENT_BINARY_DIR}/test-run-paper)

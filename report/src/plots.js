@@ -220,6 +220,11 @@ export function renderPlots(container, data, onPick) {
     plots.push(p);
     marker.style.left = `${u.valToPos(time, 'x')}px`;
     box.classList.remove('pending');
+    // The range of the data drawn (finite values of every series), for a reader of the page
+    // (and the browser test) to see what the plot holds without reading its canvas.
+    let lo = Infinity, hi = -Infinity;
+    for (const sr of spec.series) for (const v of sr.values) if (Number.isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
+    box.dataset.yRange = `${lo},${hi}`;
     box.dataset.built = 'true';
   };
 

@@ -3,6 +3,9 @@
 // `cotrans run`; by hand:
 //   node report_browser_test.mjs --modules BUILD/report/npm/node_modules --run-dir DIR
 //        [--max-open-ms 3000] [--screenshot FILE.png] [--chromium /usr/bin/chromium]
+//        [--expect disturbed]
+// With --expect disturbed the run must be one with wind and sensing (its trajectory has the
+// wind_x and _meas columns), and the wind and measured-vs-true plots must be drawn.
 // Each check reads GIVEN / WHEN / THEN; the last line is "N passed, M failed".
 import { readFileSync, existsSync, writeFileSync } from 'node:fs';
 import { join, resolve } from 'node:path';
@@ -12,6 +15,7 @@ import { check, finish, getPath, launchChromium, opt, req, watch } from './brows
 const runDir = resolve(opt('--run-dir', '.'));
 const maxOpenMs = Number(opt('--max-open-ms', '3000'));
 const shotFile = opt('--screenshot', '');
+const expectDisturbed = opt('--expect', '') === 'disturbed';
 const { PNG } = req('pngjs');
 
 const reportPath = join(runDir, 'report.html');
@@ -227,6 +231,28 @@ try {
   const absent = wanted.filter((w) => !ids.includes(w));
   check('time-series plots drawn', drawn === ids.length && absent.length === 0,
     `${drawn}/${ids.length} drawn in ${Date.now() - tScroll} ms${absent.length ? `; absent: ${absent.join(', ')}` : ''}`);
+
+  // GIVEN a run with wind and sensing WHEN its plots are drawn THEN the wind at the payload
+  // and the measured-minus-true errors are among them, each drawn from data that is not all
+  // zero (the sensing errors and the wind of such a run never are); GIVEN a run without,
+  // THEN neither appears.
+  const disturbedIds = ['plot-wind', 'plot-sensing-position', 'plot-sensing-attitude'];
+  const resolved = getPath(summary, 'provenance.scenario') ?? {};
+  const hasWorld = Boolean(resolved.environment && resolved.environment.wind) && Boolean(resolved.sensing);
+  if (expectDisturbed || hasWorld) {
+    const shown = disturbedIds.filter((w) => ids.includes(w));
+    const ranges = await page.evaluate((want) => want.map((id) => {
+      const el = document.getElementById(id);
+      return el ? el.dataset.yRange || '' : 'absent';
+    }), disturbedIds);
+    check('wind and measured-vs-true plots drawn', hasWorld && shown.length === disturbedIds.length,
+      `${hasWorld ? '' : 'the run has no wind or no sensing; '}shown: ${shown.join(', ') || 'none'}; y ranges: ${ranges.join(' | ')}`);
+    const flat = ranges.filter((r) => { const [lo, hi] = r.split(',').map(Number); return !(hi > lo); });
+    check('wind and measured-vs-true plots show nonzero data', flat.length === 0, ranges.join(' | '));
+  } else {
+    const shown = disturbedIds.filter((w) => ids.includes(w));
+    check('no wind or sensing plots for an undisturbed run', shown.length === 0, shown.join(', ') || 'none');
+  }
 
   if (shotFile) {
     await page.evaluate(() => window.scrollTo(0, 0));
