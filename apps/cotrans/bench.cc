@@ -12,9 +12,11 @@
 //     processes on a shared machine inflate it less than wall time); the median batch is
 //     reported per operation, and the minimum beside it.
 //  2. Whole flights through simulate() with no trajectory (what `run --summary-only` does),
-//     set-up included: the built-in scenario and the generated teams; simulated seconds per
-//     wall second and per CPU second of the thread (a run that crosses a constraint stops
-//     there: `completed`).
+//     set-up included: the built-in scenario, scenarios/paper-windy.yaml (every disturbance
+//     of the world the scenario format has, when the file is found: ./scenarios or the
+//     installed share/cotrans/scenarios) and the generated teams; simulated seconds per
+//     wall second and per CPU second of the thread, and CPU time per control period (a run
+//     that crosses a constraint stops there: `completed`).
 //  3. A replay as `cotrans replay` does it: 5 s of the N = 4 team's hover inputs, one input
 //     row per RK4 step of 1e-4 s (50 000 steps), every state row written as CSV to a real
 //     file in the temporary directory (removed afterwards).
@@ -225,6 +227,17 @@ bench::FlightTiming time_replay(const bench::Team& team, double duration, double
 
 json nan_to_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
+// A shipped scenario: ./scenarios (the repository root), else the installed ones beside the
+// executable (<bin>/../share/cotrans/scenarios); empty when neither has it.
+std::string shipped_scenario(const std::string& name) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  for (const fs::path& d : {fs::path("scenarios"), exe.parent_path().parent_path() / "share" / "cotrans" / "scenarios"})
+    if (fs::exists(d / name, ec)) return (d / name).string();
+  return "";
+}
+
 }  // namespace
 
 int cmd_bench(const BenchOptions& opt) {
@@ -302,6 +315,17 @@ int cmd_bench(const BenchOptions& opt) {
       flights.push_back({builtin_scenario_name(), sc.model.num_uavs(), sc.duration,
                          bench::time_flight(sc)});
     }
+    if (const std::string windy = shipped_scenario("paper-windy.yaml"); !windy.empty()) {
+      Scenario sc;
+      if (auto err = io::load_scenario_file(windy, sc)) {
+        std::fprintf(stderr, "cotrans bench: %s\n", err->to_string().c_str());
+        return kExitBadInput;
+      }
+      if (opt.quick) sc.duration = std::min(sc.duration, 1.0);
+      flights.push_back({"paper-windy", sc.model.num_uavs(), sc.duration, bench::time_flight(sc)});
+    } else if (!opt.json) {
+      std::fprintf(stderr, "cotrans bench: scenarios/paper-windy.yaml not found: its flight is skipped\n");
+    }
     for (int N : sizes) {
       if (!opt.json) std::fprintf(stderr, "cotrans bench: flight N = %d ...\n", N);
       const bench::Team team = bench::make_team(N, bench::FormationKind::kBalanced, team_flight);
@@ -371,6 +395,8 @@ int cmd_bench(const BenchOptions& opt) {
                   {"constraints_held", f.timing.constraints_held},
                   {"numerical_failure", f.timing.numerical_failure},
                   {"control_steps", f.timing.control_steps},
+                  {"cpu_per_control_period_us",
+                   f.timing.control_steps > 0 ? 1e6 * f.timing.cpu / static_cast<double>(f.timing.control_steps) : 0.0},
                   {"integration_steps", f.timing.integration_steps}};
     };
     json jf = json::array();
@@ -413,12 +439,13 @@ int cmd_bench(const BenchOptions& opt) {
   }
   std::printf("\n\nwhole flights (simulate(), no trajectory; set-up included; x real time by "
               "wall and by the thread's CPU time)\n");
-  std::printf("%-14s %4s %10s %10s %10s %10s %9s %9s  %s\n", "scenario", "N", "asked [s]",
-              "flown [s]", "wall [s]", "cpu [s]", "x RT wall", "x RT cpu", "result");
+  std::printf("%-14s %4s %10s %10s %10s %10s %9s %9s %10s  %s\n", "scenario", "N", "asked [s]",
+              "flown [s]", "wall [s]", "cpu [s]", "x RT wall", "x RT cpu", "us/period", "result");
   for (const auto& f : flights)
-    std::printf("%-14s %4d %10.2f %10.3f %10.3f %10.3f %9.1f %9.1f  %s\n", f.scenario.c_str(),
+    std::printf("%-14s %4d %10.2f %10.3f %10.3f %10.3f %9.1f %9.1f %10.2f  %s\n", f.scenario.c_str(),
                 f.N, f.duration, f.timing.simulated, f.timing.wall, f.timing.cpu,
                 f.timing.real_time_factor(), f.timing.cpu_real_time_factor(),
+                f.timing.control_steps > 0 ? 1e6 * f.timing.cpu / static_cast<double>(f.timing.control_steps) : 0.0,
                 f.timing.completed ? (f.timing.constraints_held ? "completed, held"
                                                                 : "completed, crossed")
                    : f.timing.numerical_failure ? "stopped: numerical failure"

@@ -24,8 +24,9 @@ class BenchCli : public cotrans::testing::TempDirTest {
  protected:
   int run(const std::string& args, std::string* out) const {
     const auto path = dir_ / "stdout";
-    const std::string cmd =
-        fmt::format("'{}' {} > '{}' 2> /dev/null", COTRANS_CLI, args, path.string());
+    // From the source tree, whose scenarios/ holds paper-windy.yaml (the disturbed flight).
+    const std::string cmd = fmt::format("cd '{}' && '{}' {} > '{}' 2> /dev/null", COTRANS_SOURCE_DIR,
+                                        COTRANS_CLI, args, path.string());
     const int rc = std::system(cmd.c_str());
     *out = cotrans::testing::slurp(path);
     return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
@@ -61,14 +62,17 @@ TEST_F(BenchCli, QuickJsonHasTheDocumentedKeys) {
   for (int N : j.at("sizes").get<std::vector<int>>())
     for (const auto& n : names) EXPECT_TRUE(seen.count({n, N})) << n << " N = " << N;
   EXPECT_EQ(j.at("sizes").get<std::vector<int>>(), (std::vector<int>{3, 4, 8}));
-  // AND the built-in scenario and one flight per size were flown
-  ASSERT_EQ(j.at("flights").size(), 1 + j.at("sizes").size());
+  // AND the built-in scenario, paper-windy and one flight per size were flown, each with its
+  // CPU time per control period
+  ASSERT_EQ(j.at("flights").size(), 2 + j.at("sizes").size());
+  EXPECT_EQ(j.at("flights").at(1).at("scenario"), "paper-windy");
   for (const json& f : j.at("flights")) {
     for (const char* k : {"scenario", "N", "simulated_s", "wall_s", "cpu_s", "real_time_factor",
                           "cpu_real_time_factor", "completed", "constraints_held"})
       EXPECT_TRUE(f.contains(k)) << k << " in " << f.dump();
     EXPECT_GT(f.at("simulated_s").get<double>(), 0.0);
     EXPECT_GT(f.at("cpu_s").get<double>(), 0.0);
+    EXPECT_GT(f.at("cpu_per_control_period_us").get<double>(), 0.0);
   }
   // AND the replay ran to its end, one RK4 step of 1e-4 s per input row, its CSV removed
   ASSERT_EQ(j.at("replays").size(), 1u);
