@@ -62,15 +62,16 @@ TEST(Actuators, AppliedThrustIsTheFirstOrderLagOfTheCommand) {
 }
 
 TEST(Actuators, RateLimitBoundsTheThrustSlope) {
-  // GIVEN a fast lag (5 ms) with a rate limit of 200 N/s
+  // GIVEN a fast lag (5 ms) with a rate limit of 80 N/s (the corrected design's commands
+  // move at up to ~110 N/s in the first half second of Section V)
   Scenario s = short_run();
   s.actuators.thrust_time_constant = {0.005};
-  s.actuators.thrust_rate_limit = {200.0};
+  s.actuators.thrust_rate_limit = {80.0};
   ASSERT_FALSE(finalize_scenario(s));
   MemorySink sink;
   const Summary sum = simulate(s, &sink);
   ASSERT_FALSE(sum.numerical_failure) << *sum.numerical_failure;
-  // THEN no applied thrust moves faster than 200 N/s, and the limit is reached
+  // THEN no applied thrust moves faster than 80 N/s, and the limit is reached
   const double Tc = 1.0 / s.simulation.control_rate;
   double fastest = 0.0;
   for (int i = 1; i <= 4; ++i) {
@@ -78,8 +79,8 @@ TEST(Actuators, RateLimitBoundsTheThrustSlope) {
     for (std::size_t k = 0; k + 1 < sink.rows().size(); ++k)
       fastest = std::max(fastest, std::abs(sink.rows()[k + 1][Fs] - sink.rows()[k][Fs]) / Tc);
   }
-  EXPECT_LE(fastest, 200.0 * (1 + 1e-9));
-  EXPECT_GT(fastest, 199.0);
+  EXPECT_LE(fastest, 80.0 * (1 + 1e-9));
+  EXPECT_GT(fastest, 79.5);
 }
 
 TEST(Actuators, ComputationDelayAppliesTheCommandLater) {
