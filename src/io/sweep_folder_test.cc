@@ -28,6 +28,7 @@ class SweepFolderTest : public testing::TempDirTest {
   }
   // Members `members` of p written to dir as a sweep would, then its summary.
   void write_rows(const SweepPlan& p, const fs::path& dir, std::initializer_list<long> members) {
+    fs::create_directories(dir);
     MembersFile f;
     std::string err;
     ASSERT_TRUE(f.open(dir / "members.csv", 0, members_csv_header(p), &err)) << err;
