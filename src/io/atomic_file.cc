@@ -4,6 +4,8 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <unistd.h>
@@ -84,6 +86,14 @@ bool write_file_atomic(const std::string& path, std::string_view contents, std::
   if (f.ok() && f.write(contents) && f.commit()) return true;
   if (error) *error = f.error();
   return false;
+}
+
+std::optional<std::string> read_whole_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
 }
 
 }  // namespace cotrans::io

@@ -43,4 +43,7 @@ class AtomicFile {
 /// Writes `contents` to `path` atomically. Returns false with a message in *error.
 bool write_file_atomic(const std::string& path, std::string_view contents, std::string* error);
 
+/// The whole file's bytes, or nothing when it cannot be opened.
+std::optional<std::string> read_whole_file(const std::string& path);
+
 }  // namespace cotrans::io

@@ -6,8 +6,6 @@
 
 #include <cerrno>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
 #include <fmt/format.h>
 
@@ -18,19 +16,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::optional<std::string> read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // The rows of this sweep already in dir/members.csv, when summary.json says it is this sweep.
 std::optional<std::string> resume_rows(const SweepPlan& plan, const fs::path& dir,
                                        SweepFolder* out, const FolderFlags& flags) {
   const fs::path csv = dir / "members.csv";
-  const auto prior = read_text(dir / "summary.json");
+  const auto prior = read_whole_file((dir / "summary.json").string());
   const nlohmann::json s = prior ? nlohmann::json::parse(*prior, nullptr, false) : nlohmann::json();
   const std::string want = fmt::format("{:016x}", plan.fingerprint);
   if (!s.is_object() || !s.contains("sweep") || !s["sweep"].is_object() ||
@@ -39,7 +29,7 @@ std::optional<std::string> resume_rows(const SweepPlan& plan, const fs::path& di
                        "fingerprint is not {}); choose another folder ({}) or start again ({})",
                        dir.string(), want, flags.out, flags.replace);
   MembersTable t;
-  if (auto err = parse_members_csv(read_text(csv).value_or(""), csv.string(), t)) return err;
+  if (auto err = parse_members_csv(read_whole_file(csv.string()).value_or(""), csv.string(), t)) return err;
   if (t.columns != members_csv_columns(plan))
     return fmt::format("{}: its columns are not this sweep's; choose another folder ({}) or start "
                        "again ({})", csv.string(), flags.out, flags.replace);
@@ -121,7 +111,7 @@ std::optional<std::string> write_sweep_summary(const SweepPlan& plan, const fs::
                                                nlohmann::ordered_json* summary) {
   MembersTable t;
   const fs::path csv = dir / "members.csv";
-  const auto text = read_text(csv);
+  const auto text = read_whole_file(csv.string());
   if (!text) return fmt::format("cannot read {}", csv.string());
   if (auto err = parse_members_csv(*text, csv.string(), t)) return err;
   const nlohmann::ordered_json s = sweep_summary(plan, t, run);

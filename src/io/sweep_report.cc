@@ -26,15 +26,6 @@ constexpr const char* kMarker = "__COTRANS_SWEEP_DATA__";
 constexpr const char* kTemplateName = "sweep-template.html";
 constexpr const char* kSchema = "cotrans.sweep/1";
 
-// The whole file, or nullopt when it cannot be opened.
-std::optional<std::string> slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 std::string ascii_dump(const ojson& j) {
   return j.dump(-1, ' ', /*ensure_ascii=*/true, nlohmann::json::error_handler_t::replace);
 }
@@ -287,7 +278,7 @@ std::optional<std::string> write_sweep_report(const fs::path& dir) {
 
 std::optional<std::string> write_sweep_report(const fs::path& dir, const fs::path& template_path) {
   const auto fail = [](const std::string& why) { return "sweep.html not written: " + why; };
-  const auto tpl = slurp(template_path);
+  const auto tpl = read_whole_file(template_path.string());
   if (!tpl) return fail(fmt::format("cannot read the page template {}", template_path.string()));
   const std::size_t at = tpl->find(kMarker);
   if (at == std::string::npos || tpl->find(kMarker, at + 1) != std::string::npos)
@@ -295,11 +286,11 @@ std::optional<std::string> write_sweep_report(const fs::path& dir, const fs::pat
                             kMarker));
 
   const fs::path summary_path = dir / "summary.json", members_path = dir / "members.csv";
-  const auto summary = slurp(summary_path);
+  const auto summary = read_whole_file(summary_path.string());
   if (!summary)
     return fail(fmt::format("{}: cannot be read (is {} the --out folder of a cotrans sweep?)",
                             summary_path.string(), dir.string()));
-  const auto members_text = slurp(members_path);
+  const auto members_text = read_whole_file(members_path.string());
   if (!members_text)
     return fail(fmt::format("{}: cannot be read (is {} the --out folder of a cotrans sweep?)",
                             members_path.string(), dir.string()));
