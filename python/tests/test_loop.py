@@ -41,6 +41,7 @@ def test_given_a_scenario_when_flown_in_a_python_loop_then_it_is_runs_trajectory
     N = sc.num_uavs
     worst = {"state": 0.0, "commands": 0.0, "estimates": 0.0}
     rows = []
+    names = cotrans.Controller(sc).estimate_names
 
     def compare(k, meas, estimates, F, tau):
         if k % every:
@@ -61,18 +62,18 @@ def test_given_a_scenario_when_flown_in_a_python_loop_then_it_is_runs_trajectory
         logged_cmd = np.concatenate([[tr[f"F{i + 1}"][r] for i in range(N)],
                                      [tr[f"tau{a}{i + 1}"][r] for i in range(N) for a in "xyz"]])
         worst["commands"] = max(worst["commands"], np.max(np.abs(cmd - logged_cmd)))
-        names = ctl_names[0]
         logged_est = np.array([tr[n][r] for n in names])
         worst["estimates"] = max(worst["estimates"], np.max(np.abs(estimates - logged_est)))
 
-    ctl_names = [cotrans.Controller(sc).estimate_names]
     # WHEN it is flown from Python, part by part
     fly_own_loop(sc, compare)
-    # THEN every logged row is run's: states, commands and adaptive estimates to 1e-12
+    # THEN every logged row is run's: states, commands and adaptive estimates bit for bit (the
+    # same C++ steps in the same order; a 1e-12 tolerance would miss a formation filter
+    # advanced at the wrong instants, which moves the payload by ~1e-16 m within 0.5 s)
     assert rows == list(range(len(tr["t"])))
-    assert worst["state"] <= 1e-12, worst
-    assert worst["commands"] <= 1e-12 * 50.0, worst  # thrusts of ~40 N: 1e-12 relative
-    assert worst["estimates"] <= 1e-12, worst
+    assert worst["state"] == 0.0, worst
+    assert worst["commands"] == 0.0, worst
+    assert worst["estimates"] == 0.0, worst
 
 
 def test_given_a_measurement_of_the_wrong_team_when_stepped_then_valueerror_names_it():
