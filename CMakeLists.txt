@@ -38,6 +38,11 @@ endif()
 if(COTRANS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # GCC 12's -Wmaybe-uninitialized misfires on sanitizer-instrumented code, e.g. inside
+  # libstdc++'s std::regex compiler (a known GCC 12 false positive). The Release build keeps it.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 if(COTRANS_NATIVE)
   add_compile_options(-march=native)
