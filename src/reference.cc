@@ -201,9 +201,21 @@ std::string check_bound(const BoundSpec& b, const std::string& key) {
 //   M_ref = -(J_n w'_d + w_d x J_n w_d),  w_d = Psi(Theta_dL) Theta'_dL   (eqs. (2), (66))
 // p''_dLf's coefficient k is p_dLf^(k+2) / k!, read from the derivative jet pf; Theta holds
 // Theta_dL's series to order n + 2 (w'_d to order n needs Theta_dL's (n + 2)-th derivative).
+// The steady load's series at t (FormationLoad): f(t) = f0 + f1 tau + f2 tau^2 / 2 with
+// tau = t - t0, so its coefficients are f(t), f'(t) = f1 + f2 tau and f''(t) / 2 = f2 / 2.
+void add_load(const FormationLoad* load, double t, int n, Series F[3]) {
+  if (!load) return;
+  const double tau = t - load->t0;
+  for (int a = 0; a < 3; ++a) {
+    F[a][0] += load->f0[a] + tau * (load->f1[a] + 0.5 * tau * load->f2[a]);
+    if (n >= 1) F[a][1] += load->f1[a] + tau * load->f2[a];
+    if (n >= 2) F[a][2] += 0.5 * load->f2[a];
+  }
+}
+
 void reference_wrench(const FormationJet3& pf, const Series* Theta, const Series R[3][3],
                       double m_L, double g, const Mat3& J_n, bool with_moment, int n,
-                      Eigen::Matrix<double, 6, kW>& W) {
+                      const FormationLoad* load, double t, Eigen::Matrix<double, 6, kW>& W) {
   W.setZero();
   Series F[3];
   for (int a = 0; a < 3; ++a) {
@@ -214,6 +226,7 @@ void reference_wrench(const FormationJet3& pf, const Series* Theta, const Series
     }
   }
   F[2][0] += m_L * g;  // + m_L g e_z
+  add_load(load, t, n, F);  // + the steady load (C14)
   for (int a = 0; a < 3; ++a) {
     Series FL{};
     for (int c = 0; c < 3; ++c) FL = add(FL, mul(R[c][a], F[c], n), n);  // R_dL^T F_ref
@@ -776,7 +789,7 @@ bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
   if (balanced) {
     const bool with_moment = f.nominal_inertia.cwiseAbs().maxCoeff() > 0.0;
     reference_wrench(out.p_dL_formation, Theta, R, geometry_.m_L, geometry_.g,
-                     f.nominal_inertia, with_moment, nr, W);
+                     f.nominal_inertia, with_moment, nr, nullptr, t, W);
   } else {
     // Section V's look-ahead e_di (the same for every vehicle: one phi and one varpi).
     Series p_ahead[3];
@@ -867,7 +880,7 @@ bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
 //    p_dL is evaluated once, to the order p_di and the filter's output need (the filter takes
 //    its input from it), and equal bounds (Omega_dHL, Omega_dHi) are one exp.
 bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* fault,
-                                const double* filter_state) const {
+                                const double* filter_state, const FormationLoad* load) const {
   using Signal = ReferenceFault::Signal;
   const int N = num_uavs();
   if (static_cast<int>(out.p_di.size()) != N || static_cast<int>(out.e_di.size()) != N ||
@@ -962,6 +975,7 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
         }
       }
       F[2][0] += geometry_.m_L * geometry_.g;
+      add_load(load, t, nr, F);  // + the steady load (C14)
       for (int a = 0; a < 3; ++a)
         for (int k = 0; k <= nr; ++k) {
           double v = 0.0;
@@ -971,7 +985,7 @@ bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* 
     } else {
       const bool with_moment = f.nominal_inertia.cwiseAbs().maxCoeff() > 0.0;
       reference_wrench(out.p_dL_formation, Theta, R, geometry_.m_L, geometry_.g,
-                       f.nominal_inertia, with_moment, nr, W);
+                       f.nominal_inertia, with_moment, nr, load, t, W);
     }
   } else {
     // Section V's look-ahead e_di (the same for every vehicle: one phi and one varpi).

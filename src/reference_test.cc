@@ -640,6 +640,61 @@ TEST(BalancedFormation, InternalForceIsInTheNullSpaceWithTheRequestedSize) {
   }
 }
 
+TEST(BalancedFormation, LeansIntoASteadyLoadWithExactDerivatives) {
+  // GIVEN the balanced rule on balanced_attitude_spec's path with a moving attitude reference
+  //       and a nominal inertia, and a steady load f(t) = f0 + f1 (t - t0) + f2 (t - t0)^2 / 2
+  //       (what the corrected design's C14 hands the generator)
+  ReferenceSpec spec = balanced_attitude_spec(0.5);
+  spec.formation.nominal_inertia = section_v_inertia();
+  const FormationGeometry geo = section_v_geometry();
+  const ReferenceGenerator g = make(spec, geo);
+  FormationLoad load;
+  load.t0 = 5.0;
+  load.f0 = Vec3(6.0, -2.0, 1.0);
+  load.f1 = Vec3(0.5, 0.3, -0.2);
+  load.f2 = Vec3(0.1, -0.05, 0.02);
+  auto sample_loaded = [&](double t) {
+    ReferenceSample s = g.make_sample();
+    ReferenceFault fault;
+    EXPECT_TRUE(g.sample(t, s, &fault, nullptr, &load)) << g.describe(fault);
+    return s;
+  };
+  for (double t : {4.9, 5.0, 5.3}) {
+    // WHEN sampled near t0
+    const ReferenceSample s = sample_loaded(t);
+    // THEN the cables carry the path's wrench plus the load: P t = [R_dL^T (F_ref + f); M_ref]
+    const double tau = t - load.t0;
+    const Vec3 f = load.f0 + tau * load.f1 + 0.5 * tau * tau * load.f2;
+    Eigen::Matrix<double, 6, 1> W = expected_wrench(s, geo, section_v_inertia());
+    W.head<3>() += rotation_zyx(s.Theta_dL.col(0)).transpose() * f;
+    EXPECT_LT((cable_wrench(s, geo) - W).norm(), 1e-12 * W.norm()) << "t = " << t;
+    // AND every derivative of e_di, p_di, T_di is the derivative of the one below it (the
+    //     load is a quadratic in t, so its series is exact)
+    for (int i = 0; i < 4; ++i) {
+      const size_t ui = static_cast<size_t>(i);
+      expect_derivative_chain<RefJet3>([&](double x) { return sample_loaded(x).p_di[ui]; }, t,
+                                       1e-3, 2e-6, "p_di (balanced, loaded)");
+      expect_derivative_chain<RefJet1>([&](double x) { return sample_loaded(x).T_ref[ui]; }, t,
+                                       1e-3, 2e-6, "T_ref (balanced, loaded)");
+    }
+  }
+  // AND a horizontal load along +x (a wind's drag towards +x) moves every UAV upwind (-x)
+  //     of where it hangs in still air, and no load is the generator without one
+  ReferenceSpec hover;
+  hover.payload_position = {"0", "0", "-2"};
+  const ReferenceGenerator h = make(balanced(hover, 0.5), geo);
+  FormationLoad wind;
+  wind.f0 = Vec3(3.0, 0.0, 0.0);
+  ReferenceSample still = h.make_sample(), leaning = h.make_sample(), none = h.make_sample();
+  ASSERT_TRUE(h.sample(0.0, still));
+  ASSERT_TRUE(h.sample(0.0, leaning, nullptr, nullptr, &wind));
+  ASSERT_TRUE(h.sample(0.0, none, nullptr, nullptr, nullptr));
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_LT(leaning.p_di[i](0, 0) - still.p_di[i](0, 0), -0.05) << "cable " << i;
+    EXPECT_EQ(none.p_di[i], still.p_di[i]);
+  }
+}
+
 TEST(BalancedFormation, DerivativesMatchFiniteDifferences) {
   // GIVEN the balanced rule on balanced_attitude_spec's path with a moving attitude
   //       reference and a nominal inertia (every term of the wrench active)

@@ -245,6 +245,16 @@ class ReferenceFilter {
   double b_ = 0.0;                           ///< lambda^m
 };
 
+/// A steady force the balanced formation carries besides the path's own wrench (world frame,
+/// in the convention of the reference wrench m_L (g e_z - p''_dL): the force the cables
+/// must supply, here for an outside load such as a mean wind's drag): value, rate and
+/// acceleration at time t0, extrapolated as f0 + f1 (t - t0) + f2 (t - t0)^2 / 2. The
+/// corrected controller's C14 supplies it (formation_load() in control/controller.h).
+struct FormationLoad {
+  double t0 = 0.0;
+  Vec3 f0 = Vec3::Zero(), f1 = Vec3::Zero(), f2 = Vec3::Zero();
+};
+
 /// Builds every reference signal at a time t: p_dL, Theta_dL, psi_di, the formation e_di and
 /// p_di, the bounds Omega, each with exact derivatives. Immutable after create(); sample()
 /// is const, allocation-free and thread-safe.
@@ -279,10 +289,12 @@ class ReferenceGenerator {
   ReferenceSample make_sample() const { return ReferenceSample(num_uavs()); }
 
   /// Fills `out` (made by make_sample()) at time t. `filter_state` is the filter's state at t
-  /// (required when filter() != nullptr, ignored otherwise). Returns false on a domain fault
-  /// of an expression, described by *fault (out is then partly filled). No allocation.
+  /// (required when filter() != nullptr, ignored otherwise). `load`: a steady force the
+  /// balanced formation leans into (ignored by the lookahead rule; nullptr: none). Returns
+  /// false on a domain fault of an expression, described by *fault (out is then partly
+  /// filled). No allocation.
   bool sample(double t, ReferenceSample& out, ReferenceFault* fault = nullptr,
-              const double* filter_state = nullptr) const;
+              const double* filter_state = nullptr, const FormationLoad* load = nullptr) const;
 
   /// The straightforward evaluation that sample() was optimised from (docs/benchmarks.md), kept as
   /// the check of the optimised one: same contract, same results to rounding (a test compares
