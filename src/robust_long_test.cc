@@ -3,7 +3,8 @@
 // is"): a Crazyflie-size team, a heavy-lift team, a team that starts off its formation, and
 // a payload with a small yaw inertia on short cables whose inertia (and the vehicles') the
 // controller does not know, and Section V with a light payload whose torsional mode the
-// reference's fast term would pump (C11). Each (Section V's aside) is made by the formation
+// reference's fast term would pump (C11), and Section V in a steady wind (C12, C14). Each
+// (Section V's asides) is made by the formation
 // generator, flown 40 s, and must keep every constraint at every step with no numerical failure, its tail errors below
 // half the final bound, and its inertia estimates moving towards the truth.
 //
@@ -197,6 +198,34 @@ TEST(RobustClosedLoop, FastReferenceTermDoesNotPumpALightPayloadsTorsionalMode) 
             << pp_without << " rad (held without C11: " << r.constraints_held << ")\n";
   EXPECT_LT(pp_with, 0.02);
   EXPECT_GT(pp_without, 0.2);
+}
+
+TEST(RobustClosedLoop, SteadyWindIsCarriedByTheForceEstimatesAndALeaningFormation) {
+  // GIVEN Section V in scenarios/paper-windy.yaml's 3 m/s mean wind, its turbulence and
+  //       sensing errors removed: a steady drag of ~2.6 N on the payload box and ~1.3 N on
+  //       each vehicle that the controller is not told about
+  Scenario with = testing::load_shipped_scenario("paper-windy.yaml");
+  with.environment.wind.turbulence.reset();
+  with.sensing = SensingSpec{};
+  ASSERT_FALSE(finalize_scenario(with));
+  Scenario without = with, upright = with;
+  without.controller.use_C12 = 0.0;
+  upright.controller.use_C14 = 0.0;
+  // WHEN flown with C12's steady-force estimates and C14's leaning formation, without the
+  //      estimates, and with the estimates but the formation of still air
+  MemorySink sink_with, sink_without, sink_upright;
+  const Summary r_with = fly("steady 3 m/s wind, C12 + C14", with, sink_with);
+  const Summary r_without = simulate(without, &sink_without, {});
+  const Summary r_upright = simulate(upright, &sink_upright, {});
+  // THEN with both every objective holds (fly) and the wind takes nothing from the start's
+  //      margin; without the estimates the payload settles downwind and crosses (11); with
+  //      them but an upright formation the cables cannot tilt into the force without
+  //      taking payload or UAVs out of their funnels: both mechanisms are real
+  std::cout << "[steady-wind] without C12: held " << r_without.constraints_held
+            << ", without C14: held " << r_upright.constraints_held << "\n";
+  EXPECT_LT(r_with.payload.worst_ratio, 0.9);
+  EXPECT_FALSE(r_without.constraints_held);
+  EXPECT_FALSE(r_upright.constraints_held);
 }
 
 }  // namespace

@@ -387,12 +387,16 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   // The reference at time t into ref, reused when ref already holds the sample at the same
   // time from the same filter state (the monitor's sample at the end of a period is the next
   // control instant's).
+  // C14: the steady load the formation leans into, taken from the estimates at each control
+  // instant and extrapolated over its period (monitor samples inside it).
+  const bool lean = leans_formation(params);
+  FormationLoad load;
   FilterClock::Key ref_key;
   bool ref_valid = false;
   auto sample_ref = [&](double t) {
     const FilterClock::Key k = filter.key_at(t);
     if (ref_valid && ref_key == k) return true;
-    ref_valid = gen.sample(t, ref, &fault, filter.state_at(t));
+    ref_valid = gen.sample(t, ref, &fault, filter.state_at(t), lean ? &load : nullptr);
     ref_key = k;
     return ref_valid;
   };
@@ -565,7 +569,8 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   // (t, x, estimates) => (F_i, tau_i, estimate_dot): Section IV at the stage point.
   const FeedbackFn feedback = [&](double t, const State& st, const Eigen::VectorXd& est_,
                                   PlantInput& in, Eigen::VectorXd& est_dot) {
-    if (!gen.sample(t, ref_fb, &fb_fault, filter.state_at(t))) {
+    const FormationLoad stage_load = formation_load(params, est_, N, t);  // C14
+    if (!gen.sample(t, ref_fb, &fb_fault, filter.state_at(t), lean ? &stage_load : nullptr)) {
       fb_reference_failed = true;
       return false;
     }
@@ -679,6 +684,10 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   for (long k = 0; k <= n_control && !stop; ++k) {
     const double t = static_cast<double>(k) * Tc;
     state.t = t;  // exact control instants (advance() and advance_feedback() end on them)
+    if (lean) {  // C14: the load from the estimates at t_k (not the last period's extrapolation)
+      load = formation_load(params, estimates, N, t);
+      ref_valid = false;
+    }
     if (!sample_ref(t)) { fail(t, gen.describe(fault)); break; }
     if (wind_model) {
       if (!update_wind(t)) break;

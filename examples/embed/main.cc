@@ -37,7 +37,8 @@ int main(int argc, char** argv) {
   double worst = 0.0;  // the largest d / Omega of (11)-(13) over the flight
   for (long k = 0; k < std::lround(s.duration / Tc); ++k) {
     x.t = k * Tc;
-    if (!gen->sample(x.t, ref, nullptr, clock.state_at(x.t))) return 1;
+    const FormationLoad load = formation_load(*ctl, data, x.t);  // the formation's lean (C14)
+    if (!gen->sample(x.t, ref, nullptr, clock.state_at(x.t), &load)) return 1;
     measure(s.model, x, meas);
     if (st = controller_step(*ctl, data, x.t, meas, ref); !st.ok())
       return std::fprintf(stderr, "t = %g s: %s\n", x.t, st.to_string().c_str()), 1;

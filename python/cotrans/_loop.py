@@ -11,14 +11,16 @@ writing its own state into a :class:`Measurement`.
     ctl.reset(plant.measure())
     for k in range(n):
         t = k * ctl.control_period
-        F, tau = ctl.step(t, plant.measure(), refs.sample(t))
+        F, tau = ctl.step(t, plant.measure(), refs.sample(t, ctl.formation_load(t)))
         plant.advance(F, tau, (k + 1) * ctl.control_period)
         refs.advance((k + 1) * ctl.control_period)
 
 Wrong sizes and calls out of order raise ValueError naming the input; a failure of the law
 (outside a barrier, a non-finite result) or of the plant raises RuntimeError. The disturbance
 models of a scenario (wind, sensing, actuators, events) are not applied here: the loop is
-yours; ``Plant.advance`` takes the wind you give it.
+yours; ``Plant.advance`` takes the wind you give it. The corrected design's formation leans
+into its own estimate of a steady force on the payload (docs/paper-notes.md, C14): pass
+``ctl.formation_load(t)`` to ``refs.sample`` as above, or the references are those of still air.
 """
 from . import _cotrans
 from ._scenario import Scenario
@@ -54,8 +56,10 @@ class Controller(_cotrans.Controller):
 
 
 class References(_cotrans.References):
-    """The scenario's references: ``sample(t)`` gives a ReferenceSample (each jet's column k
-    is the k-th derivative); ``advance(t)`` moves the formation filter to t, once a period."""
+    """The scenario's references: ``sample(t, load=None)`` gives a ReferenceSample (each jet's
+    column k is the k-th derivative; ``load``, a Controller's ``formation_load(t)``, leans the
+    balanced formation into a steady force); ``advance(t)`` moves the formation filter to t,
+    once a period."""
 
     def __init__(self, scenario):
         super().__init__(_data(scenario))

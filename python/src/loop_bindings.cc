@@ -136,6 +136,8 @@ class PyController {
   }
   const Controller& controller() const { return *controller_; }
   const ControllerData& data() const { return data_; }
+  /// C14: the load the balanced formation leans into at t, from the current estimates.
+  FormationLoad formation_load(double t) const { return cotrans::formation_load(*controller_, data_, t); }
 
  private:
   static Controller make(const Scenario& s) {
@@ -155,9 +157,9 @@ class References {
   explicit References(const Scenario& s) : gen_(make(s)), clock_(*gen_) {
     if (!clock_.start(0.0, &fault_)) throw std::runtime_error(gen_->describe(fault_));
   }
-  ReferenceSample sample(double t) {
+  ReferenceSample sample(double t, const std::optional<FormationLoad>& load) {
     ReferenceSample r = gen_->make_sample();
-    if (!gen_->sample(t, r, &fault_, clock_.state_at(t)))
+    if (!gen_->sample(t, r, &fault_, clock_.state_at(t), load ? &*load : nullptr))
       throw std::runtime_error(gen_->describe(fault_));
     return r;
   }
@@ -253,10 +255,19 @@ void bind_parts(py::module_& m) {
       .def("advance", &Plant::advance, py::arg("F"), py::arg("tau"), py::arg("t_end"),
            py::arg("wind") = py::none())
       .def("tensions", &Plant::tensions);
+  py::class_<FormationLoad>(m, "FormationLoad",
+                            "A steady force (world, N) the balanced formation leans into: "
+                            "f0 + f1 (t - t0) + f2 (t - t0)^2 / 2 (the corrected design's C14).")
+      .def_readonly("t0", &FormationLoad::t0)
+      .def_property_readonly("f0", [](const FormationLoad& l) { return Vec3(l.f0); })
+      .def_property_readonly("f1", [](const FormationLoad& l) { return Vec3(l.f1); })
+      .def_property_readonly("f2", [](const FormationLoad& l) { return Vec3(l.f2); });
   py::class_<PyController>(m, "Controller")
       .def(py::init<const Scenario&>(), py::arg("scenario"))
       .def("reset", &PyController::reset, py::arg("measurement"))
       .def("step", &PyController::step, py::arg("t"), py::arg("measurement"), py::arg("reference"))
+      .def("formation_load", &PyController::formation_load, py::arg("t"),
+           "The load for References.sample(t, load) at the next step (C14)")
       .def_property_readonly("num_uavs", [](const PyController& c) { return c.controller().num_uavs(); })
       .def_property_readonly("control_period",
                              [](const PyController& c) { return c.controller().control_period(); })
@@ -273,7 +284,7 @@ void bind_parts(py::module_& m) {
       .def_property_readonly("d_eij", [](const PyController& c) { return Eigen::VectorXd(c.data().output.d_eij); });
   py::class_<References>(m, "References")
       .def(py::init<const Scenario&>(), py::arg("scenario"))
-      .def("sample", &References::sample, py::arg("t"))
+      .def("sample", &References::sample, py::arg("t"), py::arg("load") = py::none())
       .def("advance", &References::advance, py::arg("t"));
 }
 

@@ -22,7 +22,7 @@ def fly_own_loop(sc, on_instant):
         t = k * Tc
         estimates = ctl.estimates
         meas = plant.measure()
-        F, tau = ctl.step(t, meas, refs.sample(t))
+        F, tau = ctl.step(t, meas, refs.sample(t, ctl.formation_load(t)))
         on_instant(k, meas, estimates, F, tau)
         if k == n:
             break

@@ -73,6 +73,9 @@ constexpr ScalarKey kScalarCorrected[] = {
     {"rho_JL_min", &ControllerParams::rho_JL_min, true},
     {"rho_JL_max", &ControllerParams::rho_JL_max, true},
     {"omega_ffL", &ControllerParams::omega_ffL, true},
+    {"omega_IL", &ControllerParams::omega_IL, true},
+    {"barrier_margin", &ControllerParams::barrier_margin, true},
+    {"omega_lean", &ControllerParams::omega_lean, true},
 };
 constexpr VectorKey kVectorCorrected[] = {
     {"kappa_i", &ControllerParams::kappa_i, true},
@@ -90,6 +93,7 @@ constexpr VectorKey kVectorCorrected[] = {
     {"gamma_Ji", &ControllerParams::gamma_Ji, true},
     {"lambda_Ji", &ControllerParams::lambda_Ji, true},
     {"y0_Ji", &ControllerParams::y0_Ji, true},
+    {"omega_Ii", &ControllerParams::omega_Ii, true},
 };
 /// Switches of the corrections, 1 = on, 0 = the printed equation.
 constexpr ScalarKey kSwitches[] = {
@@ -98,7 +102,8 @@ constexpr ScalarKey kSwitches[] = {
     {"use_C5", &ControllerParams::use_C5, false}, {"use_C6", &ControllerParams::use_C6, false},
     {"use_C7", &ControllerParams::use_C7, false}, {"use_C8", &ControllerParams::use_C8, false},
     {"use_C9", &ControllerParams::use_C9, false}, {"use_C10", &ControllerParams::use_C10, false},
-    {"use_C11", &ControllerParams::use_C11, false},
+    {"use_C11", &ControllerParams::use_C11, false}, {"use_C12", &ControllerParams::use_C12, false},
+    {"use_C13", &ControllerParams::use_C13, false}, {"use_C14", &ControllerParams::use_C14, false},
 };
 constexpr ScalarKey kScalarEstimates[] = {
     {"delta_hat_1L0", &ControllerParams::delta_hat_1L0, false},
@@ -164,6 +169,7 @@ ControllerParams default_params(ControllerVariant variant, int num_uavs) {
   p.gamma_Ji.assign(n, 5.0);
   p.lambda_Ji.assign(n, 20.0);
   p.y0_Ji.assign(n, 1.0);
+  p.omega_Ii.assign(n, 1.0);
   if (variant == ControllerVariant::kCorrected) {
     p.K_1L = 1.0;
     p.K_2L = 6.0;
@@ -196,6 +202,8 @@ ControllerParams default_params(ControllerVariant variant, int num_uavs) {
     p.K_2L = kNaN;
     p.kappa_L = kNaN;
     p.n_delta1L = kNaN;
+    p.omega_IL = kNaN;
+    p.omega_Ii.assign(n, kNaN);
   }
   return p;
 }
@@ -255,8 +263,13 @@ void derive_corrected_defaults(ControllerParams& p, const ControllerModel& model
   // Gradient gains of C6 / C8 (rho_dot = -n s^T a_r, units kg m^2 s^2): proportional to the
   // prior, so that the relative rate rho_dot / rho is the same for any scale (Section V's
   // former n_rhoJi = 0.15 at the prior 0.05, n_rhoJL = 0.25 at 0.5).
+  // The vehicles' gradient gain is a tenth of that (0.3 prior, Section V 0.015): with the
+  // sensing 10 ms late and a 5 m/s wind, the gradient law at 3 prior carried an estimate
+  // from 0.09 to 0.97 kg m^2 within 0.7 s (the bursting of a gradient law under a delay it
+  // does not model) and the attitude loop diverged; C10's prediction-error term moves the
+  // estimate towards the truth at a scale-free rate, so the gradient's speed is not needed.
   vector(p.n_rhoJi, "n_rhoJi",
-         [&](int i) { return 3.0 * p.rho_hat_Ji0[static_cast<std::size_t>(i)]; });
+         [&](int i) { return 0.3 * p.rho_hat_Ji0[static_cast<std::size_t>(i)]; });
   // The payload's gradient law has no regressor to correct it (the tensions are not
   // measured): on Section V's payload with J_L x 0.1 it carried a correct prior 0.02 to its
   // bound 0.6 within 4 s (and the yaw loop into oscillation), so it is kept slow: the
@@ -285,6 +298,14 @@ void derive_corrected_defaults(ControllerParams& p, const ControllerModel& model
   scalar(p.K_2L, "K_2L", 3.0 * model.m_L);
   scalar(p.kappa_L, "kappa_L", 0.01 * model.m_L);
   scalar(p.n_delta1L, "n_delta1L", 0.125 * model.m_L);
+  // C12: each steady-force estimate integrates its loop's velocity feedback at a sixth of
+  // that loop's rate (K_2L / m_L for the payload, K_2i for a vehicle), so the integral
+  // action settles a steady force well inside the loop's bandwidth without a resonance.
+  scalar(p.omega_IL, "omega_IL", p.K_2L / model.m_L / 6.0);
+  vector(p.omega_Ii, "omega_Ii", [&](int i) {
+    const std::vector<double>& K = p.K_2i;  // validated later by resolve_controller_params
+    return K.empty() ? 1.0 : K[K.size() == 1 ? 0 : static_cast<std::size_t>(i)] / 6.0;
+  });
   // Swing damping: zeta = k_sw sqrt(g / l) / 2 = 1/2.
   vector(p.k_sw_i, "k_sw_i", [&](int i) { return std::sqrt(model.l_i[i] / g); });
 }
@@ -384,6 +405,10 @@ bool resolve_controller_params(ControllerParams& params, const ControllerModel& 
       return false;
     }
   }
+  if (corrected && !(params.barrier_margin < 0.5)) {
+    set_error(error, "barrier_margin must be below 0.5 (a fraction of each funnel's width)");
+    return false;
+  }
   if (corrected && !(params.rho_JL_min < params.rho_JL_max)) {
     set_error(error, "rho_JL_min must be below rho_JL_max");
     return false;
@@ -471,8 +496,30 @@ std::vector<std::string> estimate_names(const ControllerParams& params, int num_
     }
     for (const char* a : {"x", "y", "z"}) names.push_back(std::string("v") + a + "L_ff");
     for (const char* a : {"x", "y", "z"}) names.push_back(std::string("a") + a + "L_ff");
+    for (const char* a : {"x", "y", "z"}) names.push_back(std::string("d") + a + "_hat_L");
+    for (int i = 1; i <= num_uavs; ++i)
+      for (const char* a : {"x", "y", "z"})
+        names.push_back(std::string("d") + a + "_hat_" + std::to_string(i));
+    for (const char* a : {"x", "y", "z"}) names.push_back(std::string("f") + a + "_lean");
+    for (const char* a : {"x", "y", "z"}) names.push_back(std::string("f") + a + "_dot_lean");
   }
   return names;
+}
+
+bool leans_formation(const ControllerParams& p) {
+  return p.variant == ControllerVariant::kCorrected && p.use_C12 != 0.0 && p.use_C14 != 0.0;
+}
+
+FormationLoad formation_load(const ControllerParams& p, const Eigen::VectorXd& x, int N,
+                             double t) {
+  FormationLoad load;
+  load.t0 = t;
+  if (!leans_formation(p) || x.size() != est::size_corrected(N)) return load;
+  const double w = p.omega_lean;
+  load.f0 = x.segment<3>(est::lean(est::kLeanF, N));
+  load.f1 = x.segment<3>(est::lean(est::kLeanFDot, N));
+  load.f2 = w * w * (Vec3(x.segment<3>(est::disturbance_L(0, N))) - load.f0) - 2.0 * w * load.f1;
+  return load;
 }
 
 int estimate_count(const ControllerParams& params, int num_uavs) {

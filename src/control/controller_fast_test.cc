@@ -206,6 +206,8 @@ Problem random_problem(Rng& rng, int N, ControllerVariant variant, Switches sw,
                                                                  : (rng.u(0, 1) < 0.5 ? 1.0 : 0.0);
     p.use_C10 = 0.0;  // the frozen step predates C10 (its law is C6's gradient with the leak)
     p.use_C11 = 0.0;  // and C11 (it feeds the reference's own path rates forward)
+    p.use_C12 = 0.0;  // and C12 (no steady-force estimates)
+    p.use_C13 = 0.0;  // and C13 (it fails outside a funnel)
   }
   std::string err;
   EXPECT_TRUE(resolve_controller_params(p, m, &err)) << err;

@@ -170,4 +170,8 @@ Status controller_step(const Controller& c, ControllerData& d, double t, const M
   return Status::Ok();
 }
 
+FormationLoad formation_load(const Controller& c, const ControllerData& data, double t) {
+  return formation_load(c.params(), data.estimates, c.num_uavs(), t);
+}
+
 }  // namespace cotrans

@@ -59,6 +59,15 @@ double project(double x, double x_dot, double lo, double hi) {
 
 /// Smooth max(x, lo): lo + ((x - lo) + sqrt((x - lo)^2 + w^2)) / 2 (C-infinity; exceeds
 /// max(x, lo) by at most w / 2, at x = lo).
+/// C12: the rate x_dot of a vector estimate kept in the ball |x| <= r: outside or on the
+/// sphere, the outward radial part of x_dot is removed (the standard projection operator).
+Vec3 project_ball(const Vec3& x, const Vec3& x_dot, double r) {
+  const double n2 = x.squaredNorm();
+  const double out = x.dot(x_dot);
+  if (n2 < r * r || out <= 0.0) return x_dot;
+  return x_dot - x * (out / n2);
+}
+
 double smooth_floor(double x, double lo, double w) {
   const double y = x - lo;
   return lo + 0.5 * (y + std::sqrt(y * y + w * w));
@@ -150,7 +159,11 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
   const bool C1 = prm.use_C1 != 0.0, C2 = prm.use_C2 != 0.0, C3 = prm.use_C3 != 0.0,
              C4 = prm.use_C4 != 0.0, C5 = prm.use_C5 != 0.0, C6 = prm.use_C6 != 0.0,
              C7 = prm.use_C7 != 0.0, C8 = prm.use_C8 != 0.0, C9 = prm.use_C9 != 0.0,
-             C10 = prm.use_C10 != 0.0, C11 = prm.use_C11 != 0.0;
+             C10 = prm.use_C10 != 0.0, C11 = prm.use_C11 != 0.0, C12 = prm.use_C12 != 0.0,
+             C13 = prm.use_C13 != 0.0;
+  // C13: the fraction of each funnel at whose inner edge a measured error is held.
+  const double inner = 1.0 - prm.barrier_margin;
+  out.barrier_clipped = 0;
   if (est.size() != est::size_corrected(N) || out.estimate_dot.size() != est.size()) {
     fail("estimate vector of the wrong size for the corrected variant");
     return;
@@ -181,8 +194,17 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
   const Vec3D p_dot_dL = make_dual(v_ff, a_ff);                     // (18), C11
   const Dual Omega_dHL(ref.Omega_dHL(0), ref.Omega_dHL(1));
   const Dual Omega_dot_dHL(ref.Omega_dHL(1), ref.Omega_dHL(2));
-  const Vec3D e_L = p_L - p_dL;                                      // (x_L - x_dL, ...)
-  const Dual d_eL = sqrt(e_L.squaredNorm());                         // Eq. (7)
+  Vec3D e_L = p_L - p_dL;                                            // (x_L - x_dL, ...)
+  Dual d_eL = sqrt(e_L.squaredNorm());                               // Eq. (7)
+  out.d_eL = d_eL.v;
+  if (C13 && d_eL.v >= inner * Omega_dHL.v) {
+    // C13: a measured error at or past the funnel's inner edge is projected onto it (value
+    // and rate of e_L r / d_eL with r = inner Omega_dHL), so (15)-(21) stay defined.
+    const Dual r = scaled(inner, Omega_dHL);
+    e_L = e_L * (r * reciprocal(d_eL));
+    d_eL = r;
+    ++out.barrier_clipped;
+  }
   const Dual gain_L =
       C7 ? capped_gain(d_eL, Omega_dHL, reciprocal(Omega_dHL), Omega_dot_dHL, prm.K_1L,
                        prm.v_max_L, prm.a_br_L)                                            // C7
@@ -190,7 +212,6 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
   const Vec3D alpha_pL_D = e_L * gain_L + p_dot_dL;                  // Eq. (18)
   const Vec3 alpha_pL = value(alpha_pL_D);
   const Vec3 alpha_dot_pL = deriv(alpha_pL_D);
-  out.d_eL = d_eL.v;
   out.eta_eL = ubf::upper(d_eL.v, Omega_dHL.v).eta;                  // Eq. (15)
   if (!ubf::inside_upper(d_eL.v, Omega_dHL.v)) fail("payload tracking constraint (11) crossed");
   out.alpha_pL = alpha_pL;
@@ -204,11 +225,33 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
   // C7: the velocity feedback K_2L z_2L smoothly capped at m_L a_max_L.
   const Vec3 fb_L = C7 ? smooth_cap(Vec3(prm.K_2L * z_2L), mdl.m_L * prm.a_max_L)
                        : Vec3(prm.K_2L * z_2L);
-  const Vec3 F_dL = mdl.m_L * g * e_z - mdl.m_L * alpha_dot_pL + fb_L            // Eq. (21)
-                    + kappa_L * eta_deta_E_L                                      // (21), C2
-                    + delta_hat_1L * z_2L / std::sqrt(z_2L_sq + eps_L2);          // Eq. (21)
+  Vec3 F_dL = mdl.m_L * g * e_z - mdl.m_L * alpha_dot_pL + fb_L                  // Eq. (21)
+              + kappa_L * eta_deta_E_L                                            // (21), C2
+              + delta_hat_1L * z_2L / std::sqrt(z_2L_sq + eps_L2);                // Eq. (21)
   out.estimate_dot[est::kDelta1L] =
       prm.n_delta1L * ubf::lemma1(z_2L_sq, eps_L) - prm.sigma_delta1L * delta_hat_1L;  // (22)
+  {
+    // C12: the steady force d_hat_L enters (21) as the feedback K_2L z_2L does and adapts
+    // by d_hat_L' = omega_IL K_2L z_2L (the gradient that cancels its error's cross term
+    // in V = m_L |z_2L|^2 / 2 + |d_hat_L - f|^2 / (2 omega_IL K_2L) for a constant force
+    // f), projected onto the ball |d_hat_L| <= m_L g (no steady force is larger than the
+    // payload's weight that a team could still carry).
+    const int k = est::disturbance_L(0, N);
+    const Vec3 d_hat_L = est.segment<3>(k);
+    if (C12) F_dL += d_hat_L;                                        // C12
+    out.estimate_dot.segment<3>(k) =
+        C12 ? project_ball(d_hat_L, Vec3(prm.omega_IL * prm.K_2L * z_2L), mdl.m_L * g)
+            : Vec3::Zero();
+    // C14: the formation's load f follows d_hat_L through the critically damped filter
+    // f'' = w^2 (d_hat_L - f) - 2 w f' (formation_load() gives the reference the same law).
+    const int kf = est::lean(est::kLeanF, N), kd = est::lean(est::kLeanFDot, N);
+    const Vec3 f = est.segment<3>(kf), f_dot = est.segment<3>(kd);
+    const double w = prm.omega_lean;
+    const bool C14 = C12 && prm.use_C14 != 0.0;
+    out.estimate_dot.segment<3>(kf) = C14 ? f_dot : Vec3::Zero();
+    out.estimate_dot.segment<3>(kd) =
+        C14 ? Vec3(w * w * (d_hat_L - f) - 2.0 * w * f_dot) : Vec3::Zero();  // C14
+  }
   out.z_2L = z_2L;
   out.F_dL = F_dL;
 
@@ -288,11 +331,21 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     const Dual inv_Omega_dHi = reciprocal(Omega_dHi);
     for (int i = 0; i < N; ++i) {
       const auto& P_di = ref.p_di[static_cast<std::size_t>(i)];
-      const Vec3 e_i = ms.p_i.col(i) - P_di.col(0);                 // (x_i - x_di, ...)
-      const Vec3 e_dot_i = ms.v_i.col(i) - P_di.col(1);
-      const double d =
+      Vec3 e_i = ms.p_i.col(i) - P_di.col(0);                       // (x_i - x_di, ...)
+      Vec3 e_dot_i = ms.v_i.col(i) - P_di.col(1);
+      double d =
           std::sqrt(e_i.x() * e_i.x() + (e_i.y() * e_i.y() + e_i.z() * e_i.z()));  // Eq. (8)
-      const Dual d_ei(d, d > 0.0 ? e_i.dot(e_dot_i) / d : 0.0);     // Eq. (8) and its rate
+      Dual d_ei(d, d > 0.0 ? e_i.dot(e_dot_i) / d : 0.0);           // Eq. (8) and its rate
+      out.d_ei[i] = d;
+      if (C13 && d >= inner * Om) {
+        // C13: projected onto the funnel's inner edge r = inner Omega_dHi, as for (11).
+        const Dual s = scaled(inner, Omega_dHi) * reciprocal(d_ei);
+        e_dot_i = e_dot_i * s.v + e_i * s.d;
+        e_i *= s.v;
+        d_ei = scaled(inner, Omega_dHi);
+        d = d_ei.v;
+        ++out.barrier_clipped;
+      }
       const Dual gain =
           C7 ? capped_gain(d_ei, Omega_dHi, inv_Omega_dHi, Omega_dot_dHi, prm.K_ei[i],
                            prm.v_max_i[i], prm.a_br_i[i])            // C7
@@ -325,7 +378,6 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
       const double gap = Om - d;
       const double ratio = Om / gap;
       ws.E.col(i) = (ratio * ratio * ratio) * e_i;                   // ubf::eta_deta_dd_over_d
-      out.d_ei[i] = d;
       out.eta_ei[i] = Om * d / gap;                                  // Eq. (15)
       if (!ubf::inside_upper(d, Om)) fail("UAV tracking constraint (12) crossed");
     }
@@ -361,6 +413,16 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
         const PairGeometry pg(ms, ref, i, j);
         x_v[k] = pg.x();                                             // d_ij - vartheta_ij
         x_d[k] = pg.x_dot();
+        out.d_eij[k] = x_v[k];
+        if (C13 && x_v[k] >= inner * Omega_Hij.v) {                  // C13, as for (11)
+          x_v[k] = inner * Omega_Hij.v;
+          x_d[k] = inner * Omega_Hij.d;
+          ++out.barrier_clipped;
+        } else if (C13 && x_v[k] <= -inner * Omega_Wij.v) {
+          x_v[k] = -inner * Omega_Wij.v;
+          x_d[k] = -inner * Omega_Wij.d;
+          ++out.barrier_clipped;
+        }
         given_v[k] = pg.n.dot(pg.q_dot) - pg.vt_dot;
         given_d[k] = pg.n_dot.dot(pg.q_dot) + pg.n.dot(pg.q_ddot) - pg.vt_ddot;
         K_p[k] = 0.5 * (prm.K_eij[i] + prm.K_eij[j]);
@@ -369,7 +431,6 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
         out.theta_ij[k] = pg.vt;
       }
     }
-    double* const out_d = out.d_eij.data();
     double* const out_eta = out.eta_eij.data();
     bool outside = false;
     for (int k = 0; k < num_p; ++k) {
@@ -390,7 +451,6 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
       h_v[k] = h.v;
       h_d[k] = h.d;
       g_s[k] = eta * deta_dx;
-      out_d[k] = d_eij.v;
       out_eta[k] = eta;
       outside = outside | !ubf::inside_two_sided(d_eij.v, Omega_Hij.v, Omega_Wij.v);
     }
@@ -466,9 +526,19 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     // C7: the velocity feedback K_2i z_2i smoothly capped at a_max_i.
     const Vec3 fb_i = C7 ? smooth_cap(Vec3(prm.K_2i[i] * z_2i), prm.a_max_i[i])
                          : Vec3(prm.K_2i[i] * z_2i);
-    const Vec3 u_bar = kappa_i * ws.E.col(i) - out.alpha_dot_pi.col(i) + g * e_z  // Eq. (42)
-                       + fb_i
-                       + delta_hat_i * z_2i / std::sqrt(z_2i_sq + eps_i2) + cable;  // Eq. (42)
+    Vec3 u_bar = kappa_i * ws.E.col(i) - out.alpha_dot_pi.col(i) + g * e_z  // Eq. (42)
+                 + fb_i
+                 + delta_hat_i * z_2i / std::sqrt(z_2i_sq + eps_i2) + cable;    // Eq. (42)
+    {
+      // C12: vehicle i's steady force per unit mass (its own drag in a mean wind), as the
+      // payload's: d_hat_i' = omega_Ii K_2i z_2i, projected onto |d_hat_i| <= g / 2.
+      const int k = est::disturbance_i(i, 0, N);
+      const Vec3 d_hat_i = est.segment<3>(k);
+      if (C12) u_bar += d_hat_i;                                     // C12
+      out.estimate_dot.segment<3>(k) =
+          C12 ? project_ball(d_hat_i, Vec3(prm.omega_Ii[i] * prm.K_2i[i] * z_2i), 0.5 * g)
+              : Vec3::Zero();
+    }
     Vec3 u_i;
     if (C1) {
       u_i = rho_hat_mi * u_bar;                                      // C1, replaces (41)

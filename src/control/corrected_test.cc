@@ -11,6 +11,7 @@
 
 #include "control/controller_test_util.h"
 #include "cotrans/control/printed.h"
+#include "cotrans/control/ubf.h"
 #include "testing/alloc_guard.h"
 
 namespace cotrans {
@@ -24,11 +25,11 @@ ControllerParams resolved(ControllerParams p, const ControllerModel& m) {
 
 void all_corrections(ControllerParams& p, double on) {
   p.use_C1 = p.use_C2 = p.use_C3 = p.use_C4 = p.use_C5 = p.use_C6 = p.use_C7 = p.use_C8 =
-      p.use_C9 = p.use_C11 = on;
+      p.use_C9 = p.use_C11 = p.use_C12 = p.use_C13 = on;
 }
 
 TEST(CorrectedStep, WithEveryCorrectionOffAndPrintedGainsItIsThePrintedLaw) {
-  // GIVEN random states, the printed gains, and the corrected variant with C1-C9, C11 off
+  // GIVEN random states, the printed gains, and the corrected variant with C1-C9, C11-C13 off
   for (int trial = 0; trial < 20; ++trial) {
     std::mt19937 rng(100 + trial);
     const testing::Scenario sc = testing::random_scenario(rng);
@@ -292,6 +293,93 @@ TEST(CorrectedStep, PathFeedforwardIsTheDocumentedFilterAndTheOnlyPathRateFedFor
   controller_step(off, sc.model, ref, meas, x2, ws, out2);
   EXPECT_EQ(out.F, out2.F);
   EXPECT_EQ(out.tau, out2.tau);
+}
+
+TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityErrors) {
+  // GIVEN a state, the corrected defaults, and steady-force estimates d_hat_L, d_hat_i
+  std::mt19937 rng(31);
+  const testing::Scenario sc = testing::random_scenario(rng);
+  const ControllerParams p =
+      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.3, ref, meas);
+  const Eigen::VectorXd x0 = initial_estimates(p, sc.model, meas);
+  Eigen::VectorXd x = x0;
+  const Vec3 d_L(1.5, -0.8, 0.4);
+  x.segment<3>(est::disturbance_L(0, sc.N)) = d_L;
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput zero(sc.N, estimate_count(p, sc.N)), with(sc.N, estimate_count(p, sc.N));
+  // WHEN stepped with and without them
+  controller_step(p, sc.model, ref, meas, x0, ws, zero);
+  controller_step(p, sc.model, ref, meas, x, ws, with);
+  ASSERT_TRUE(zero.ok && with.ok) << zero.failure << with.failure;
+  // THEN d_hat_L is added to F_dL one for one, and each estimate's rate is omega K_2 z_2
+  EXPECT_NEAR((with.F_dL - zero.F_dL - d_L).norm(), 0.0, 1e-12);
+  const Vec3 rate_L = zero.estimate_dot.segment<3>(est::disturbance_L(0, sc.N));
+  EXPECT_NEAR((rate_L - p.omega_IL * p.K_2L * zero.z_2L).norm(), 0.0, 1e-12);
+  for (int i = 0; i < sc.N; ++i) {
+    const Vec3 rate_i = zero.estimate_dot.segment<3>(est::disturbance_i(i, 0, sc.N));
+    EXPECT_NEAR((rate_i - p.omega_Ii[i] * p.K_2i[i] * zero.z_2i.col(i)).norm(), 0.0, 1e-12);
+  }
+  // AND on its bound |d_hat_L| = m_L g the estimate cannot grow: its rate has no outward part
+  Eigen::VectorXd x_edge = x0;
+  const Vec3 outward = zero.z_2L.normalized() * (sc.model.m_L * sc.model.g);
+  x_edge.segment<3>(est::disturbance_L(0, sc.N)) = outward;
+  ControllerOutput edge(sc.N, estimate_count(p, sc.N));
+  controller_step(p, sc.model, ref, meas, x_edge, ws, edge);
+  const Vec3 rate_edge = edge.estimate_dot.segment<3>(est::disturbance_L(0, sc.N));
+  EXPECT_LE(rate_edge.dot(outward), 1e-9 * outward.norm());
+  // AND with C12 off the estimates change no command and stay where they are
+  ControllerParams off = p;
+  off.use_C12 = 0.0;
+  controller_step(off, sc.model, ref, meas, x0, ws, zero);
+  controller_step(off, sc.model, ref, meas, x, ws, with);
+  EXPECT_EQ(zero.F, with.F);
+  EXPECT_EQ(zero.tau, with.tau);
+  const int from = est::disturbance_L(0, sc.N), count = est::size_corrected(sc.N) - from;
+  EXPECT_EQ(with.estimate_dot.segment(from, count), Eigen::VectorXd::Zero(count));
+}
+
+TEST(CorrectedStep, AMeasuredErrorOutsideAFunnelIsHeldAtItsInnerEdgeNotAFailure) {
+  // GIVEN a state whose measured payload error lies 20 % outside the funnel (11), as noise
+  //       can put it while the true payload is inside
+  std::mt19937 rng(41);
+  const testing::Scenario sc = testing::random_scenario(rng);
+  const ControllerParams p =
+      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.3, ref, meas);
+  const Vec3 dir = Vec3(0.6, -0.3, 0.74).normalized();
+  const double Omega = ref.Omega_dHL(0);
+  meas.p_L = ref.p_dL.col(0) + 1.2 * Omega * dir;
+  const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput out(sc.N, estimate_count(p, sc.N));
+  // WHEN stepped with C13 (the default) and without it
+  controller_step(p, sc.model, ref, meas, x, ws, out);
+  // THEN the law is defined: every output finite, the error reported as measured, the
+  //      barrier evaluated at the inner edge, and the payload's kinematic law pointing back
+  ASSERT_TRUE(out.ok) << out.failure;
+  EXPECT_TRUE(out.F.allFinite() && out.tau.allFinite() && out.estimate_dot.allFinite());
+  EXPECT_GE(out.barrier_clipped, 1);
+  EXPECT_NEAR(out.d_eL, 1.2 * Omega, 1e-9 * Omega);
+  const double edge = 1.0 - p.barrier_margin;
+  EXPECT_NEAR(out.eta_eL, ubf::upper(edge * Omega, Omega).eta, 1e-9 * out.eta_eL);
+  EXPECT_LT((out.alpha_pL - Vec3(x.segment<3>(est::feedforward(est::kVf, sc.N)))).dot(dir), 0.0);
+  ControllerParams off = p;
+  off.use_C13 = 0.0;
+  ControllerOutput out_off(sc.N, estimate_count(off, sc.N));
+  controller_step(off, sc.model, ref, meas, x, ws, out_off);
+  EXPECT_FALSE(out_off.ok);
+  // AND inside the inner edge C13 changes nothing
+  meas.p_L = ref.p_dL.col(0) + 0.5 * edge * Omega * dir;
+  controller_step(p, sc.model, ref, meas, x, ws, out);
+  controller_step(off, sc.model, ref, meas, x, ws, out_off);
+  ASSERT_TRUE(out.ok && out_off.ok) << out.failure << out_off.failure;
+  EXPECT_EQ(out.F, out_off.F);
+  EXPECT_EQ(out.barrier_clipped, 0);
 }
 
 TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {

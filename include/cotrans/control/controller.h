@@ -121,7 +121,24 @@ struct ControllerParams {
   /// through a critically damped second-order filter, so reference content faster than the
   /// team's loops is not turned into tension swings (the errors keep the true reference).
   double use_C11 = 1.0;
-  double omega_ffL = 6.0;          ///< C11: bandwidth of that filter [rad/s]
+  double omega_ffL = 10.0;         ///< C11: bandwidth of that filter [rad/s]
+  /// C12: adaptive estimates of a steady force on the payload (in (21)) and on each vehicle
+  /// (in (42)), such as a mean wind's drag, adapted by the velocity errors z_2L, z_2i and
+  /// bounded by projection: the integral action the paper's bound estimates lack.
+  double use_C12 = 1.0;
+  double omega_IL = 0.5;           ///< C12: payload estimate's rate, relative to K_2L [1/s]
+  std::vector<double> omega_Ii;    ///< C12: vehicle estimate's rate, relative to K_2i [1/s]
+  /// C13: a measured error outside a funnel (sensing noise) is projected onto the funnel's
+  /// inner edge (1 - barrier_margin) Omega before the barriers see it, so the law stays
+  /// defined; constraints are judged on the true state, never on this projection.
+  double use_C13 = 1.0;
+  double barrier_margin = 0.05;    ///< C13: the projection's edge, a fraction of Omega [1]
+  /// C14: the balanced formation leans into C12's payload estimate: the reference wrench of
+  /// its allocation carries d_hat_L passed through a critically damped filter at
+  /// omega_lean (formation_load()), so the cables, not a standing error, carry a steady
+  /// force. Needs C12; the lookahead rule ignores it.
+  double use_C14 = 1.0;
+  double omega_lean = 2.0;         ///< C14: bandwidth of that filter [rad/s]
 
   /// Keys whose values resolve_controller_params derived from the known model (the
   /// corrected defaults that scale with the team: docs/paper-notes.md, "Scale-free
@@ -238,9 +255,19 @@ inline constexpr int kVf = 0, kAf = 3;
 inline constexpr int feedforward(int k, int num_uavs) {
   return size(num_uavs) + kFilterPerUav * num_uavs + k;
 }
-inline constexpr int size_corrected(int num_uavs) {
-  return size(num_uavs) + kFilterPerUav * num_uavs + kFeedforwardCount;
+/// Then C12's steady-force estimates (docs/paper-notes.md, C12): disturbance_L(a) the
+/// payload's d_hat_L [N] (a = x, y, z), disturbance_i(i, a) vehicle i's d_hat_i [m/s^2].
+inline constexpr int disturbance_L(int a, int num_uavs) {
+  return size(num_uavs) + kFilterPerUav * num_uavs + kFeedforwardCount + a;
 }
+inline constexpr int disturbance_i(int i, int a, int num_uavs) {
+  return disturbance_L(3, num_uavs) + 3 * i + a;
+}
+/// Then C14's filter of d_hat_L (docs/paper-notes.md, C14): lean(k), k = 0..2 the filtered
+/// force f (x, y, z) [N], k = 3..5 its rate.
+inline constexpr int kLeanF = 0, kLeanFDot = 3;
+inline constexpr int lean(int k, int num_uavs) { return disturbance_i(num_uavs, 0, num_uavs) + k; }
+inline constexpr int size_corrected(int num_uavs) { return lean(6, num_uavs); }
 }  // namespace est
 /// Names for logging, in layout order: delta_hat_1L, rho_hat_JL, zeta_hat_L, delta_hat_2L,
 /// then per vehicle (1-based) delta_hat_1, rho_hat_m1, rho_hat_J1, zeta_hat_1, ...
@@ -257,6 +284,14 @@ Eigen::VectorXd initial_estimates(const ControllerParams& params, const Controll
 /// attitude command filters start at the measured roll and pitch with zero rates.
 Eigen::VectorXd initial_estimates(const ControllerParams& params, const ControllerModel& model,
                                   const Measurement& meas0);
+
+/// C14: the steady load the balanced formation leans into at time t, from the estimates at
+/// t (the filtered force f, its rate, and its acceleration from the filter's law); zero
+/// for the printed variant or with C12 or C14 off. Pass it to ReferenceGenerator::sample.
+FormationLoad formation_load(const ControllerParams& params, const Eigen::VectorXd& estimates,
+                             int num_uavs, double t);
+/// Whether formation_load() can be non-zero for these parameters.
+bool leans_formation(const ControllerParams& params);
 
 /// Index of pair (i, j), i < j, in the pair-ordered vectors: (0,1), (0,2), ..., (N-2,N-1).
 inline constexpr int pair_index(int i, int j, int num_uavs) {
@@ -285,6 +320,7 @@ struct ControllerOutput {
   Eigen::VectorXd E_norm;            ///< ||E_i|| of (37) (N)
   std::vector<char> deadlock;        ///< Remark 4 deadlock detected for vehicle i (N)
   int deadlock_count = 0;            ///< vehicles in deadlock at this step
+  int barrier_clipped = 0;           ///< C13: measured errors projected onto a funnel this step
 
   // --- diagnostics: payload loop ---
   Vec3 alpha_pL = Vec3::Zero();      ///< (18)

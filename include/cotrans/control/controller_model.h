@@ -97,4 +97,9 @@ struct ControllerData {
 Status controller_step(const Controller& controller, ControllerData& data, double t,
                        const Measurement& measurement, const ReferenceSample& reference);
 
+/// C14: the steady load the balanced formation leans into at t, from data's estimates
+/// (formation_load() of control/controller.h); pass it to ReferenceGenerator::sample for the
+/// reference of the next step, as simulate() does.
+FormationLoad formation_load(const Controller& controller, const ControllerData& data, double t);
+
 }  // namespace cotrans

@@ -36,6 +36,12 @@
 //  C11 (18), (21), (38), (42), not in the paper: the path's velocity and acceleration fed
 //     forward through a critically damped filter at omega_ffL (state in the estimate
 //     vector); the errors and constraints keep the true reference.
+//  C12 (21), (42), not in the paper: adaptive estimates of a steady force on the payload and
+//     on each vehicle (integral action on z_2L, z_2i), projected onto a ball.
+//  C13 (15), not in the paper: a measured error beyond (1 - barrier_margin) of its funnel is
+//     projected onto that inner edge, so the law stays defined under sensing noise.
+//  C14 (35) via the reference, not in the paper: the balanced formation leans into C12's
+//     filtered payload estimate (formation_load()), so the cables carry a steady force.
 //  The C7 caps also bound the velocity feedback K_2 z_2 of (21), (42) at a_max.
 #include <Eigen/Core>
 
@@ -44,7 +50,8 @@
 namespace cotrans {
 
 /// The corrected law. Same contract as controller_step; estimates in the
-/// est::size_corrected layout (the printed estimates, the command filters, C11's filter).
+/// est::size_corrected layout (the printed estimates, the command filters, C11's filter,
+/// C12's estimates, C14's filter).
 void corrected_step(const ControllerParams& params, const ControllerModel& model,
                     const ReferenceSample& ref, const Measurement& meas,
                     const Eigen::VectorXd& estimates, ControllerWorkspace& ws,
