@@ -204,6 +204,7 @@ ControllerParams default_params(ControllerVariant variant, int num_uavs) {
     p.n_delta1L = kNaN;
     p.omega_IL = kNaN;
     p.omega_Ii.assign(n, kNaN);
+    p.omega_lean = kNaN;
   }
   return p;
 }
@@ -306,6 +307,11 @@ void derive_corrected_defaults(ControllerParams& p, const ControllerModel& model
     const std::vector<double>& K = p.K_2i;  // validated later by resolve_controller_params
     return K.empty() ? 1.0 : K[K.size() == 1 ? 0 : static_cast<std::size_t>(i)] / 6.0;
   });
+  // C14: the formation leans at half the slowest pendulum frequency sqrt(g / l_max): moving
+  // the vehicles' slots near the frequency at which the payload swings under them pumped
+  // that swing (at 2 rad/s, Section V's sqrt(g / 2.5 m) = 1.98 rad/s, light payloads
+  // oscillated in a 4.5 s cycle and crossed (11) at 9-10 s).
+  scalar(p.omega_lean, "omega_lean", 0.5 * std::sqrt(g / model.l_i.maxCoeff()));
   // Swing damping: zeta = k_sw sqrt(g / l) / 2 = 1/2.
   vector(p.k_sw_i, "k_sw_i", [&](int i) { return std::sqrt(model.l_i[i] / g); });
 }
