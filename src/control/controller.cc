@@ -304,14 +304,18 @@ void derive_corrected_defaults(ControllerParams& p, const ControllerModel& model
   // action settles a steady force well inside the loop's bandwidth without a resonance.
   scalar(p.omega_IL, "omega_IL", p.K_2L / model.m_L / 6.0);
   vector(p.omega_Ii, "omega_Ii", [&](int i) {
-    const std::vector<double>& K = p.K_2i;  // validated later by resolve_controller_params
-    return K.empty() ? 1.0 : K[K.size() == 1 ? 0 : static_cast<std::size_t>(i)] / 6.0;
+    // K_2i is validated after this (a wrong size is reported by resolve_controller_params):
+    // read it only where it has an entry for vehicle i.
+    const std::vector<double>& K = p.K_2i;
+    const std::size_t n = K.size(), k = n == 1 ? 0 : static_cast<std::size_t>(i);
+    return k < n ? K[k] / 6.0 : 1.0;
   });
   // C14: the formation leans at half the slowest pendulum frequency sqrt(g / l_max): moving
   // the vehicles' slots near the frequency at which the payload swings under them pumped
   // that swing (at 2 rad/s, Section V's sqrt(g / 2.5 m) = 1.98 rad/s, light payloads
   // oscillated in a 4.5 s cycle and crossed (11) at 9-10 s).
-  scalar(p.omega_lean, "omega_lean", 0.5 * std::sqrt(g / model.l_i.maxCoeff()));
+  if (model.l_i.size() > 0)
+    scalar(p.omega_lean, "omega_lean", 0.5 * std::sqrt(g / model.l_i.maxCoeff()));
   // Swing damping: zeta = k_sw sqrt(g / l) / 2 = 1/2.
   vector(p.k_sw_i, "k_sw_i", [&](int i) { return std::sqrt(model.l_i[i] / g); });
 }
