@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -21,6 +22,24 @@ ControllerParams resolved(ControllerParams p, const ControllerModel& m) {
   std::string err;
   EXPECT_TRUE(resolve_controller_params(p, m, &err)) << err;
   return p;
+}
+
+/// The GIVEN most tests here share: a random team and state (testing::random_scenario of
+/// `seed`) at time t, with the corrected defaults resolved for it.
+struct CorrectedCase {
+  testing::Scenario sc;
+  ControllerParams p;
+  ReferenceSample ref;
+  Measurement meas;
+};
+CorrectedCase corrected_case(unsigned seed, double t) {
+  std::mt19937 rng(seed);
+  testing::Scenario sc = testing::random_scenario(rng);
+  ControllerParams p = resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(t, ref, meas);
+  return {std::move(sc), std::move(p), std::move(ref), std::move(meas)};
 }
 
 void all_corrections(ControllerParams& p, double on) {
@@ -217,13 +236,7 @@ TEST(CorrectedStep, ProjectedEstimatesNeverLeaveTheirIntervals) {
 
 TEST(CorrectedStep, CommandFilterIsTheDocumentedSecondOrderSystem) {
   // GIVEN a random state and filter states away from the command
-  std::mt19937 rng(9);
-  const testing::Scenario sc = testing::random_scenario(rng);
-  const ControllerParams p =
-      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
-  ReferenceSample ref(sc.N);
-  Measurement meas(sc.N);
-  sc.fill(0.2, ref, meas);
+  auto [sc, p, ref, meas] = corrected_case(9, 0.2);
   Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
   for (int i = 0; i < sc.N; ++i) {
     x[est::filter(i, est::kPhiDotF, sc.N)] = 0.3 * (i + 1);
@@ -253,13 +266,7 @@ TEST(CorrectedStep, CommandFilterIsTheDocumentedSecondOrderSystem) {
 
 TEST(CorrectedStep, PathFeedforwardIsTheDocumentedFilterAndTheOnlyPathRateFedForward) {
   // GIVEN a random state, and the C11 filter's state away from the reference's path rates
-  std::mt19937 rng(21);
-  const testing::Scenario sc = testing::random_scenario(rng);
-  const ControllerParams p =
-      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
-  ReferenceSample ref(sc.N);
-  Measurement meas(sc.N);
-  sc.fill(0.2, ref, meas);
+  auto [sc, p, ref, meas] = corrected_case(21, 0.2);
   Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
   const int vf = est::feedforward(est::kVf, sc.N), af = est::feedforward(est::kAf, sc.N);
   x.segment<3>(vf) = Vec3(ref.p_dL.col(1)) + Vec3(0.3, -0.2, 0.1);
@@ -297,13 +304,7 @@ TEST(CorrectedStep, PathFeedforwardIsTheDocumentedFilterAndTheOnlyPathRateFedFor
 
 TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityErrors) {
   // GIVEN a state, the corrected defaults, and steady-force estimates d_hat_L, d_hat_i
-  std::mt19937 rng(31);
-  const testing::Scenario sc = testing::random_scenario(rng);
-  const ControllerParams p =
-      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
-  ReferenceSample ref(sc.N);
-  Measurement meas(sc.N);
-  sc.fill(0.3, ref, meas);
+  auto [sc, p, ref, meas] = corrected_case(31, 0.3);
   const Eigen::VectorXd x0 = initial_estimates(p, sc.model, meas);
   Eigen::VectorXd x = x0;
   const Vec3 d_L(1.5, -0.8, 0.4);
@@ -344,13 +345,7 @@ TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityEr
 TEST(CorrectedStep, AMeasuredErrorOutsideAFunnelIsHeldAtItsInnerEdgeNotAFailure) {
   // GIVEN a state whose measured payload error lies 20 % outside the funnel (11), as noise
   //       can put it while the true payload is inside
-  std::mt19937 rng(41);
-  const testing::Scenario sc = testing::random_scenario(rng);
-  const ControllerParams p =
-      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
-  ReferenceSample ref(sc.N);
-  Measurement meas(sc.N);
-  sc.fill(0.3, ref, meas);
+  auto [sc, p, ref, meas] = corrected_case(41, 0.3);
   const Vec3 dir = Vec3(0.6, -0.3, 0.74).normalized();
   const double Omega = ref.Omega_dHL(0);
   meas.p_L = ref.p_dL.col(0) + 1.2 * Omega * dir;
