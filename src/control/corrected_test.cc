@@ -42,6 +42,21 @@ CorrectedCase corrected_case(unsigned seed, double t) {
   return {std::move(sc), std::move(p), std::move(ref), std::move(meas)};
 }
 
+/// With the correction `use_Ck` switched off, estimate vectors a and b (differing only in
+/// that correction's states) give the same commands; the outputs are left in out_a, out_b.
+void expect_switched_off_ignores(ControllerParams p, double ControllerParams::*use_Ck,
+                                 const testing::Scenario& sc, const ReferenceSample& ref,
+                                 const Measurement& meas, const Eigen::VectorXd& a,
+                                 const Eigen::VectorXd& b, ControllerOutput& out_a,
+                                 ControllerOutput& out_b) {
+  p.*use_Ck = 0.0;
+  ControllerWorkspace ws(sc.model);
+  controller_step(p, sc.model, ref, meas, a, ws, out_a);
+  controller_step(p, sc.model, ref, meas, b, ws, out_b);
+  EXPECT_EQ(out_a.F, out_b.F);
+  EXPECT_EQ(out_a.tau, out_b.tau);
+}
+
 void all_corrections(ControllerParams& p, double on) {
   p.use_C1 = p.use_C2 = p.use_C3 = p.use_C4 = p.use_C5 = p.use_C6 = p.use_C7 = p.use_C8 =
       p.use_C9 = p.use_C11 = p.use_C12 = p.use_C13 = on;
@@ -294,12 +309,7 @@ TEST(CorrectedStep, PathFeedforwardIsTheDocumentedFilterAndTheOnlyPathRateFedFor
     EXPECT_NEAR((out2.alpha_pi.col(i) - out.alpha_pi.col(i) - dv).norm(), 0.0, 1e-12);
   EXPECT_EQ(out2.d_eL, out.d_eL);
   // AND with C11 off the filter state changes no command
-  ControllerParams off = p;
-  off.use_C11 = 0.0;
-  controller_step(off, sc.model, ref, meas, x, ws, out);
-  controller_step(off, sc.model, ref, meas, x2, ws, out2);
-  EXPECT_EQ(out.F, out2.F);
-  EXPECT_EQ(out.tau, out2.tau);
+  expect_switched_off_ignores(p, &ControllerParams::use_C11, sc, ref, meas, x, x2, out, out2);
 }
 
 TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityErrors) {
@@ -332,12 +342,7 @@ TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityEr
   const Vec3 rate_edge = edge.estimate_dot.segment<3>(est::disturbance_L(0, sc.N));
   EXPECT_LE(rate_edge.dot(outward), 1e-9 * outward.norm());
   // AND with C12 off the estimates change no command and stay where they are
-  ControllerParams off = p;
-  off.use_C12 = 0.0;
-  controller_step(off, sc.model, ref, meas, x0, ws, zero);
-  controller_step(off, sc.model, ref, meas, x, ws, with);
-  EXPECT_EQ(zero.F, with.F);
-  EXPECT_EQ(zero.tau, with.tau);
+  expect_switched_off_ignores(p, &ControllerParams::use_C12, sc, ref, meas, x0, x, zero, with);
   const int from = est::disturbance_L(0, sc.N), count = est::size_corrected(sc.N) - from;
   EXPECT_EQ(with.estimate_dot.segment(from, count), Eigen::VectorXd::Zero(count));
 }
