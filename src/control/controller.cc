@@ -7,6 +7,7 @@
 #include <limits>
 #include <string>
 
+#include "control/filters.h"
 #include "cotrans/control/allocation.h"
 #include "cotrans/control/corrected.h"
 #include "cotrans/control/printed.h"
@@ -528,7 +529,8 @@ FormationLoad formation_load(const ControllerParams& p, const Eigen::VectorXd& x
   const double w = p.omega_lean;
   load.f0 = x.segment<3>(est::lean(est::kLeanF, N));
   load.f1 = x.segment<3>(est::lean(est::kLeanFDot, N));
-  load.f2 = w * w * (Vec3(x.segment<3>(est::disturbance_L(0, N))) - load.f0) - 2.0 * w * load.f1;
+  const Vec3 d_hat_L = x.segment<3>(est::disturbance_L(0, N));
+  load.f2 = critically_damped_accel(d_hat_L, load.f0, load.f1, w);  // the law of corrected.cc
   return load;
 }
 

@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "control/dual.h"
+#include "control/filters.h"
 #include "control/printed_parts.h"
 #include "cotrans/control/allocation.h"
 #include "cotrans/control/printed.h"
@@ -57,8 +58,6 @@ double project(double x, double x_dot, double lo, double hi) {
   return x_dot;
 }
 
-/// Smooth max(x, lo): lo + ((x - lo) + sqrt((x - lo)^2 + w^2)) / 2 (C-infinity; exceeds
-/// max(x, lo) by at most w / 2, at x = lo).
 /// C12: the rate x_dot of a vector estimate kept in the ball |x| <= r: outside or on the
 /// sphere, the outward radial part of x_dot is removed (the standard projection operator).
 Vec3 project_ball(const Vec3& x, const Vec3& x_dot, double r) {
@@ -68,6 +67,8 @@ Vec3 project_ball(const Vec3& x, const Vec3& x_dot, double r) {
   return x_dot - x * (out / n2);
 }
 
+/// Smooth max(x, lo): lo + ((x - lo) + sqrt((x - lo)^2 + w^2)) / 2 (C-infinity; exceeds
+/// max(x, lo) by at most w / 2, at x = lo).
 double smooth_floor(double x, double lo, double w) {
   const double y = x - lo;
   return lo + 0.5 * (y + std::sqrt(y * y + w * w));
@@ -186,7 +187,7 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     const double w_ff = prm.omega_ffL;
     out.estimate_dot.segment<3>(est::feedforward(est::kVf, N)) = a_f;
     out.estimate_dot.segment<3>(est::feedforward(est::kAf, N)) =
-        w_ff * w_ff * (ref.p_dL.col(1) - v_f) - 2.0 * w_ff * a_f;    // C11
+        critically_damped_accel(ref.p_dL.col(1), v_f, a_f, w_ff);    // C11
   }
   // What is fed forward in place of p_dot_dL, p_ddot_dL (C11 off: the reference's own).
   const Vec3 v_ff = C11 ? v_f : Vec3(ref.p_dL.col(1));
@@ -250,7 +251,7 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     const bool C14 = C12 && prm.use_C14 != 0.0;
     out.estimate_dot.segment<3>(kf) = C14 ? f_dot : Vec3::Zero();
     out.estimate_dot.segment<3>(kd) =
-        C14 ? Vec3(w * w * (d_hat_L - f) - 2.0 * w * f_dot) : Vec3::Zero();  // C14
+        C14 ? critically_damped_accel(d_hat_L, f, f_dot, w) : Vec3::Zero();  // C14
   }
   out.z_2L = z_2L;
   out.F_dL = F_dL;
