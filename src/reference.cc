@@ -1169,9 +1169,11 @@ std::string ReferenceGenerator::describe(const ReferenceFault& fault) const {
           "reference.formation: the balanced allocation asks cable {} (quadrotors[{}]) for "
           "T_d{} = {:.4g} N along a direction whose z component is {:.4g} (it must hang below "
           "its UAV, z > 0){}: taut cables cannot give the reference wrench m_L (g e_z - "
-          "p''_dL) (the path accelerates downwards faster than g, or sideways too hard for "
-          "the attachment geometry); make its accelerations gentler or smooth them with "
-          "reference.formation.filter_bandwidth",
+          "p''_dL) plus the steady load it leans into (the path accelerates downwards faster "
+          "than g or sideways too hard for the attachment geometry, or, with the corrected "
+          "design's C14, the estimated steady force on the payload, such as a strong wind's "
+          "drag, tilts a cable past the horizontal); make its accelerations gentler or smooth "
+          "them with reference.formation.filter_bandwidth, or give the payload less drag",
           fault.index + 1, fault.index, fault.index + 1, fault.cable_tension, fault.cable_e_z,
           at);
   }
