@@ -207,6 +207,20 @@ if(COTRANS_BUILD_TESTS)
     -DCXX=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
     -P ${CMAKE_SOURCE_DIR}/cmake/test_embed.cmake)
   set_tests_properties(embed_installed_package PROPERTIES LABELS install TIMEOUT 1200)
+  # The shipped flights against their golden fingerprints (tests/golden/golden.py): a
+  # refactoring keeps them bit-identical; a deliberate change rewrites them with --write.
+  # Debian's interpreter (its pytest), as for the Python package.
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter QUIET)
+  if(Python3_Interpreter_FOUND)
+    add_test(NAME golden_shipped_flights COMMAND ${Python3_EXECUTABLE}
+      ${CMAKE_SOURCE_DIR}/tests/golden/golden.py --cli $<TARGET_FILE:cotrans> --check)
+    add_test(NAME golden_comparison COMMAND ${Python3_EXECUTABLE} -m pytest -q
+      -p no:cacheprovider ${CMAKE_SOURCE_DIR}/tests/golden/golden_test.py)
+    set_tests_properties(golden_shipped_flights PROPERTIES TIMEOUT 1200)
+  endif()
 endif()
 
 # The Python package (python/). Not in the sanitizer build: an ASan-instrumented extension
