@@ -1,6 +1,7 @@
-// The optimised plant (plant_derivative, resolve_cable_impulses, the low-rank tension
-// LCP) against the straightforward evaluation of the same equations, frozen before the
-// optimisation (src/testing/plant_straightforward.h), to 1e-12 relative at random states.
+// The plant at random teams, states and inputs (plant_derivative, resolve_cable_impulses, the
+// low-rank tension LCP), judged by physics rather than by an older copy of the code: Newton
+// and Euler for the whole team, the tension LCP measured by finite differences, momentum
+// conservation of the impulses, and the low-rank LCP against the dense one.
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -11,13 +12,12 @@
 
 #include "cotrans/plant.h"
 #include "lcp.h"
-#include "testing/plant_straightforward.h"
 
 namespace cotrans {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kRelTol = 1e-12;
+constexpr double kRelTol = 1e-12;  // low-rank against dense LCP
 
 /// A random team of N: random masses, full inertias, attachments, cable lengths.
 Model random_model(int N, std::mt19937& rng, CableKind kind, bool rotor_level) {
@@ -89,154 +89,205 @@ PlantInput random_input(const Model& model, std::mt19937& rng) {
   return in;
 }
 
-/// max_j |a_j - b_j| / max_j |b_j| (normwise relative; 0 when both are exactly zero).
-double rel_diff(const Eigen::Ref<const Eigen::MatrixXd>& a,
-                const Eigen::Ref<const Eigen::MatrixXd>& b) {
-  const double scale = b.cwiseAbs().maxCoeff();
-  const double d = (a - b).cwiseAbs().maxCoeff();
-  if (d == 0.0) return 0.0;
-  return scale > 0.0 ? d / scale : HUGE_VAL;
+/// g_i'' by a central difference of g_i'(x) along x_dot (the state's flow), h = 1e-6:
+/// independent of the Delassus matrix and the free accelerations the plant builds.
+Eigen::VectorXd g_ddot_fd(const Model& model, const Eigen::VectorXd& x,
+                          const Eigen::VectorXd& x_dot) {
+  const double h = 1e-6;
+  const int N = model.num_uavs();
+  Eigen::VectorXd g(N), gp(N), gm(N);
+  cable_kinematics(model, x + h * x_dot, g, gp);
+  cable_kinematics(model, x - h * x_dot, g, gm);
+  return (gp - gm) / (2.0 * h);
 }
 
-/// Worst relative difference over every output field; pivots and the flag must be equal.
-double compare(const PlantOutput& fast, const PlantOutput& ref, bool& same_discrete) {
-  same_discrete = fast.lcp_ok == ref.lcp_ok && fast.lcp_pivots == ref.lcp_pivots;
-  return std::max({rel_diff(fast.x_dot, ref.x_dot), rel_diff(fast.tension, ref.tension),
-                   rel_diff(fast.thrust_applied, ref.thrust_applied),
-                   rel_diff(fast.torque_applied, ref.torque_applied)});
+double body_mass(const Model& m, int k) {
+  return k == 0 ? m.payload.mass : m.quadrotors[k - 1].mass;
+}
+const Mat3& body_inertia(const Model& m, int k) {
+  return k == 0 ? m.payload.inertia : m.quadrotors[k - 1].inertia;
+}
+
+/// Newton and Euler for the whole team: the residuals of sum m_k a_k = external forces and
+/// of dH/dt = external moments about the world origin (cable forces are internal: they pull
+/// along the line UAV-attachment), relative to the size of the terms.
+double whole_team_residual(const Model& model, const State& s, const PlantOutput& out) {
+  const int N = model.num_uavs();
+  Vec3 force = Vec3::Zero(), force_ext = Vec3::Zero();
+  Vec3 H_dot = Vec3::Zero(), moment_ext = Vec3::Zero();
+  double scale = 0.0;
+  for (int k = 0; k <= N; ++k) {
+    const BodyView b = body(s.x, k);
+    const double m = body_mass(model, k);
+    const Mat3& J = body_inertia(model, k);
+    const Vec3 a = out.x_dot.segment<3>(kBodyStateSize * k + 3);
+    const Vec3 w_dot = out.x_dot.segment<3>(kBodyStateSize * k + 10);
+    const Mat3 R = b.R();
+    force += m * a;
+    H_dot += m * b.p.cross(a) + R * (J * w_dot + b.w.cross(J * b.w));
+    Vec3 f = m * model.gravity * Vec3::UnitZ();
+    if (k > 0) {
+      f -= out.thrust_applied[k - 1] * R.col(2);
+      moment_ext += R * out.torque_applied.col(k - 1);
+    }
+    force_ext += f;
+    moment_ext += b.p.cross(f);
+    scale += m * (a.norm() + model.gravity) * (1.0 + b.p.norm());
+  }
+  return std::max((force - force_ext).norm(), (H_dot - moment_ext).norm()) / scale;
+}
+
+/// The tension LCP of the rigid taut set, measured: w_i = -(g'' + 2 b g' + b^2 g) >= 0,
+/// T_i >= 0, T_i w_i = 0, with g'' by finite differences; slack-set cables carry nothing.
+/// Returns the worst violation relative to the cable's acceleration scale.
+double lcp_violation(const Model& model, const State& s, const PlantOutput& out) {
+  const int N = model.num_uavs();
+  const double beta = model.cables.baumgarte_rate;
+  Eigen::VectorXd g(N), gd(N);
+  cable_kinematics(model, s.x, g, gd);
+  const Eigen::VectorXd gdd = g_ddot_fd(model, s.x, out.x_dot);
+  double worst = 0.0;
+  for (int i = 0; i < N; ++i) {
+    const double T = out.tension[i];
+    if (!s.taut[i]) {
+      worst = std::max(worst, std::abs(T));
+      continue;
+    }
+    const double w = -(gdd[i] + 2.0 * beta * gd[i] + beta * beta * g[i]);
+    const double a_scale = 1.0 + T / model.quadrotors[i].mass + model.gravity;
+    worst = std::max({worst, -w / a_scale, -T, T > 1e-9 ? std::abs(w) / a_scale : 0.0});
+  }
+  return worst;
 }
 
 struct Tally {
-  double worst = 0.0;
   int cases = 0, pivoting = 0, low_rank = 0, with_slack_tension = 0;
+  double worst_balance = 0.0, worst_lcp = 0.0;
 };
 
 void check_derivative(const Model& model, const State& s, const PlantInput& in, Tally& tally) {
   const int N = model.num_uavs();
-  PlantWorkspace ws_fast(model), ws_ref(model);
-  PlantOutput fast(N), ref(N);
-  plant_derivative(model, s, in, ws_fast, fast);
-  testing::plant_derivative_straightforward(model, s, in, ws_ref, ref);
-  bool same = false;
-  const double d = compare(fast, ref, same);
-  EXPECT_TRUE(same) << "N = " << N << ": pivots " << fast.lcp_pivots << " vs "
-                    << ref.lcp_pivots << ", ok " << fast.lcp_ok << " vs " << ref.lcp_ok;
-  EXPECT_LE(d, kRelTol) << "N = " << N;
-  ASSERT_TRUE(ref.lcp_ok);
-  tally.worst = std::max(tally.worst, d);
-  ++tally.cases;
+  PlantWorkspace ws(model);
+  PlantOutput out(N);
+  plant_derivative(model, s, in, ws, out);
+  ASSERT_TRUE(out.lcp_ok) << "N = " << N;
+  const double balance = whole_team_residual(model, s, out);
+  EXPECT_LE(balance, 1e-12) << "N = " << N;
+  tally.worst_balance = std::max(tally.worst_balance, balance);
   int m = 0;
-  for (int i = 0; i < N; ++i) m += s.taut[i] ? 1 : 0;
-  if (ref.lcp_pivots > 0) ++tally.pivoting;
-  if (model.cables.kind == CableKind::kRigid && m > kDenseLcpMaxCables) ++tally.low_rank;
-  for (int i = 0; i < N; ++i)
-    if (s.taut[i] && ref.tension[i] == 0.0) ++tally.with_slack_tension;
+  for (int i = 0; i < N; ++i) {
+    EXPECT_GE(out.tension[i], 0.0);
+    EXPECT_GE(out.thrust_applied[i], 0.0);
+    EXPECT_LE(out.thrust_applied[i], model.quadrotors[i].max_thrust);
+    m += s.taut[i] ? 1 : 0;
+    if (s.taut[i] && out.tension[i] == 0.0) ++tally.with_slack_tension;
+  }
+  if (model.cables.kind == CableKind::kRigid) {
+    const double lcp = lcp_violation(model, s, out);
+    EXPECT_LE(lcp, 1e-6) << "N = " << N;
+    tally.worst_lcp = std::max(tally.worst_lcp, lcp);
+    if (m > kDenseLcpMaxCables) ++tally.low_rank;
+  }
+  if (out.lcp_pivots > 0) ++tally.pivoting;
+  ++tally.cases;
 }
 
-TEST(PlantFast, DerivativeEqualsTheStraightforwardEvaluationAtRandomStates) {
+TEST(PlantFast, AtRandomTeamsTheDerivativeObeysNewtonEulerAndTheTensionLcp) {
   // GIVEN random teams N = 3..9 (and 12, 16, 24: the low-rank LCP with pivots), rigid and
   //       elastic cables, thrust- and rotor-level inputs, random states with every cable
   //       taut, every cable slack, or a random mix, and random inputs (clamps included)
-  // WHEN the optimised plant_derivative and the frozen straightforward one are evaluated
-  // THEN every output field (x_dot, tension, thrust_applied, torque_applied) agrees to 1e-12
-  //      relative, lcp_pivots and lcp_ok are equal; the samples cover pivoting LCPs,
-  //      taut-set cables with zero tension, and the low-rank path.
+  // WHEN the derivative is evaluated
+  // THEN the whole team obeys Newton and Euler to 1e-12 (cable forces are internal), applied
+  //      thrusts lie within their limits, and the rigid cables' tensions solve the LCP
+  //      measured by finite differences (w >= 0, T >= 0, T w = 0; slack cables carry none);
+  //      the samples cover pivoting LCPs, taut-set cables with zero tension and the low-rank
+  //      path.
   std::mt19937 rng(20261213);
   Tally tally;
-  std::vector<int> sizes = {3, 4, 5, 6, 7, 8, 9, 12, 16, 24};
-  for (int N : sizes) {
+  for (int N : {3, 4, 5, 6, 7, 8, 9, 12, 16, 24}) {
     for (int rep = 0; rep < 40; ++rep) {
       const CableKind kind = rep % 4 == 3 ? CableKind::kElastic : CableKind::kRigid;
-      const bool rotor = rep % 5 == 4;
-      const Model model = random_model(N, rng, kind, rotor);
-      const State s = random_state(model, rng, rep % 3);
-      const PlantInput in = random_input(model, rng);
-      check_derivative(model, s, in, tally);
+      const Model model = random_model(N, rng, kind, rep % 5 == 4);
+      check_derivative(model, random_state(model, rng, rep % 3), random_input(model, rng),
+                       tally);
     }
   }
-  RecordProperty("worst_rel_diff", std::to_string(tally.worst));
-  std::printf("worst relative difference %.3g over %d cases (%d pivoting, %d low-rank, %d "
-              "zero tensions in the taut set)\n",
-              tally.worst, tally.cases, tally.pivoting, tally.low_rank,
-              tally.with_slack_tension);
+  std::printf("worst balance %.3g, worst LCP violation %.3g over %d cases (%d pivoting, %d "
+              "low-rank, %d zero tensions in the taut set)\n",
+              tally.worst_balance, tally.worst_lcp, tally.cases, tally.pivoting,
+              tally.low_rank, tally.with_slack_tension);
   EXPECT_GT(tally.pivoting, 20);
   EXPECT_GT(tally.low_rank, 50);
   EXPECT_GT(tally.with_slack_tension, 20);
 }
 
-TEST(PlantFast, TheComparisonSeesASmallPerturbation) {
-  // GIVEN a random rigid N = 5 team, all taut, and the same evaluation with one input
-  //       perturbed by 1e-10 relative (thrust of UAV 2), or one state entry (payload
-  //       angular velocity) by 1e-10 relative
-  // WHEN both are compared as in the test above
-  // THEN the difference exceeds the 1e-12 tolerance (the comparison can fail)
+TEST(PlantFast, TheChecksSeeASmallError) {
+  // GIVEN a random rigid all-taut team (N = 5 dense, N = 9 low-rank) and its derivative
+  // WHEN one UAV's acceleration is off by 1e-6 of gravity, or the payload's angular
+  //      acceleration by 1e-3 rad/s^2
+  // THEN the Newton-Euler balance and the LCP check both exceed their tolerances (the test
+  //      above can fail), while the unperturbed derivative passes both
   std::mt19937 rng(7);
   for (int N : {5, 9}) {
     const Model model = random_model(N, rng, CableKind::kRigid, false);
     const State s = random_state(model, rng, 0);
-    const PlantInput in = random_input(model, rng);
-    PlantWorkspace ws_fast(model), ws_ref(model);
-    PlantOutput fast(N), ref(N);
-    testing::plant_derivative_straightforward(model, s, in, ws_ref, ref);
-    bool same = false;
-
-    PlantInput in2 = in;
-    in2.thrust[1] = 0.5 * model.quadrotors[1].max_thrust * (1.0 + 1e-10);
-    PlantInput in1 = in;
-    in1.thrust[1] = 0.5 * model.quadrotors[1].max_thrust;
-    testing::plant_derivative_straightforward(model, s, in1, ws_ref, ref);
-    plant_derivative(model, s, in2, ws_fast, fast);
-    EXPECT_GT(compare(fast, ref, same), kRelTol) << "N = " << N;
-    plant_derivative(model, s, in1, ws_fast, fast);
-    EXPECT_LE(compare(fast, ref, same), kRelTol) << "N = " << N;
-
-    State s2 = s;
-    s2.x[10] *= 1.0 + 1e-10;
-    plant_derivative(model, s2, in1, ws_fast, fast);
-    EXPECT_GT(compare(fast, ref, same), kRelTol) << "N = " << N;
+    PlantWorkspace ws(model);
+    PlantOutput out(N);
+    plant_derivative(model, s, random_input(model, rng), ws, out);
+    ASSERT_LE(whole_team_residual(model, s, out), 1e-12);
+    ASSERT_LE(lcp_violation(model, s, out), 1e-6);
+    PlantOutput off = out;
+    off.x_dot[kBodyStateSize * 2 + 5] += 1e-6 * model.gravity;
+    EXPECT_GT(whole_team_residual(model, s, off), 1e-12) << "N = " << N;
+    off = out;
+    off.x_dot.segment<3>(10) += Vec3(1e-3, -1e-3, 1e-3);
+    EXPECT_GT(lcp_violation(model, s, off), 1e-6) << "N = " << N;
   }
 }
 
-TEST(PlantFast, ImpulseEqualsTheStraightforwardEvaluation) {
+TEST(PlantFast, AtRandomTeamsTheImpulseConservesMomentumAndStopsEveryStretch) {
   // GIVEN random teams N = 3..9, 16 with every cable at full length (g_i = 0) and random
   //       velocities (some cables stretching), random taut flags
-  // WHEN the optimised resolve_cable_impulses and the frozen one are applied
-  // THEN the returned counts, the taut flags and the impulses agree exactly / to 1e-12
-  //      relative, and so do the post-impulse states
+  // WHEN resolve_cable_impulses is applied
+  // THEN positions are untouched, linear and angular momentum are conserved to 1e-12, the
+  //      kinetic energy does not grow, and every candidate (a cable taut or stretching
+  //      before) is taut and no longer stretches (g' <= 0); impulses happened
   std::mt19937 rng(99);
-  double worst = 0.0;
   int impulses = 0;
   for (int N : {3, 4, 5, 6, 7, 8, 9, 16}) {
     for (int rep = 0; rep < 20; ++rep) {
       const Model model = random_model(N, rng, CableKind::kRigid, false);
       State s = random_state(model, rng, 2);
-      // Put every UAV at exactly its cable length along its current direction.
-      {
-        PlantWorkspace ws(model);
-        PlantOutput o(N);
-        plant_derivative(model, s, random_input(model, rng), ws, o);
-        const Mat3 R_WL = body(s.x, 0).R();
-        for (int i = 0; i < N; ++i) {
-          const BodyView b = body(s.x, i + 1);
-          const Vec3 a_i = body(s.x, 0).p + R_WL * model.quadrotors[i].attachment;
-          const Vec3 p_i = a_i - model.quadrotors[i].cable_length * Vec3(ws.n.col(i));
-          set_body(s.x, i + 1, p_i, b.v, b.q(), b.w);
-        }
+      const Mat3 R_WL = body(s.x, 0).R();
+      for (int i = 0; i < N; ++i) {  // every UAV at exactly its cable length
+        const BodyView b = body(s.x, i + 1);
+        const Vec3 a_i = body(s.x, 0).p + R_WL * model.quadrotors[i].attachment;
+        const Vec3 n_i = (a_i - b.p).normalized();
+        set_body(s.x, i + 1, a_i - model.quadrotors[i].cable_length * n_i, b.v, b.q(), b.w);
       }
-      State s_fast = s, s_ref = s;
-      PlantWorkspace ws_fast(model), ws_ref(model);
-      const int c_fast = resolve_cable_impulses(model, s_fast, ws_fast);
-      const int c_ref = testing::resolve_cable_impulses_straightforward(model, s_ref, ws_ref);
-      ASSERT_EQ(c_fast, c_ref) << "N = " << N;
-      EXPECT_EQ(s_fast.taut, s_ref.taut);
-      impulses += c_ref;
-      worst = std::max(worst, rel_diff(s_fast.x - s.x, s_ref.x - s.x));
-      worst = std::max(worst, rel_diff(s_fast.x, s_ref.x));
+      Eigen::VectorXd g(N), gd_before(N), gd(N);
+      cable_kinematics(model, s.x, g, gd_before);
+      const State s0 = s;
+      PlantWorkspace ws(model);
+      impulses += resolve_cable_impulses(model, s, ws);
+      cable_kinematics(model, s.x, g, gd);
+      const SystemInvariants before = system_invariants(model, s0.x);
+      const SystemInvariants after = system_invariants(model, s.x);
+      EXPECT_LE((after.linear_momentum - before.linear_momentum).norm(),
+                1e-12 * (1.0 + before.linear_momentum.norm()));
+      EXPECT_LE((after.angular_momentum - before.angular_momentum).norm(),
+                1e-12 * (1.0 + before.angular_momentum.norm()));
+      EXPECT_LE(after.kinetic_energy, before.kinetic_energy * (1.0 + 1e-12));
+      for (int k = 0; k <= N; ++k)
+        EXPECT_EQ(s.x.segment<3>(kBodyStateSize * k), s0.x.segment<3>(kBodyStateSize * k));
+      for (int i = 0; i < N; ++i) {  // the candidates: taut or stretching before
+        if (!s0.taut[i] && gd_before[i] <= 0.0) continue;
+        EXPECT_LE(gd[i], 1e-9) << "N = " << N << " cable " << i;
+        EXPECT_TRUE(s.taut[i]) << "N = " << N << " cable " << i;
+      }
     }
   }
-  std::printf("impulses: worst relative difference %.3g, %d positive impulses\n", worst,
-              impulses);
-  EXPECT_LE(worst, kRelTol);
+  std::printf("impulses: %d positive impulses\n", impulses);
   EXPECT_GT(impulses, 100);
 }
 
