@@ -10,7 +10,7 @@ count and each column's sum and sum of squares; for summary.json every leaf. Fil
 the SHA-256 are bit-identical, which is what a refactoring must keep. A file whose bytes differ
 still passes when every number agrees to a relative 1e-7 (the last bits of libm's exp, sin, pow
 may differ between CPUs), and the test says so; anything beyond that fails, naming the column or
-the key. Volatile summary keys (wall time, the scenario's path) are left out.
+the key. Volatile summary keys (wall time, the scenario's path, the commit) are left out.
 """
 import argparse
 import csv
@@ -25,7 +25,7 @@ import tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 GOLDEN = os.path.join(HERE, "shipped.json")
-VOLATILE = {"wall_time", "real_time_factor", "source"}
+VOLATILE = {"wall_time", "real_time_factor", "source", "commit"}
 RTOL = 1e-7
 
 
