@@ -248,120 +248,153 @@ detail::LcpResult solve_cable_lcp(const Model& model, int m, PlantWorkspace& ws)
                                         ws.lcp_free, ws.lcp_members, ws.lcp_max_pivots);
 }
 
+/// The payload's motion before the cable forces: what the vehicles and the tensions read.
+struct PayloadFree {
+  Mat3 R_WL;
+  Vec3 w_W_L;     ///< w_L in world
+  Vec3 v_dot_L;   ///< p_L'' without the cables (gravity, drag)
+  Vec3 w_dot_L;   ///< w_L' without the cable moments
+  Vec3 a_drag_L;  ///< the payload's drag acceleration (zero without drag)
+};
+
+/// Eq. (2) without the cable forces: m_L p_L'' = m_L g e_z (+ drag),
+/// J_L w_L' + S(w_L) J_L w_L = 0 (the cable moments are added by apply_tensions).
+PayloadFree payload_free_dynamics(const Model& model, const Eigen::VectorXd& x,
+                                  const PlantInput& input, const PlantWorkspace& ws) {
+  const double* xL = x.data();
+  const Eigen::Map<const Vec3> v_W_L(xL + 3), w_L_L(xL + 10);
+  const Mat3& J_L = model.payload.inertia;
+  PayloadFree p;
+  p.R_WL = rotation_of(xL + 6);
+  p.w_W_L = p.R_WL * w_L_L;
+  // Eq. (2), J_L w_L' + S(w_L) J_L w_L = (cable moments, added below).
+  p.w_dot_L = ws.inertia_inv[0] * (-w_L_L.cross(J_L * w_L_L));
+  p.v_dot_L = Vec3(0.0, 0.0, model.gravity);  // Eq. (2), m_L p_L'' = m_L g e_z - sum T_i n_i
+  // Drag (an extension of the paper): skipped entirely without drag, so that still-air
+  // models evaluate exactly the arithmetic of eqs. (1)-(2).
+  p.a_drag_L = Vec3::Zero();
+  if (ws.drag) {
+    p.a_drag_L = drag_acceleration(p.R_WL, model.payload.drag_area, 0.0, model.air_density,
+                                   1.0 / model.payload.mass, v_W_L, input.wind.col(0));
+    p.v_dot_L += p.a_drag_L;
+  }
+  return p;
+}
+
+/// Quadrotor i, eq. (1) without the cable force, into its rows of out.x_dot (and the applied
+/// thrust and torque); then its cable's rates and L_i'' with T = 0 (1*) into ws.accel_free[i].
+/// cable_directions must have filled ws for this state.
+void vehicle_free_dynamics(const Model& model, const Eigen::VectorXd& x, const PlantInput& input,
+                           const PayloadFree& L, int i, PlantWorkspace& ws, PlantOutput& out) {
+  const QuadrotorModel& quad = model.quadrotors[i];
+  const Vec3 g_W(0.0, 0.0, model.gravity);  // +g e_z, z down
+  const int o = kBodyStateSize * (i + 1);
+  const double* xi = x.data() + o;
+  double* xd = out.x_dot.data();
+  const Eigen::Map<const Vec3> v_W_i(xi + 3), w_B_i(xi + 10), w_L_L(x.data() + 10);
+  double F_sat;
+  Vec3 tau;
+  actuation(model, input, model.rotor_level(), i, F_sat, tau);
+  out.thrust_applied[i] = F_sat;
+  out.torque_applied.col(i) = tau;
+  const Vec3 thrust_accel = (F_sat * ws.inv_mass[i]) * body_z_axis(xi + 6);  // sat(F) R_i e_z / m_i
+  Vec3 a_free = g_W - thrust_accel;  // Eq. (1), first row without T_i
+  Vec3 a_drag_rel = Vec3::Zero();    // payload minus vehicle drag acceleration
+  if (ws.drag) {
+    const Vec3 a_drag_i = drag_acceleration(rotation_of(xi + 6), quad.drag_area, quad.rotor_drag,
+                                            model.air_density, ws.inv_mass[i], v_W_i,
+                                            input.wind.col(i + 1));
+    a_free += a_drag_i;
+    a_drag_rel = L.a_drag_L - a_drag_i;
+  }
+  // Eq. (1), J_i w_i' + S(w_i) J_i w_i = tau_i.
+  const Vec3 w_dot_i = ws.inertia_inv[i + 1] * (tau - w_B_i.cross(quad.inertia * w_B_i));
+  Eigen::Map<Vec3>(xd + o) = v_W_i;
+  Eigen::Map<Vec3>(xd + o + 3) = a_free;
+  quaternion_rate(xi + 6, w_B_i, xd + o + 6);
+  Eigen::Map<Vec3>(xd + o + 10) = w_dot_i;
+
+  cable_rates(model, x, L.R_WL, L.w_W_L, ws, i);
+  // L_i'' with T = 0, (1*): n.(g e_z - a_free) + c_i.w_L'(T=0) + e_i.(w_L x (w_L x r_i))
+  // + (|d'|^2 - L'^2)/L (the last term is already in accel_free from cable_rates).
+  const Eigen::Map<const Vec3> n_i(ws.n.data() + 3 * i), e_i(ws.e_L.data() + 3 * i),
+      c_i(ws.c_L.data() + 3 * i);
+  ws.accel_free[i] += n_i.dot(thrust_accel) + c_i.dot(L.w_dot_L) +
+                      e_i.dot(w_L_L.cross(w_L_L.cross(quad.attachment)));
+  if (ws.drag) ws.accel_free[i] += n_i.dot(a_drag_rel);  // n.(drag_L - drag_i) in (1*)
+}
+
+/// The cable tensions T_i into out.tension: rigid cables, the LCP (2*) over the taut set
+/// with the Baumgarte-stabilised length constraint; elastic cables, a one-sided
+/// spring-damper.
+void cable_tensions(const Model& model, const State& state, PlantWorkspace& ws, PlantOutput& out) {
+  const int N = model.num_uavs();
+  out.lcp_pivots = 0;
+  out.lcp_ok = true;
+  if (model.cables.kind != CableKind::kRigid) {
+    const double k = model.cables.stiffness, c = model.cables.damping;
+    for (int i = 0; i < N; ++i) {
+      const double stretch = ws.length[i] - model.quadrotors[i].cable_length;
+      out.tension[i] = stretch > 0.0 ? std::max(0.0, k * stretch + c * ws.length_rate[i]) : 0.0;
+    }
+    return;
+  }
+  const double beta = model.cables.baumgarte_rate;
+  int m = 0;
+  for (int i = 0; i < N; ++i) {
+    out.tension[i] = 0.0;
+    if (state.taut[i]) ws.index[m++] = i;
+  }
+  if (m == 0) return;
+  for (int a = 0; a < m; ++a) {
+    const int i = ws.index[a];
+    const double g_i = ws.length[i] - model.quadrotors[i].cable_length;
+    // w = -(g'' + 2 beta g' + beta^2 g) = A T + b  (Baumgarte-stabilised constraint)
+    ws.b[a] = -(ws.accel_free[i] + 2.0 * beta * ws.length_rate[i] + beta * beta * g_i);
+  }
+  const detail::LcpResult r = solve_cable_lcp(model, m, ws);
+  out.lcp_pivots = r.pivots;
+  out.lcp_ok = r.ok;  // on failure ws.T is NaN and so is x_dot
+  for (int a = 0; a < m; ++a) out.tension[ws.index[a]] = ws.T[a];
+}
+
+/// Applies the tensions: +T_i n_i on UAV i (eq. (1)), -T_i n_i on the payload (eq. (2)), and
+/// the payload moment sum S(r_i)(-T_i e_i) (eq. (2)); then the payload's rows of out.x_dot.
+void apply_tensions(const Model& model, const Eigen::VectorXd& x, const PlantWorkspace& ws,
+                    PayloadFree& L, PlantOutput& out) {
+  double* xd = out.x_dot.data();
+  const double inv_m_L = 1.0 / model.payload.mass;
+  for (int i = 0; i < model.num_uavs(); ++i) {
+    const double T_i = out.tension[i];
+    if (T_i == 0.0) continue;
+    const Eigen::Map<const Vec3> n_i(ws.n.data() + 3 * i);
+    Eigen::Map<Vec3>(xd + kBodyStateSize * (i + 1) + 3) += (T_i * ws.inv_mass[i]) * n_i;
+    L.v_dot_L -= (T_i * inv_m_L) * n_i;
+    L.w_dot_L -= T_i * Eigen::Map<const Vec3>(ws.u_L.data() + 3 * i);
+  }
+  const double* xL = x.data();
+  Eigen::Map<Vec3>(xd + 0) = Eigen::Map<const Vec3>(xL + 3);  // p_L' = v_L
+  Eigen::Map<Vec3>(xd + 3) = L.v_dot_L;
+  quaternion_rate(xL + 6, Eigen::Map<const Vec3>(xL + 10), xd + 6);
+  Eigen::Map<Vec3>(xd + 10) = L.w_dot_L;
+}
+
 }  // namespace
 
+// (model, state (x, taut), input) => out (x_dot, tensions, applied thrust and torque), in
+// the named steps of eqs. (1)-(2): the payload and the vehicles without the cables, the
+// cable tensions, then the tensions applied.
 void plant_derivative(const Model& model, const State& state, const PlantInput& input,
                       PlantWorkspace& ws, PlantOutput& out) {
   const int N = model.num_uavs();
   const Eigen::VectorXd& x = state.x;
   assert(x.size() == kBodyStateSize * (N + 1) && state.num_uavs() == N);
   assert(out.x_dot.size() == x.size() && out.tension.size() == N && ws.n.cols() == N);
-  double* xd = out.x_dot.data();
-  const Vec3 g_W(0.0, 0.0, model.gravity);  // +g e_z, z down
-
-  // ---- Payload, eq. (2) without cable forces.
-  const double* xL = x.data();
-  const Eigen::Map<const Vec3> v_W_L(xL + 3), w_L_L(xL + 10);
-  const Mat3& J_L = model.payload.inertia;
-  const Mat3 R_WL = rotation_of(xL + 6);
-  const Vec3 w_W_L = R_WL * w_L_L;
-  // Eq. (2), J_L w_L' + S(w_L) J_L w_L = (cable moments, added below).
-  Vec3 w_dot_L = ws.inertia_inv[0] * (-w_L_L.cross(J_L * w_L_L));
-  Vec3 v_dot_L = g_W;  // Eq. (2), m_L p_L'' = m_L g e_z - sum T_i n_i (added below)
-  // Drag (an extension of the paper): skipped entirely without drag, so that still-air
-  // models evaluate exactly the arithmetic of eqs. (1)-(2).
-  Vec3 a_drag_L = Vec3::Zero();
-  if (ws.drag) {
-    a_drag_L = drag_acceleration(R_WL, model.payload.drag_area, 0.0, model.air_density,
-                                 1.0 / model.payload.mass, v_W_L, input.wind.col(0));
-    v_dot_L += a_drag_L;
-  }
-
-  // ---- Quadrotors, eq. (1) without the cable force, and the cable geometry.
-  const bool rotor_level = model.rotor_level();
-  cable_directions(model, x, R_WL, ws);
-  for (int i = 0; i < N; ++i) {
-    const QuadrotorModel& quad = model.quadrotors[i];
-    const int o = kBodyStateSize * (i + 1);
-    const double* xi = x.data() + o;
-    const Eigen::Map<const Vec3> v_W_i(xi + 3), w_B_i(xi + 10);
-    double F_sat;
-    Vec3 tau;
-    actuation(model, input, rotor_level, i, F_sat, tau);
-    out.thrust_applied[i] = F_sat;
-    out.torque_applied.col(i) = tau;
-    const Vec3 thrust_accel = (F_sat * ws.inv_mass[i]) * body_z_axis(xi + 6);  // sat(F) R_i e_z / m_i
-    Vec3 a_free = g_W - thrust_accel;  // Eq. (1), first row without T_i
-    Vec3 a_drag_rel = Vec3::Zero();      // payload minus vehicle drag acceleration
-    if (ws.drag) {
-      const Vec3 a_drag_i = drag_acceleration(rotation_of(xi + 6), quad.drag_area, quad.rotor_drag,
-                                              model.air_density, ws.inv_mass[i], v_W_i,
-                                              input.wind.col(i + 1));
-      a_free += a_drag_i;
-      a_drag_rel = a_drag_L - a_drag_i;
-    }
-    // Eq. (1), J_i w_i' + S(w_i) J_i w_i = tau_i.
-    const Vec3 w_dot_i = ws.inertia_inv[i + 1] * (tau - w_B_i.cross(quad.inertia * w_B_i));
-    Eigen::Map<Vec3>(xd + o) = v_W_i;
-    Eigen::Map<Vec3>(xd + o + 3) = a_free;
-    quaternion_rate(xi + 6, w_B_i, xd + o + 6);
-    Eigen::Map<Vec3>(xd + o + 10) = w_dot_i;
-
-    cable_rates(model, x, R_WL, w_W_L, ws, i);
-    // L_i'' with T = 0, (1*): n.(g e_z - a_free) + c_i.w_L'(T=0) + e_i.(w_L x (w_L x r_i))
-    // + (|d'|^2 - L'^2)/L (the last term is already in accel_free from cable_rates).
-    const Eigen::Map<const Vec3> n_i(ws.n.data() + 3 * i), e_i(ws.e_L.data() + 3 * i),
-        c_i(ws.c_L.data() + 3 * i);
-    ws.accel_free[i] += n_i.dot(thrust_accel) + c_i.dot(w_dot_L) +
-                        e_i.dot(w_L_L.cross(w_L_L.cross(quad.attachment)));
-    if (ws.drag) ws.accel_free[i] += n_i.dot(a_drag_rel);  // n.(drag_L - drag_i) in (1*)
-  }
-
-  // ---- Cable tensions.
-  out.lcp_pivots = 0;
-  out.lcp_ok = true;
-  if (model.cables.kind == CableKind::kRigid) {
-    const double beta = model.cables.baumgarte_rate;
-    int m = 0;
-    for (int i = 0; i < N; ++i) {
-      out.tension[i] = 0.0;
-      if (state.taut[i]) ws.index[m++] = i;
-    }
-    if (m > 0) {
-      for (int a = 0; a < m; ++a) {
-        const int i = ws.index[a];
-        const double g_i = ws.length[i] - model.quadrotors[i].cable_length;
-        // w = -(g'' + 2 beta g' + beta^2 g) = A T + b  (Baumgarte-stabilised constraint)
-        ws.b[a] = -(ws.accel_free[i] + 2.0 * beta * ws.length_rate[i] + beta * beta * g_i);
-      }
-      const detail::LcpResult r = solve_cable_lcp(model, m, ws);
-      out.lcp_pivots = r.pivots;
-      out.lcp_ok = r.ok;  // on failure ws.T is NaN and so is x_dot
-      for (int a = 0; a < m; ++a) out.tension[ws.index[a]] = ws.T[a];
-    }
-  } else {
-    const double k = model.cables.stiffness, c = model.cables.damping;
-    for (int i = 0; i < N; ++i) {
-      const double stretch = ws.length[i] - model.quadrotors[i].cable_length;
-      out.tension[i] = stretch > 0.0 ? std::max(0.0, k * stretch + c * ws.length_rate[i]) : 0.0;
-    }
-  }
-
-  // ---- Apply the tensions: +T_i n_i on UAV i (eq. (1)), -T_i n_i on the payload (eq. (2)),
-  // and the payload moment sum S(r_i)(-T_i e_i) (eq. (2)).
-  const double inv_m_L = 1.0 / model.payload.mass;
-  for (int i = 0; i < N; ++i) {
-    const double T_i = out.tension[i];
-    if (T_i == 0.0) continue;
-    const Eigen::Map<const Vec3> n_i(ws.n.data() + 3 * i);
-    Eigen::Map<Vec3>(xd + kBodyStateSize * (i + 1) + 3) += (T_i * ws.inv_mass[i]) * n_i;
-    v_dot_L -= (T_i * inv_m_L) * n_i;
-    w_dot_L -= T_i * Eigen::Map<const Vec3>(ws.u_L.data() + 3 * i);
-  }
-  Eigen::Map<Vec3>(xd + 0) = v_W_L;
-  Eigen::Map<Vec3>(xd + 3) = v_dot_L;
-  quaternion_rate(xL + 6, w_L_L, xd + 6);
-  Eigen::Map<Vec3>(xd + 10) = w_dot_L;
+  PayloadFree L = payload_free_dynamics(model, x, input, ws);
+  cable_directions(model, x, L.R_WL, ws);
+  for (int i = 0; i < N; ++i) vehicle_free_dynamics(model, x, input, L, i, ws, out);
+  cable_tensions(model, state, ws, out);
+  apply_tensions(model, x, ws, L, out);
 }
 
 void cable_kinematics(const Model& model, const Eigen::VectorXd& x, Eigen::VectorXd& g,
