@@ -477,161 +477,217 @@ struct Integrator::Impl {
     cache_valid = true;
   }
 
-  /// The stepping loop of advance() (aux null, `input` held) and advance_feedback() (aux
-  /// stacked below x, `feedback` set): from state.t to exactly t_end on the current lane.
-  bool run(State& state, Eigen::VectorXd* aux, double t_end, const StepObserver& observer) {
+  /// One step attempt from t0 = state.t: its size h, its end time t_new (exactly t_end for
+  /// the last), and whether it was cut back to land on a slack -> taut event.
+  struct Step {
+    double t0 = 0.0, h = 0.0, t_new = 0.0;
+    bool last = false, event = false;
+  };
+  enum class Attempt { kAccepted, kRejected, kFailed };
+
+  /// The step size h limited to land on t_end (within a relative 1e-9 it is the last step).
+  static void limit_to_end(Step& st, double h, double t_end) {
+    st.h = h;
+    const double remaining = t_end - st.t0;
+    if (remaining <= h * (1.0 + 1e-9)) {
+      st.h = remaining;
+      st.last = true;
+    }
+  }
+
+  /// RK4 step of size dt from (L.x0, L.k1) into L.x_new, the last one cut to land on t_end;
+  /// a slack cable reaching its length inside the step cuts it back to that event (the root
+  /// of G over re-taken RK4 steps).
+  void rk4_step(Step& st, double t_end) {
+    Lane& L = *lane;
+    limit_to_end(st, settings.dt, t_end);
+    const double t0 = st.t0;
+    rk4(t0, st.h, L.x_new);
+    if (first_non_finite(L.x_new) < 0 && rigid && any_slack()) {
+      const double Gh = event_function(L.x_new);
+      if (Gh > 0.0) {  // a slack cable reached its length inside the step
+        const double G0 = event_function(L.x0);
+        const double s = land(
+            [&](double s_) {
+              rk4(t0, s_, L.x_try);
+              return event_function(L.x_try);
+            },
+            st.h, G0, Gh);
+        if (s < st.h) {
+          st.h = s;
+          st.last = false;
+          rk4(t0, st.h, L.x_new);
+        }
+        st.event = true;
+      }
+    }
+    st.t_new = st.last ? t_end : t0 + st.h;
+  }
+
+  /// dopri5: one controlled attempt from (L.x0, L.k1) into (L.x_new, L.dxdt_new), the step
+  /// size limited to land on t_end, then the event search on the accepted step. A rejected
+  /// attempt shrinks L.dt_next (kRejected) unless the step size collapsed below min_dt or
+  /// the state became non-finite (kFailed, status and error set).
+  Attempt dopri5_step(Step& st, double t_end) {
+    Lane& L = *lane;
+    limit_to_end(st, L.dt_next, t_end);
+    const double t0 = st.t0;
+    double t_try = t0, h_try = st.h;
+    auto sys = [this](const Eigen::VectorXd& x, Eigen::VectorXd& dxdt, double t) {
+      derivative(x, t, dxdt);
+    };
+    const odeint::controlled_step_result res =
+        L.controlled.try_step(sys, L.x0, L.k1, t_try, L.x_new, L.dxdt_new, h_try);
+    if (res == odeint::fail) {
+      ++stats->rejected;
+      if (fault.kind != FeedbackFault::kNone) {
+        fail(IntegrationStatus::kFeedbackFailed, describe_fault());
+        return Attempt::kFailed;
+      }
+      if (!std::isfinite(h_try) || h_try < settings.min_dt || lcp_failed) {
+        if (lcp_failed || first_non_finite(L.x_new) >= 0)
+          fail(IntegrationStatus::kNonFiniteState,
+               fmt::format("non-finite state at t = {} s (step from t = {} s): {}", t0 + st.h, t0,
+                           diagnose(t0, st.h)));
+        else
+          fail(IntegrationStatus::kStepCollapse,
+               fmt::format("dopri5 step size {} s below min_dt at t = {} s", h_try, t0));
+        return Attempt::kFailed;
+      }
+      L.dt_next = h_try;
+      return Attempt::kRejected;
+    }
+    L.dt_next = h_try;  // suggested next step
+    st.t_new = st.last ? t_end : t0 + st.h;
+    if (first_non_finite(L.x_new) < 0 && rigid && any_slack()) dopri5_land_event(st);
+    return Attempt::kAccepted;
+  }
+
+  /// Event search on dopri5's continuous extension over the accepted step: samples at
+  /// s = h/4, h/2, 3h/4, h, then the root inside the first sub-interval where G turns
+  /// positive; the step is cut back to it (L.x_new the dense state there).
+  void dopri5_land_event(Step& st) {
+    Lane& L = *lane;
+    const double t0 = st.t0, h = st.h;
+    const Dopri5& stepper = L.controlled.stepper();
+    auto dense_G = [&](double s_) {
+      stepper.calc_state(t0 + s_, L.x_try, L.x0, L.k1, t0, L.x_new, L.dxdt_new, t0 + h);
+      return event_function(L.x_try);
+    };
+    double s_lo = 0.0, G_lo = event_function(L.x0);
+    for (int q = 1; q <= 4; ++q) {
+      const double s_hi = q == 4 ? h : 0.25 * q * h;
+      const double G_hi = q == 4 ? event_function(L.x_new) : dense_G(s_hi);
+      if (!(G_hi > 0.0)) {
+        s_lo = s_hi;
+        G_lo = G_hi;
+        continue;
+      }
+      const double s =
+          s_lo + land([&](double u) { return dense_G(s_lo + u); }, s_hi - s_lo, G_lo, G_hi);
+      if (s < h) {
+        stepper.calc_state(t0 + s, L.x_try, L.x0, L.k1, t0, L.x_new, L.dxdt_new, t0 + h);
+        L.x_new = L.x_try;
+        st.h = s;
+        st.last = false;
+        st.t_new = t0 + s;
+      }
+      st.event = true;
+      return;
+    }
+  }
+
+  /// The attempt's end L.x_new becomes (state, aux): checked finite, quaternions
+  /// re-normalised, impulses and taut flags settled, then the end-of-step evaluation (the
+  /// observer's tensions and the next step's first stage; dopri5 reuses its FSAL derivative
+  /// when nothing was cut or settled) and the observer. `have_end_eval`: out / L.k1 are
+  /// f(state) afterwards.
+  bool accept_step(const Step& st, State& state, Eigen::VectorXd* aux,
+                   const StepObserver& observer, bool& have_end_eval) {
+    Lane& L = *lane;
+    if (fault.kind != FeedbackFault::kNone)
+      return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
+    if (lcp_failed || first_non_finite(L.x_new) >= 0)
+      return fail(IntegrationStatus::kNonFiniteState,
+                  fmt::format("non-finite state at t = {} s (step from t = {} s): {}", st.t_new,
+                              st.t0, diagnose(st.t0, st.h)));
+    if (aux) {
+      state.x = L.x_new.head(n);
+      *aux = L.x_new.tail(na);
+    } else {
+      state.x = L.x_new;
+    }
+    normalize_quaternions(state.x);
+    state.t = st.t_new;
+    ++stats->steps;
+    if (st.event) stats->last_event_time = st.t_new;
+    const int settled = settle(state);
+    if (settled < 0)
+      return fail(IntegrationStatus::kLcpFailed,
+                  fmt::format("cable impulse LCP failed at t = {} s", st.t_new));
+    stage.taut = state.taut;
+    if (settings.kind == IntegratorKind::kDopri5 && !st.event && settled == 0) {
+      L.k1 = L.dxdt_new;  // FSAL: out is the evaluation at the step's end
+      have_end_eval = true;
+    } else if (observer || !st.last) {
+      pack(state, aux, L.x0);
+      derivative(L.x0, state.t, L.k1);
+      if (fault.kind != FeedbackFault::kNone)
+        return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
+      have_end_eval = true;
+    } else {
+      have_end_eval = false;
+    }
+    if (observer) observer(state, out);
+    return true;
+  }
+
+  /// Settles the start state and evaluates the first stage into L.k1, reusing the last
+  /// evaluation when it was made at this state and input.
+  bool first_stage(State& state, Eigen::VectorXd* aux) {
     Lane& L = *lane;
     if (settle(state) < 0)
-      return fail(IntegrationStatus::kLcpFailed, fmt::format("cable impulse LCP failed at t = {} s", state.t));
-    // First stage: reuse the last evaluation when it was made at this state and input.
+      return fail(IntegrationStatus::kLcpFailed,
+                  fmt::format("cable impulse LCP failed at t = {} s", state.t));
     stage.taut = state.taut;
     pack(state, aux, L.x0);
     const bool cached = aux ? cache_matches(state, *aux, feedback) : cache_matches(state, *input);
     if (!cached) {
       fault = FeedbackFault{};
       derivative(L.x0, state.t, L.k1);
-      if (fault.kind != FeedbackFault::kNone) return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
+      if (fault.kind != FeedbackFault::kNone)
+        return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
     }
     cache_valid = false;
+    return true;
+  }
 
-    const IntegratorSettings& set = settings;
-    const bool dopri = set.kind == IntegratorKind::kDopri5;
+  /// The stepping loop of advance() (aux null, `input` held) and advance_feedback() (aux
+  /// stacked below x, `feedback` set): from state.t to exactly t_end on the current lane.
+  bool run(State& state, Eigen::VectorXd* aux, double t_end, const StepObserver& observer) {
+    if (!first_stage(state, aux)) return false;
+    const bool dopri = settings.kind == IntegratorKind::kDopri5;
     bool have_end_eval = true;  // out / L.k1 are f(state)
-
     long attempts = 0;
     while (state.t < t_end) {
-      if (set.max_steps > 0 && ++attempts > set.max_steps)
-        return fail(IntegrationStatus::kStepBudget, fmt::format(
-            "step budget of {} steps exceeded at t = {} s (before t_end = {} s)", set.max_steps,
-            state.t, t_end));
+      if (settings.max_steps > 0 && ++attempts > settings.max_steps)
+        return fail(IntegrationStatus::kStepBudget,
+                    fmt::format("step budget of {} steps exceeded at t = {} s (before t_end = {} s)",
+                                settings.max_steps, state.t, t_end));
       lcp_failed = false;
       fault = FeedbackFault{};
       stage.taut = state.taut;
-      pack(state, aux, L.x0);
-      const double t0 = state.t;
-      const double remaining = t_end - t0;
-      double h = 0.0, t_new = 0.0;
-      bool last = false, event = false;
-
+      pack(state, aux, lane->x0);
+      Step st;
+      st.t0 = state.t;
       if (!dopri) {
-        // ---- RK4 step of size dt, the last one cut to land on t_end.
-        h = set.dt;
-        if (remaining <= h * (1.0 + 1e-9)) {
-          h = remaining;
-          last = true;
-        }
-        rk4(t0, h, L.x_new);
-        if (first_non_finite(L.x_new) < 0 && rigid && any_slack()) {
-          const double Gh = event_function(L.x_new);
-          if (Gh > 0.0) {  // a slack cable reached its length inside the step
-            const double G0 = event_function(L.x0);
-            const double s = land(
-                [&](double s_) {
-                  rk4(t0, s_, L.x_try);
-                  return event_function(L.x_try);
-                },
-                h, G0, Gh);
-            if (s < h) {
-              h = s;
-              last = false;
-              rk4(t0, h, L.x_new);
-            }
-            event = true;
-          }
-        }
-        t_new = last ? t_end : t0 + h;
+        rk4_step(st, t_end);
       } else {
-        // ---- dopri5: one controlled attempt, the step size limited to land on t_end.
-        h = L.dt_next;
-        if (remaining <= h * (1.0 + 1e-9)) {
-          h = remaining;
-          last = true;
-        }
-        double t_try = t0, h_try = h;
-        auto sys = [this](const Eigen::VectorXd& x, Eigen::VectorXd& dxdt, double t) {
-          derivative(x, t, dxdt);
-        };
-        const odeint::controlled_step_result res =
-            L.controlled.try_step(sys, L.x0, L.k1, t_try, L.x_new, L.dxdt_new, h_try);
-        if (res == odeint::fail) {
-          ++stats->rejected;
-          if (fault.kind != FeedbackFault::kNone) return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
-          if (!std::isfinite(h_try) || h_try < set.min_dt || lcp_failed) {
-            if (lcp_failed || first_non_finite(L.x_new) >= 0)
-              return fail(IntegrationStatus::kNonFiniteState, fmt::format("non-finite state at t = {} s (step from t = {} s): {}",
-                                      t0 + h, t0, diagnose(t0, h)));
-            return fail(IntegrationStatus::kStepCollapse,
-                fmt::format("dopri5 step size {} s below min_dt at t = {} s", h_try, t0));
-          }
-          L.dt_next = h_try;
-          continue;
-        }
-        L.dt_next = h_try;  // suggested next step
-        t_new = last ? t_end : t0 + h;
-        if (first_non_finite(L.x_new) < 0 && rigid && any_slack()) {
-          // Event search on the continuous extension: samples at s = h/4, h/2, 3h/4, h, then
-          // the root inside the first sub-interval where G turns positive.
-          const Dopri5& stepper = L.controlled.stepper();
-          auto dense_G = [&](double s_) {
-            stepper.calc_state(t0 + s_, L.x_try, L.x0, L.k1, t0, L.x_new, L.dxdt_new, t0 + h);
-            return event_function(L.x_try);
-          };
-          double s_lo = 0.0, G_lo = event_function(L.x0);
-          for (int q = 1; q <= 4 && !event; ++q) {
-            const double s_hi = q == 4 ? h : 0.25 * q * h;
-            const double G_hi = q == 4 ? event_function(L.x_new) : dense_G(s_hi);
-            if (G_hi > 0.0) {
-              const double s = s_lo + land([&](double u) { return dense_G(s_lo + u); },
-                                           s_hi - s_lo, G_lo, G_hi);
-              if (s < h) {
-                stepper.calc_state(t0 + s, L.x_try, L.x0, L.k1, t0, L.x_new, L.dxdt_new,
-                                   t0 + h);
-                L.x_new = L.x_try;
-                h = s;
-                last = false;
-                t_new = t0 + h;
-              }
-              event = true;
-            } else {
-              s_lo = s_hi;
-              G_lo = G_hi;
-            }
-          }
-        }
+        const Attempt a = dopri5_step(st, t_end);
+        if (a == Attempt::kFailed) return false;
+        if (a == Attempt::kRejected) continue;
       }
-
-      if (fault.kind != FeedbackFault::kNone) return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
-      if (lcp_failed || first_non_finite(L.x_new) >= 0)
-        return fail(IntegrationStatus::kNonFiniteState, fmt::format("non-finite state at t = {} s (step from t = {} s): {}", t_new,
-                                t0, diagnose(t0, h)));
-
-      if (aux) {
-        state.x = L.x_new.head(n);
-        *aux = L.x_new.tail(na);
-      } else {
-        state.x = L.x_new;
-      }
-      normalize_quaternions(state.x);
-      state.t = t_new;
-      ++stats->steps;
-      if (event) stats->last_event_time = t_new;
-      const int settled = settle(state);
-      if (settled < 0) return fail(IntegrationStatus::kLcpFailed, fmt::format("cable impulse LCP failed at t = {} s", t_new));
-
-      // End-of-step evaluation: the observer's tensions and the next step's first stage.
-      stage.taut = state.taut;
-      if (dopri && !event && settled == 0) {
-        L.k1 = L.dxdt_new;  // FSAL: out is the evaluation at the step's end
-        have_end_eval = true;
-      } else if (observer || !last) {
-        pack(state, aux, L.x0);
-        derivative(L.x0, state.t, L.k1);
-        if (fault.kind != FeedbackFault::kNone) return fail(IntegrationStatus::kFeedbackFailed, describe_fault());
-        have_end_eval = true;
-      } else {
-        have_end_eval = false;
-      }
-      if (observer) observer(state, out);
+      if (!accept_step(st, state, aux, observer, have_end_eval)) return false;
     }
     if (have_end_eval) {
       if (aux)
