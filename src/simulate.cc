@@ -20,10 +20,14 @@
 // barriers make the law unbounded, and an adaptive step (dopri5) can shrink to nothing before
 // the state reaches it: a step-size collapse within kBoundaryBand of a bound is recorded as
 // that constraint's crossing at the last accepted step (Violation::step_collapse).
+//
+// simulate() composes named stages (simulate_stages.h: the reference track with the
+// formation filter clock, the constraint monitor, the trajectory log table, the flight's
+// failures, the wind) around one of two steppers below, ZohStepper or ContinuousStepper,
+// both driven by the same loop over control instants, fly().
 #include "cotrans/simulate.h"
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -41,6 +45,7 @@
 #include "cotrans/plant.h"
 #include "cotrans/reference.h"
 #include "cotrans/sensing.h"
+#include "simulate_stages.h"
 
 namespace cotrans {
 
@@ -58,112 +63,25 @@ std::vector<std::string> trajectory_columns(int N) {
 }
 
 std::vector<std::string> trajectory_columns(int N, const ControllerParams& params) {
-  std::vector<std::string> c = {"t", "xL", "yL", "zL", "phiL", "thetaL", "psiL",
-                                "vxL", "vyL", "vzL", "wxL", "wyL", "wzL"};
-  for (int i = 1; i <= N; ++i)
-    for (const char* s : {"x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "wx", "wy",
-                          "wz", "T"})
-      c.push_back(fmt::format("{}{}", s, i));
-  for (const char* s : {"xdL", "ydL", "zdL", "phidL", "thetadL", "psidL"}) c.push_back(s);
-  for (int i = 1; i <= N; ++i)
-    for (const char* s : {"xd", "yd", "zd", "F", "Fsat", "taux", "tauy", "tauz", "Td", "phid",
-                          "thetad", "psid"})
-      c.push_back(fmt::format("{}{}", s, i));
-  c.push_back("deL");
-  c.push_back("OmegaL");
-  for (int i = 1; i <= N; ++i) {
-    c.push_back(fmt::format("de{}", i));
-    c.push_back(fmt::format("Omega{}", i));
-  }
-  for (int i = 1; i <= N; ++i)
-    for (int j = i + 1; j <= N; ++j) {
-      c.push_back(fmt::format("de{}_{}", i, j));
-      c.push_back(fmt::format("OmegaH{}_{}", i, j));
-      c.push_back(fmt::format("OmegaW{}_{}", i, j));
-    }
-  for (const auto& n : estimate_names(params, N)) c.push_back(n);
-  c.push_back("slack_count");
-  c.push_back("deadlock_count");
-  return c;
+  sim::LogLayout layout;
+  layout.num_uavs = N;
+  layout.estimate_names = estimate_names(params, N);
+  return sim::TrajectoryLog::names(layout);
 }
 
 std::vector<std::string> measured_columns(int N) {
-  std::vector<std::string> c;
-  for (const char* s : {"xL", "yL", "zL", "phiL", "thetaL", "psiL", "vxL", "vyL", "vzL", "wxL",
-                        "wyL", "wzL"})
-    c.push_back(fmt::format("{}_meas", s));
-  for (int i = 1; i <= N; ++i)
-    for (const char* s : {"x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "wx", "wy", "wz"})
-      c.push_back(fmt::format("{}{}_meas", s, i));
-  return c;
+  sim::LogLayout layout;
+  layout.num_uavs = N;
+  layout.base = false;
+  layout.measured = true;
+  return sim::TrajectoryLog::names(layout);
 }
 
 namespace {
 
-/// Writes the measured state (measured_columns' order) into row from column c; returns the
-/// next column.
-int log_measured(const Measurement& m, std::vector<double>& row, int c) {
-  auto put = [&](const auto& v) {
-    for (int a = 0; a < 3; ++a) row[c++] = v[a];
-  };
-  put(m.p_L);
-  put(m.Theta_L);
-  put(m.v_L);
-  put(m.w_L);
-  for (int i = 0; i < m.p_i.cols(); ++i) {
-    put(m.p_i.col(i));
-    put(m.Theta_i.col(i));
-    put(m.v_i.col(i));
-    put(m.w_i.col(i));
-  }
-  return c;
-}
-
-/// Constraint ratios of (11)-(13) at one instant: d/Omega (pairs: the larger of
-/// d_eij/Omega_H and -d_eij/Omega_W). Below 1 means held.
-struct Ratios {
-  double payload = 0.0, uav = 0.0, separation = 0.0;
-  int uav_index = -1, pair_i = -1, pair_j = -1;
-};
-
-/// `p` is scratch for the N UAV positions (3 x N, sized once by the caller): the O(N^2) pair
-/// loop reads them from there, and divides by no bound. `dropped` (empty, or one flag per
-/// vehicle): a vehicle whose cable broke is judged by neither (12) nor (13) (events.h).
-Ratios constraint_ratios(const Model& model, const Eigen::VectorXd& x, const ReferenceSample& ref,
-                         Eigen::Matrix3Xd& p, const std::vector<char>& dropped) {
-  const int N = model.num_uavs();
-  Ratios r;
-  const auto L = body(x, 0);
-  r.payload = (L.p - ref.p_dL.col(0)).norm() / ref.Omega_dHL(0);       // (7), (11)
-  for (int i = 0; i < N; ++i) {
-    p.col(i) = body(x, i + 1).p;
-    if (!dropped.empty() && dropped[i]) continue;
-    const double d = (p.col(i) - ref.p_di[i].col(0)).norm();            // (8)
-    const double ratio = d / ref.Omega_dHi(0);                          // (12)
-    if (ratio > r.uav || r.uav_index < 0) { r.uav = ratio; r.uav_index = i; }
-  }
-  const double inv_H = 1.0 / ref.Omega_Hij(0), inv_W = 1.0 / ref.Omega_Wij(0);
-  for (int i = 0; i < N; ++i)
-    for (int j = i + 1; j < N; ++j) {
-      if (!dropped.empty() && (dropped[i] || dropped[j])) continue;
-      const double d_ij = (p.col(i) - p.col(j)).norm();                              // (10)
-      const double th = (ref.p_di[i].col(0) - ref.p_di[j].col(0)).norm();            // (9)
-      const double d_eij = d_ij - th;
-      const double ratio = std::max(d_eij * inv_H, -d_eij * inv_W);                 // (13)
-      if (ratio > r.separation || r.pair_i < 0) { r.separation = ratio; r.pair_i = i; r.pair_j = j; }
-    }
-  return r;
-}
-
-void update_tail(TailStats& s, double value, double t, double tail_start) {
-  s.final_value = value;
-  s.max = std::max(s.max, value);
-  if (t >= tail_start) s.last_10s_max = std::max(s.last_10s_max.value_or(0.0), value);
-}
-
-double attitude_error_norm(const Vec3& z) {
-  return Vec3(wrap_angle(z.x()), wrap_angle(z.y()), wrap_angle(z.z())).norm();
-}
+using sim::ConstraintMonitor;
+using sim::Ratios;
+using sim::constraint_ratios;
 
 /// Everything the closed loop needs before its first step that can refuse a scenario, built
 /// in one place for preflight() and simulate(): the model validated, the controller
@@ -200,12 +118,6 @@ LoopSetup::LoopSetup(const Scenario& s) : params(s.controller) {
   gen = ReferenceGenerator::create(s.reference, formation_geometry(s.model), s.constraints, &err);
   if (!gen) error = std::move(err);
 }
-
-/// A continuous-mode step failure counts as the crossing of a constraint when the state at
-/// the last accepted step is within this of the bound (d/Omega >= 1 - kBoundaryBand) and the
-/// integrator's step size collapsed (docs/paper-notes.md, "Control modes").
-constexpr double kBoundaryBand = 1e-6;
-
 
 }  // namespace
 
@@ -256,17 +168,384 @@ std::optional<std::string> preflight(const Scenario& s) {
   return std::nullopt;
 }
 
+namespace {
+
+/// The closed loop's stages and data, sized once from the scenario (see the top of the file):
+/// the plant and its integrator, the controller's data, the reference track, the monitor, the
+/// log, the flight's failures and the wind. The steppers below drive it.
+struct ClosedLoop {
+  ClosedLoop(const Scenario& s, LoopSetup& setup, std::optional<WindModel>& wind_model,
+             TrajectorySink* sink, Summary& sum);
+  ClosedLoop(const ClosedLoop&) = delete;
+  ClosedLoop& operator=(const ClosedLoop&) = delete;
+
+  /// A numerical failure at t: the run stops.
+  void fail(double t, std::string what) {
+    sum.numerical_failure = std::move(what);
+    sum.numerical_failure_time = t;
+    failed = true;
+  }
+  bool stopped() const { return failed || monitor.crossed(); }
+  /// The constraints at t = 0 count too (preflight refuses a start outside them); the
+  /// zero inputs there give no flight tensions.
+  void check_start();
+  /// At control instant t, before the controller: the C14 load, the reference, the wind
+  /// and the failures due. False: failed.
+  bool prepare_instant(double t);
+  /// The trajectory row of the current state, plant output po there.
+  void log_row(const PlantOutput& po) {
+    log.write(sim::LogRow{state, po, track.ref(), control, estimates, input.wind,
+                          sensing ? &sensing->held : nullptr});
+  }
+  /// The controller's result is usable (ok and finite).
+  bool control_ok() const {
+    return control.ok && control.F.allFinite() && control.tau.allFinite() &&
+           control.estimate_dot.allFinite();
+  }
+  /// Summary fields of the stages once the loop ended.
+  void report();
+
+  const Scenario& s;
+  Summary& sum;
+  Model plant;  ///< the plant: failures (events) change its limits during the flight
+  const Model& model = plant;
+  const int N;
+  const ControllerModel& known;
+  const ControllerParams& params;
+  ControllerWorkspace& cws;
+  const bool zoh, sensed, actuated;
+  const double Tc;
+  const long n_control, out_every;
+  const double tail_start;
+
+  sim::ReferenceTrack track;
+  ControllerOutput control;
+  Measurement meas;
+  Integrator integrator;
+  PlantInput input;
+  State state;
+  Eigen::VectorXd estimates;
+  std::optional<SensingData> sensing;     ///< zoh only (finalize_scenario refuses it else)
+  std::optional<ActuatorData> actuators;  ///< zoh only
+  sim::FlightEvents events;
+  ConstraintMonitor monitor;
+  StepObserver observer;  ///< the monitor at every accepted step
+  std::optional<sim::WindTracker> wind;
+  sim::TrajectoryLog log;
+  bool failed = false;
+};
+
+// aux: the estimates (continuous), or the actuators' lag and commands (actuators.h).
+int integrator_aux_size(const Scenario& s, const ControllerParams& params) {
+  const int N = s.model.num_uavs();
+  return s.actuators.enabled() && s.actuators.lagged() ? actuator_aux_size(N)
+                                                       : estimate_count(params, N);
+}
+
+sim::LogLayout log_layout(const Scenario& s, const ControllerParams& params, bool wind) {
+  sim::LogLayout layout;
+  layout.num_uavs = s.model.num_uavs();
+  layout.estimate_names = estimate_names(params, layout.num_uavs);
+  layout.wind = wind;
+  layout.measured = s.sensing.enabled();
+  return layout;
+}
+
+ClosedLoop::ClosedLoop(const Scenario& s_, LoopSetup& setup, std::optional<WindModel>& wind_model,
+                       TrajectorySink* sink, Summary& sum_)
+    : s(s_), sum(sum_), plant(s_.model), N(plant.num_uavs()), known(setup.known),
+      params(setup.params), cws(*setup.cws), zoh(s_.simulation.mode == ControlMode::kZoh),
+      sensed(s_.sensing.enabled()), actuated(s_.actuators.enabled()),
+      Tc(1.0 / s_.simulation.control_rate),
+      n_control(std::lround(s_.duration * s_.simulation.control_rate)),
+      out_every(std::max<long>(1, std::lround(s_.simulation.control_rate /
+                                              s_.simulation.output_rate))),
+      tail_start(s_.duration - 10.0), track(*setup.gen, setup.params, N),
+      control(N, estimate_count(setup.params, N)), meas(N),
+      integrator(plant, s_.integrator, integrator_aux_size(s_, setup.params)), input(N),
+      state(make_initial_state(plant, s_.initial)), events(s_.events, N, Tc),
+      monitor(plant, events.dropped()), log(log_layout(s_, setup.params, wind_model.has_value()), sink) {
+  PlantWorkspace pws(model);
+  resolve_cable_impulses(model, state, pws);  // consistent initial velocities
+  measure(model, state, meas);
+  estimates = initial_estimates(params, known, meas);
+  if (sensed) sensing.emplace(s.sensing, model, s.simulation.control_rate, s.disturbance_seed);
+  if (actuated) actuators.emplace(s.actuators, N, s.simulation.control_rate);
+  sum.events.reserve(s.events.size());  // recorded as they happen, without allocating
+  if (wind_model) wind.emplace(*wind_model, N);
+  observer = [this](const State& st, const PlantOutput& po) {
+    monitor.count_step();
+    if (track.sample(st.t)) monitor.observe(st, po, track.ref());
+  };
+  sum.min_commanded_thrust = std::numeric_limits<double>::infinity();
+}
+
+void ClosedLoop::check_start() {
+  if (track.start(0.0) && track.sample(0.0))
+    monitor.observe(state, integrator.evaluate(state, input), track.ref(), false);
+}
+
+bool ClosedLoop::prepare_instant(double t) {
+  track.at_control_instant(t, estimates);
+  if (!track.sample(t)) {
+    fail(t, track.describe());
+    return false;
+  }
+  if (wind) {
+    std::string why;
+    if (!wind->update(t, state, input.wind, &why)) {
+      fail(t, std::move(why));
+      return false;
+    }
+    if (actuated) hold_wind(*actuators, integrator, input.wind);
+    // The continuous law's feedback reads the held wind: no reuse of the last evaluation.
+    if (!zoh) integrator.forget_evaluation();
+  }
+  events.apply_due(t, plant, state, integrator, sum.events);
+  return true;
+}
+
+void ClosedLoop::report() {
+  monitor.report(sum);
+  if (wind) wind->report(sum);
+  const auto& st = integrator.stats();
+  sum.slack_events = st.slack_events;
+  sum.taut_events = st.taut_events;
+  sum.simulated_time = state.t;
+  if (!std::isfinite(sum.min_commanded_thrust)) sum.min_commanded_thrust = 0.0;
+}
+
+/// Zero-order hold: the controller at t_k on the (sensed) measurement, its commands held over
+/// [t_k, t_k+1) (through the actuators when they are on), the estimates by forward Euler.
+class ZohStepper {
+ public:
+  explicit ZohStepper(ClosedLoop& l) : l_(l) {}
+  /// The controller at control instant t; the plant output at the state, or null (failed).
+  const PlantOutput* control_at(double t);
+  /// Integrates over the period to t_next with the commands held. False: failed.
+  bool step_period(double t_next);
+  /// After the period: forward Euler of the estimates over it.
+  void end_period() { l_.estimates.noalias() += l_.Tc * l_.control.estimate_dot; }
+  /// The plant output at the end of the period in which a constraint was crossed, the input
+  /// held from the last evaluation inside it (null: not evaluable).
+  const PlantOutput* at_crossing() {
+    return l_.actuated ? evaluate(*l_.actuators, l_.integrator, l_.state)
+                       : &l_.integrator.evaluate(l_.state, l_.input);
+  }
+
+ private:
+  ClosedLoop& l_;
+};
+
+const PlantOutput* ZohStepper::control_at(double t) {
+  ClosedLoop& l = l_;
+  measure(l.model, l.state, l.meas);
+  // What the controller is given: the true state, or the sensed one (sensing.h).
+  const Measurement& seen = l.sensed ? measure(l.s.sensing, *l.sensing, l.model, l.state) : l.meas;
+  const ReferenceSample& ref = l.track.ref();
+  controller_step(l.params, l.known, ref, l.events.team_measurement(seen, ref), l.estimates,
+                  l.cws, l.control);
+  l.events.fly_freed(seen, l.known, l.control);
+  if (!l.control_ok()) {
+    l.fail(t, fmt::format("controller: {}", l.control.ok ? "non-finite command" : l.control.failure));
+    return nullptr;
+  }
+  ++l.sum.control_steps;
+  if (l.actuated) {  // the commands on their way through the actuators (actuators.h)
+    command(*l.actuators, t, l.control.F, l.control.tau);
+    const PlantOutput* po = evaluate(*l.actuators, l.integrator, l.state);
+    if (!po) l.fail(t, l.integrator.error());
+    return po;
+  }
+  l.input.thrust = l.control.F;  // hold the commands
+  l.input.torque = l.control.tau;
+  if (l.model.rotor_level()) l.input.rotor_speed = l.control.rotor_speed;
+  return &l.integrator.evaluate(l.state, l.input);
+}
+
+bool ZohStepper::step_period(double t_next) {
+  ClosedLoop& l = l_;
+  const bool ok = l.actuated ? advance(*l.actuators, l.integrator, l.state, t_next, l.observer)
+                             : l.integrator.advance(l.state, l.input, t_next, l.observer);
+  if (!ok) l.fail(l.state.t, l.integrator.error());
+  return ok;
+}
+
+/// Continuous: the controller inside every derivative evaluation (every RK4 / dopri5 stage)
+/// at the stage's state and time, the estimates integrated with the plant (see the top).
+class ContinuousStepper {
+ public:
+  explicit ContinuousStepper(ClosedLoop& l);
+  ContinuousStepper(const ContinuousStepper&) = delete;
+  ContinuousStepper& operator=(const ContinuousStepper&) = delete;
+  /// The controller at the logged state (control and meas for the statistics and the row);
+  /// that evaluation is the first stage of the next step.
+  const PlantOutput* control_at(double t) {
+    if (!l_.integrator.evaluate(l_.state, l_.estimates, feedback_)) {
+      l_.fail(t, error());
+      return nullptr;
+    }
+    return &l_.integrator.output();
+  }
+  bool step_period(double t_next) {
+    if (l_.integrator.advance_feedback(l_.state, l_.estimates, feedback_, t_next, l_.observer))
+      return true;
+    step_failed();
+    return false;
+  }
+  void end_period() {}  // the estimates are integrated with the plant
+  const PlantOutput* at_crossing() { return &l_.integrator.evaluate(l_.state, held_input_); }
+
+ private:
+  bool stage(double t, const State& st, const Eigen::VectorXd& est, PlantInput& in,
+             Eigen::VectorXd& est_dot);
+  void hold(const PlantInput& in, const Eigen::VectorXd& est_dot);
+  std::string error() const;
+  void step_failed();
+
+  ClosedLoop& l_;
+  ReferenceSample ref_;  ///< the reference at the stage time
+  ReferenceFault fault_;
+  PlantInput held_input_;  ///< input of the last evaluation inside (11)-(13)
+  Eigen::VectorXd held_estimate_dot_;
+  bool have_held_ = false, reference_failed_ = false;
+  const char* failure_ = nullptr;
+  Eigen::Matrix3Xd p_uav_;  ///< constraint_ratios' scratch
+  const FeedbackFn feedback_;
+};
+
+ContinuousStepper::ContinuousStepper(ClosedLoop& l)
+    : l_(l), ref_(l.track.make_sample()), held_input_(l.N),
+      held_estimate_dot_(Eigen::VectorXd::Zero(l.estimates.size())), p_uav_(3, l.N),
+      feedback_([this](double t, const State& st, const Eigen::VectorXd& est, PlantInput& in,
+                       Eigen::VectorXd& est_dot) { return stage(t, st, est, in, est_dot); }) {}
+
+void ContinuousStepper::hold(const PlantInput& in, const Eigen::VectorXd& est_dot) {
+  held_input_.thrust = in.thrust;
+  held_input_.torque = in.torque;
+  held_input_.rotor_speed = in.rotor_speed;
+  held_input_.wind = in.wind;
+  held_estimate_dot_ = est_dot;
+  have_held_ = true;
+}
+
+// (t, x, estimates) => (F_i, tau_i, estimate_dot): Section IV at the stage point.
+bool ContinuousStepper::stage(double t, const State& st, const Eigen::VectorXd& est,
+                              PlantInput& in, Eigen::VectorXd& est_dot) {
+  ClosedLoop& l = l_;
+  if (!l.track.sample_stage(t, est, ref_, &fault_)) {  // with the stage's C14 load
+    reference_failed_ = true;
+    return false;
+  }
+  if (l.wind) in.wind = l.input.wind;  // the wind of the period, held
+  const Ratios r = constraint_ratios(l.model, st.x, ref_, p_uav_, l.events.dropped());
+  const double worst = r.worst();
+  if (worst < 1.0) {
+    measure(l.model, st, l.meas);
+    controller_step(l.params, l.known, ref_, l.events.team_measurement(l.meas, ref_), est, l.cws,
+                    l.control);
+    l.events.fly_freed(l.meas, l.known, l.control);
+    ++l.sum.control_steps;
+    if (l.control_ok()) {
+      in.thrust = l.control.F;
+      in.torque = l.control.tau;
+      if (l.model.rotor_level()) in.rotor_speed = l.control.rotor_speed;
+      est_dot = l.control.estimate_dot;
+      hold(in, est_dot);
+      return true;
+    }
+    // The controller's own constraint test may differ from d/Omega < 1 in the last bit.
+    if (l.control.ok || worst < 1.0 - 1e-9) {
+      failure_ = l.control.ok ? "non-finite command" : l.control.failure;
+      return false;
+    }
+  }
+  if (!have_held_) {
+    failure_ = "the state is outside a constraint before the first control evaluation";
+    return false;
+  }
+  // Beyond a constraint: the last input and estimate rates inside it, held.
+  in.thrust = held_input_.thrust;
+  in.torque = held_input_.torque;
+  in.rotor_speed = held_input_.rotor_speed;
+  est_dot = held_estimate_dot_;
+  return true;
+}
+
+std::string ContinuousStepper::error() const {
+  std::string why = l_.integrator.error();
+  if (reference_failed_) why += ": " + l_.track.describe(fault_);
+  else if (failure_) why += fmt::format(": controller: {}", failure_);
+  return why + l_.monitor.boundary_note();
+}
+
+// A failed continuous-mode step. Next to a bound the barrier terms of (15), and so the law,
+// grow without limit and an adaptive step shrinks to nothing there: a step-size collapse
+// with the last accepted state within kBoundaryBand of a bound is that constraint's
+// crossing (family, indices, the time of that state), not a numerical failure. Anything
+// else (a reference or controller fault, a collapse away from the bounds) is one.
+void ContinuousStepper::step_failed() {
+  ClosedLoop& l = l_;
+  if (!l.monitor.near_bound() || reference_failed_ || failure_ ||
+      l.integrator.status() != IntegrationStatus::kStepCollapse) {
+    l.fail(l.state.t, error());
+    return;
+  }
+  l.monitor.record_collapse();
+  // The last accepted state, where the law is still defined, ends the trajectory.
+  if (l.state.t > l.log.last_time() && l.track.sample(l.state.t) &&
+      l.integrator.evaluate(l.state, l.estimates, feedback_))
+    l.log_row(l.integrator.output());
+}
+
+/// The loop over control instants t_k = k Tc, both modes: at t_k the controller (Stepper),
+/// the statistics and the row; then the period to t_k+1 (Stepper), the filter clock.
+/// The period ends on the exact next instant (k + 1) Tc in both modes (not t + Tc, which
+/// differs from it in the last bit for about a third of the periods at Tc = 1 ms): the
+/// monitor's reference sample at the period's end is then always the next instant's.
+template <class Stepper>
+void fly(ClosedLoop& l, Stepper& stepper, const SimulateOptions& options) {
+  double next_progress = 0.0;
+  for (long k = 0; k <= l.n_control && !l.stopped(); ++k) {
+    const double t = static_cast<double>(k) * l.Tc;
+    l.state.t = t;  // exact control instants (advance() and advance_feedback() end on them)
+    if (!l.prepare_instant(t)) break;
+    const PlantOutput* po = stepper.control_at(t);
+    if (!po) break;
+    const bool saturated = sim::sample_statistics(l.sum, l.model, l.control, l.meas, *po, t,
+                                                  l.tail_start);
+    if (k % l.out_every == 0) l.log_row(*po);
+    if (k == l.n_control) {
+      l.sum.completed = true;
+      break;
+    }
+    if (options.progress && t >= next_progress) {
+      options.progress(t, l.s.duration);
+      next_progress += options.progress_interval;
+    }
+    const double t_next = static_cast<double>(k + 1) * l.Tc;
+    if (!stepper.step_period(t_next)) break;
+    if (!l.track.advance(t_next)) {
+      l.fail(t, l.track.describe());
+      break;
+    }
+    if (saturated) l.sum.time_saturated += l.Tc;
+    stepper.end_period();
+    // Crossed in this period: log its end, the plant input held from the last evaluation
+    // inside the constraints (the barriers, and so the law, are undefined beyond it).
+    if (l.monitor.crossed() && l.track.sample(l.state.t))
+      if (const PlantOutput* end = stepper.at_crossing()) l.log_row(*end);
+  }
+}
+
+}  // namespace
+
 Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
-  Model plant = s.model;  // the plant: failures (events) change its limits during the flight
-  const Model& model = plant;
-  const int N = model.num_uavs();
   Summary sum;
   auto wall_time = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   };
-
-  // --- set up, everything sized once ---
   // A scenario preflight() would refuse (bad controller parameters, rank(P) < 6, a reference
   // that cannot be built) never runs: it is reported as a numerical failure at t = 0 with
   // preflight's message, and nothing is written to the sink.
@@ -277,48 +556,8 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     sum.wall_time = wall_time();
     return sum;
   }
-  const ControllerModel& known = setup.known;
-  const ControllerParams& params = setup.params;
-  ControllerWorkspace& cws = *setup.cws;
-  const ReferenceGenerator& gen = *setup.gen;
-  ControllerOutput cout_(N, estimate_count(params, N));
-  Measurement meas(N);
-  ReferenceSample ref = gen.make_sample();
-  FilterClock filter(gen);
-  ReferenceFault fault;
-  // aux: the estimates (continuous), or the actuators' lag and commands (actuators.h).
-  const bool sensed = s.sensing.enabled(), actuated = s.actuators.enabled();
-  Integrator integrator(model, s.integrator,
-                        actuated && s.actuators.lagged() ? actuator_aux_size(N)
-                                                         : estimate_count(params, N));
-  PlantInput input(N);
-  State state = make_initial_state(model, s.initial);
-  PlantWorkspace pws(model);
-  resolve_cable_impulses(model, state, pws);  // consistent initial velocities
-  measure(model, state, meas);
-  Eigen::VectorXd estimates = initial_estimates(params, known, meas);
-  // Sensing and actuators (zoh only; finalize_scenario refuses them in continuous mode).
-  std::optional<SensingData> sensing;
-  if (sensed) sensing.emplace(s.sensing, model, s.simulation.control_rate, s.disturbance_seed);
-  std::optional<ActuatorData> actuators;
-  if (actuated) actuators.emplace(s.actuators, N, s.simulation.control_rate);
-  std::vector<char> dropped;  // per vehicle: its cable broke (events.h); empty: none
-  if (!s.events.empty()) dropped.assign(N, 0);
-  sum.events.reserve(s.events.size());  // recorded as they happen, without allocating
-  std::size_t next_event = 0;
-  bool any_dropped = false;
-  Measurement team_view(N);          // what the team law is fed once a vehicle is freed
-  Eigen::Matrix3Xd hold_p(3, N);     // a freed vehicle's hold point and yaw
-  Eigen::VectorXd hold_psi(N);
-
-  const bool zoh = s.simulation.mode == ControlMode::kZoh;
-  const double Tc = 1.0 / s.simulation.control_rate;
-  const long n_control = std::lround(s.duration * s.simulation.control_rate);
-  const long out_every = std::max<long>(1, std::lround(s.simulation.control_rate /
-                                                       s.simulation.output_rate));
-  const double tail_start = s.duration - 10.0;
   // The wind (docs/paper-notes.md, "Disturbance models"): sampled at each control instant at
-  // the true positions, held over the period in input.wind. Off: input.wind stays zero.
+  // the true positions, held over the period in the input. Off: the input's wind stays zero.
   std::optional<WindModel> wind_model;
   if (s.environment.wind.enabled) {
     ScenarioError we;
@@ -329,456 +568,18 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
       return sum;
     }
   }
-  std::optional<WindState> wind_state;
-  if (wind_model) wind_state.emplace(*wind_model);
-  Eigen::Matrix3Xd body_p(3, N + 1);
-  WindSummary wind_sum;
-  long wind_samples = 0;
-  Vec3 wind_sq = Vec3::Zero();
-  auto columns = trajectory_columns(N, params);
-  if (wind_model)
-    for (const char* c : {"wind_x", "wind_y", "wind_z"}) columns.emplace_back(c);
-  if (sensed)
-    for (auto& c : measured_columns(N)) columns.push_back(std::move(c));
-  std::vector<double> row(columns.size(), 0.0);
-  if (sink) sink->begin(columns);
-
-  sum.min_tension = std::numeric_limits<double>::infinity();
-  sum.min_commanded_thrust = std::numeric_limits<double>::infinity();
-  bool stop = false;
-  double last_ratio_t = 0.0;
-  Ratios last_ratios;
-  bool have_last = false;
-
-  auto family_stats = [&](ConstraintFamily fam) -> FamilyStats& {
-    return fam == ConstraintFamily::kPayload ? sum.payload
-           : fam == ConstraintFamily::kUav   ? sum.uav
-                                             : sum.separation;
-  };
-  // Records a family's ratio; the first crossing ends the run. `idx` holds n_idx 1-based
-  // vehicle indices (none for the payload), copied into worst_indices' own storage (reserved
-  // here for a pair), so a new worst vehicle or pair allocates nothing; a vector is made only
-  // for the first crossing.
-  for (FamilyStats* f : {&sum.payload, &sum.uav, &sum.separation}) f->worst_indices.reserve(2);
-  auto record = [&](ConstraintFamily fam, double ratio, double t, std::array<int, 2> idx_arr,
-                    int n_idx, double prev_ratio, double prev_t, bool have_prev) {
-    FamilyStats& f = family_stats(fam);
-    auto idx_vector = [&] { return std::vector<int>(idx_arr.begin(), idx_arr.begin() + n_idx); };
-    if (ratio > f.worst_ratio) {
-      f.worst_ratio = ratio;
-      f.worst_time = t;
-      if (static_cast<int>(f.worst_indices.size()) != n_idx ||
-          !std::equal(f.worst_indices.begin(), f.worst_indices.end(), idx_arr.begin()))
-        f.worst_indices.assign(idx_arr.begin(), idx_arr.begin() + n_idx);
-    }
-    if (ratio >= 1.0) {
-      f.held = false;
-      if (!sum.first_violation) {
-        // Crossing time by linear interpolation of the ratio over the step.
-        double tc = t;
-        if (have_prev && prev_ratio < 1.0 && ratio > prev_ratio)
-          tc = prev_t + (1.0 - prev_ratio) / (ratio - prev_ratio) * (t - prev_t);
-        sum.first_violation = Violation{tc, fam, idx_vector(), ratio};
-        sum.constraints_held = false;
-      }
-      stop = true;
-    }
-  };
-  // The reference at time t into ref, reused when ref already holds the sample at the same
-  // time from the same filter state (the monitor's sample at the end of a period is the next
-  // control instant's).
-  // C14: the steady load the formation leans into, taken from the estimates at each control
-  // instant and extrapolated over its period (monitor samples inside it).
-  const bool lean = leans_formation(params);
-  FormationLoad load;
-  FilterClock::Key ref_key;
-  bool ref_valid = false;
-  auto sample_ref = [&](double t) {
-    const FilterClock::Key k = filter.key_at(t);
-    if (ref_valid && ref_key == k) return true;
-    ref_valid = gen.sample(t, ref, &fault, filter.state_at(t), lean ? &load : nullptr);
-    ref_key = k;
-    return ref_valid;
-  };
-  // The t = 0 check below runs before the first control instant (zero inputs), so its
-  // tensions are not the flight's: only the constraints are recorded there.
-  bool record_tension = true;
-  Eigen::Matrix3Xd p_uav(3, N);  // constraint_ratios' scratch
-  auto monitor = [&](const State& st, const PlantOutput& po) {
-    ++sum.integration_steps;
-    if (!sample_ref(st.t)) return;
-    const Ratios r = constraint_ratios(model, st.x, ref, p_uav, dropped);
-    record(ConstraintFamily::kPayload, r.payload, st.t, {0, 0}, 0, last_ratios.payload,
-           last_ratio_t, have_last);
-    record(ConstraintFamily::kUav, r.uav, st.t, {r.uav_index + 1, 0}, 1, last_ratios.uav,
-           last_ratio_t, have_last);
-    record(ConstraintFamily::kSeparation, r.separation, st.t, {r.pair_i + 1, r.pair_j + 1}, 2,
-           last_ratios.separation, last_ratio_t, have_last);
-    last_ratios = r;
-    last_ratio_t = st.t;
-    have_last = true;
-    if (!record_tension) return;
-    for (int i = 0; i < N; ++i)
-      if (st.taut[i]) sum.min_tension = std::min(sum.min_tension, po.tension[i]);
-  };
-  StepObserver observer = monitor;
-
-  auto fail = [&](double t, std::string what) {
-    sum.numerical_failure = std::move(what);
-    sum.numerical_failure_time = t;
-    stop = true;
-  };
-
-  double last_row_t = -std::numeric_limits<double>::infinity();
-  auto log_row = [&](const PlantOutput& po) {
-    last_row_t = state.t;
-    if (!sink) return;  // --summary-only: no row to fill
-    int c = 0;
-    row[c++] = state.t;
-    for (int k = 0; k <= N; ++k) {
-      const auto b = body(state.x, k);
-      const Vec3 eul = euler_from_rotation(b.R());
-      for (int a = 0; a < 3; ++a) row[c++] = b.p[a];
-      for (int a = 0; a < 3; ++a) row[c++] = eul[a];
-      for (int a = 0; a < 3; ++a) row[c++] = b.v[a];
-      for (int a = 0; a < 3; ++a) row[c++] = b.w[a];
-      if (k > 0) row[c++] = po.tension[k - 1];
-    }
-    for (int a = 0; a < 3; ++a) row[c++] = ref.p_dL(a, 0);
-    for (int a = 0; a < 3; ++a) row[c++] = ref.Theta_dL(a, 0);
-    for (int i = 0; i < N; ++i) {
-      for (int a = 0; a < 3; ++a) row[c++] = ref.p_di[i](a, 0);
-      row[c++] = cout_.F[i];
-      row[c++] = po.thrust_applied[i];
-      for (int a = 0; a < 3; ++a) row[c++] = cout_.tau(a, i);
-      row[c++] = cout_.T_d_norm[i];
-      for (int a = 0; a < 3; ++a) row[c++] = cout_.Theta_di(a, i);
-    }
-    // Constraint signals (7)-(10), from the plant state (not from the controller).
-    row[c++] = (body(state.x, 0).p - ref.p_dL.col(0)).norm();
-    row[c++] = ref.Omega_dHL(0);
-    for (int i = 0; i < N; ++i) {
-      row[c++] = (body(state.x, i + 1).p - ref.p_di[i].col(0)).norm();
-      row[c++] = ref.Omega_dHi(0);
-    }
-    for (int i = 0; i < N; ++i)
-      for (int j = i + 1; j < N; ++j) {
-        row[c++] = (body(state.x, i + 1).p - body(state.x, j + 1).p).norm() -
-                   (ref.p_di[i].col(0) - ref.p_di[j].col(0)).norm();
-        row[c++] = ref.Omega_Hij(0);
-        row[c++] = ref.Omega_Wij(0);
-      }
-    for (int k = 0; k < estimates.size(); ++k) row[c++] = estimates[k];
-    int slack = 0;
-    for (int i = 0; i < N; ++i) slack += state.taut[i] ? 0 : 1;
-    row[c++] = slack;
-    row[c++] = cout_.deadlock_count;
-    if (wind_model)
-      for (int a = 0; a < 3; ++a) row[c++] = input.wind(a, 0);
-    if (sensed) c = log_measured(sensing->held, row, c);
-    sink->row(row.data(), c);
-  };
-
-  // Failures due by the control instant t act on the plant (events.h) and are recorded; a
-  // freed vehicle holds the position and yaw it had when its cable broke.
-  auto apply_due_events = [&](double t) {
-    while (next_event < s.events.size() && s.events[next_event].time <= t + 1e-9 * Tc) {
-      const Event& e = s.events[next_event++];
-      apply_event(e, plant, state);
-      integrator.set_limits(plant);
-      if (e.kind == Event::Kind::kCableBreak) {
-        dropped[e.uav] = 1;
-        any_dropped = true;
-        const BodyView b = body(state.x, e.uav + 1);
-        hold_p.col(e.uav) = b.p;
-        hold_psi[e.uav] = euler_from_rotation(b.R()).z();
-      }
-      sum.events.push_back(EventRecord{e, t});
-    }
-  };
-  // The team law's view: a freed vehicle's slot is fed its own reference (events.h).
-  auto team_measurement = [&](const Measurement& m, const ReferenceSample& r) -> const Measurement& {
-    if (!any_dropped) return m;
-    team_view = m;
-    for (int i = 0; i < N; ++i)
-      if (dropped[i]) {
-        team_view.p_i.col(i) = r.p_di[i].col(0);
-        team_view.v_i.col(i) = r.p_di[i].col(1);
-      }
-    return team_view;
-  };
-  // A freed vehicle's commands: its own position hold, from its own measurement m.
-  auto fly_freed = [&](const Measurement& m) {
-    if (!any_dropped) return;
-    for (int i = 0; i < N; ++i)
-      if (dropped[i]) {
-        const HoldCommand c = free_flight_hold(known.m_i[i], known.g, hold_p.col(i), hold_psi[i],
-                                               m.p_i.col(i), m.v_i.col(i), m.Theta_i.col(i),
-                                               m.w_i.col(i));
-        cout_.F[i] = c.F;
-        cout_.tau.col(i) = c.tau;
-      }
-  };
-
-  // Statistics at a control instant t, the same in both modes: from the controller output
-  // (cout_) and the measurement (meas) of the evaluation at the state logged at t, and the
-  // plant output po there. Returns whether some thrust command lies outside [0, F_Mi].
-  auto sample_statistics = [&](double t, const PlantOutput& po) {
-    update_tail(sum.d_eL, cout_.d_eL, t, tail_start);
-    update_tail(sum.d_ei, cout_.d_ei.maxCoeff(), t, tail_start);
-    update_tail(sum.d_eij_abs, cout_.d_eij.size() ? cout_.d_eij.cwiseAbs().maxCoeff() : 0.0, t,
-                tail_start);
-    update_tail(sum.payload_attitude_error, attitude_error_norm(cout_.z_3L), t, tail_start);
-    double worst_att = 0.0;
-    for (int i = 0; i < N; ++i) worst_att = std::max(worst_att, attitude_error_norm(cout_.z_3i.col(i)));
-    update_tail(sum.uav_attitude_error, worst_att, t, tail_start);
-    sum.max_commanded_thrust = std::max(sum.max_commanded_thrust, cout_.F.maxCoeff());
-    sum.min_commanded_thrust = std::min(sum.min_commanded_thrust, cout_.F.minCoeff());
-    sum.max_applied_thrust = std::max(sum.max_applied_thrust, po.thrust_applied.maxCoeff());
-    bool saturated = false;
-    for (int i = 0; i < N; ++i)
-      saturated = saturated || cout_.F[i] >= model.quadrotors[i].max_thrust || cout_.F[i] < 0.0;
-    if (cout_.deadlock_count > 0) ++sum.deadlock_events;
-    bool upright = std::abs(meas.Theta_L.x()) < M_PI / 2 && std::abs(meas.Theta_L.y()) < M_PI / 2;
-    for (int i = 0; i < N; ++i)
-      upright = upright && std::abs(meas.Theta_i(0, i)) < M_PI / 2 &&
-                std::abs(meas.Theta_i(1, i)) < M_PI / 2;
-    if (!upright) {
-      ++sum.attitude_assumption_samples;
-      if (!sum.attitude_assumption_first_time) sum.attitude_assumption_first_time = t;
-    }
-    sum.rotor_clamped += cout_.rotor_clamped;
-    return saturated;
-  };
-
-  // The constraints at t = 0 count too (preflight refuses a start outside them).
-  if (filter.start(0.0, &fault) && sample_ref(0.0)) {
-    --sum.integration_steps;
-    record_tension = false;
-    monitor(state, integrator.evaluate(state, input));
-    record_tension = true;
+  ClosedLoop loop(s, setup, wind_model, sink, sum);
+  loop.check_start();
+  if (loop.zoh) {
+    ZohStepper stepper(loop);
+    fly(loop, stepper, options);
+  } else {
+    ContinuousStepper stepper(loop);
+    fly(loop, stepper, options);
   }
-
-  // --- continuous mode: the controller inside every derivative evaluation (see the top) ---
-  ReferenceSample ref_fb = gen.make_sample();  // the reference at the stage time
-  ReferenceFault fb_fault;
-  PlantInput held_input(N);  // input of the last evaluation inside (11)-(13)
-  Eigen::VectorXd held_estimate_dot = Eigen::VectorXd::Zero(estimates.size());
-  bool have_held = false, fb_reference_failed = false;
-  const char* fb_failure = nullptr;
-  // (t, x, estimates) => (F_i, tau_i, estimate_dot): Section IV at the stage point.
-  const FeedbackFn feedback = [&](double t, const State& st, const Eigen::VectorXd& est_,
-                                  PlantInput& in, Eigen::VectorXd& est_dot) {
-    const FormationLoad stage_load = formation_load(params, est_, N, t);  // C14
-    if (!gen.sample(t, ref_fb, &fb_fault, filter.state_at(t), lean ? &stage_load : nullptr)) {
-      fb_reference_failed = true;
-      return false;
-    }
-    if (wind_model) in.wind = input.wind;  // the wind of the period, held
-    const Ratios r = constraint_ratios(model, st.x, ref_fb, p_uav, dropped);
-    const double worst = std::max({r.payload, r.uav, r.separation});
-    if (worst < 1.0) {
-      measure(model, st, meas);
-      controller_step(params, known, ref_fb, team_measurement(meas, ref_fb), est_, cws, cout_);
-      fly_freed(meas);
-      ++sum.control_steps;
-      if (cout_.ok && cout_.F.allFinite() && cout_.tau.allFinite() &&
-          cout_.estimate_dot.allFinite()) {
-        in.thrust = cout_.F;
-        in.torque = cout_.tau;
-        if (model.rotor_level()) in.rotor_speed = cout_.rotor_speed;
-        est_dot = cout_.estimate_dot;
-        held_input.thrust = in.thrust;
-        held_input.torque = in.torque;
-        held_input.rotor_speed = in.rotor_speed;
-        held_input.wind = in.wind;
-        held_estimate_dot = est_dot;
-        have_held = true;
-        return true;
-      }
-      // The controller's own constraint test may differ from d/Omega < 1 in the last bit.
-      if (cout_.ok || worst < 1.0 - 1e-9) {
-        fb_failure = cout_.ok ? "non-finite command" : cout_.failure;
-        return false;
-      }
-    }
-    if (!have_held) {
-      fb_failure = "the state is outside a constraint before the first control evaluation";
-      return false;
-    }
-    // Beyond a constraint: the last input and estimate rates inside it, held.
-    in.thrust = held_input.thrust;
-    in.torque = held_input.torque;
-    in.rotor_speed = held_input.rotor_speed;
-    est_dot = held_estimate_dot;
-    return true;
-  };
-  auto feedback_error = [&] {
-    std::string why = integrator.error();
-    if (fb_reference_failed) why += ": " + gen.describe(fb_fault);
-    else if (fb_failure) why += fmt::format(": controller: {}", fb_failure);
-    const double worst = std::max({last_ratios.payload, last_ratios.uav, last_ratios.separation});
-    if (have_last && worst >= 1.0 - kBoundaryBand) {
-      const char* which = worst == last_ratios.payload ? "payload (11)"
-                          : worst == last_ratios.uav   ? "UAV (12)"
-                                                       : "separation (13)";
-      why += fmt::format("; the state is at the {} constraint boundary (d/Omega = 1 - {:.2g}), "
-                         "where the barrier makes the continuous closed loop singular",
-                         which, 1.0 - worst);
-    }
-    return why;
-  };
-  // A failed continuous-mode step. Next to a bound the barrier terms of (15), and so the law,
-  // grow without limit and an adaptive step shrinks to nothing there: a step-size collapse
-  // with the last accepted state within kBoundaryBand of a bound is that constraint's
-  // crossing (family, indices, the time of that state), not a numerical failure. Anything
-  // else (a reference or controller fault, a collapse away from the bounds) is one.
-  auto continuous_step_failed = [&] {
-    const double worst = std::max({last_ratios.payload, last_ratios.uav, last_ratios.separation});
-    if (!have_last || worst < 1.0 - kBoundaryBand || fb_reference_failed || fb_failure ||
-        integrator.status() != IntegrationStatus::kStepCollapse) {
-      fail(state.t, feedback_error());
-      return;
-    }
-    const ConstraintFamily fam = worst == last_ratios.payload ? ConstraintFamily::kPayload
-                                 : worst == last_ratios.uav   ? ConstraintFamily::kUav
-                                                              : ConstraintFamily::kSeparation;
-    std::vector<int> idx;
-    if (fam == ConstraintFamily::kUav) idx = {last_ratios.uav_index + 1};
-    if (fam == ConstraintFamily::kSeparation) idx = {last_ratios.pair_i + 1, last_ratios.pair_j + 1};
-    family_stats(fam).held = false;
-    Violation v{last_ratio_t, fam, std::move(idx), worst};
-    v.step_collapse = true;
-    sum.first_violation = std::move(v);
-    sum.constraints_held = false;
-    stop = true;
-    // The last accepted state, where the law is still defined, ends the trajectory.
-    if (state.t > last_row_t && sample_ref(state.t) &&
-        integrator.evaluate(state, estimates, feedback))
-      log_row(integrator.output());
-  };
-
-  // The wind at the true positions at control instant t into input.wind, and its statistics.
-  auto update_wind = [&](double t) {
-    for (int k = 0; k <= N; ++k) body_p.col(k) = body(state.x, k).p;
-    Expression::EvalStatus st;
-    int axis = 0;
-    if (!wind_sample(*wind_model, *wind_state, t, body_p, input.wind, &st, &axis)) {
-      fail(t, fmt::format("environment.wind.mean[{}]: {}", axis, wind_model->mean[axis].describe(st)));
-      return false;
-    }
-    const Vec3 w = input.wind.col(0);
-    ++wind_samples;
-    wind_sum.mean += w;
-    wind_sq += w.cwiseProduct(w);
-    wind_sum.mean_speed += w.norm();
-    wind_sum.max_speed = std::max(wind_sum.max_speed, w.norm());
-    return true;
-  };
-
-  // --- the loop over control instants t_k = k Tc, both modes ---
-  // ZOH: the controller at t_k, its commands held over [t_k, t_k+1), the estimates by
-  // forward Euler. Continuous: the controller inside every stage, at t_k only re-evaluated
-  // at the logged state (that evaluation is the first stage of the next step).
-  double next_progress = 0.0;
-  for (long k = 0; k <= n_control && !stop; ++k) {
-    const double t = static_cast<double>(k) * Tc;
-    state.t = t;  // exact control instants (advance() and advance_feedback() end on them)
-    if (lean) {  // C14: the load from the estimates at t_k (not the last period's extrapolation)
-      load = formation_load(params, estimates, N, t);
-      ref_valid = false;
-    }
-    if (!sample_ref(t)) { fail(t, gen.describe(fault)); break; }
-    if (wind_model) {
-      if (!update_wind(t)) break;
-      if (actuated) hold_wind(*actuators, integrator, input.wind);
-      // The continuous law's feedback reads the held wind: no reuse of the last evaluation.
-      if (!zoh) integrator.forget_evaluation();
-    }
-    apply_due_events(t);
-    const PlantOutput* po = nullptr;
-    if (zoh) {
-      measure(model, state, meas);
-      // What the controller is given: the true state, or the sensed one (sensing.h).
-      const Measurement& seen = sensed ? measure(s.sensing, *sensing, model, state) : meas;
-      controller_step(params, known, ref, team_measurement(seen, ref), estimates, cws, cout_);
-      fly_freed(seen);
-      if (!cout_.ok || !cout_.F.allFinite() || !cout_.tau.allFinite() ||
-          !cout_.estimate_dot.allFinite()) {
-        fail(t, fmt::format("controller: {}", cout_.ok ? "non-finite command" : cout_.failure));
-        break;
-      }
-      ++sum.control_steps;
-      if (actuated) {  // the commands on their way through the actuators (actuators.h)
-        command(*actuators, t, cout_.F, cout_.tau);
-        po = evaluate(*actuators, integrator, state);
-        if (!po) { fail(t, integrator.error()); break; }
-      } else {  // hold the commands
-        input.thrust = cout_.F;
-        input.torque = cout_.tau;
-        if (model.rotor_level()) input.rotor_speed = cout_.rotor_speed;
-        po = &integrator.evaluate(state, input);
-      }
-    } else {
-      // The controller at the logged state: cout_ and meas for the statistics and the row.
-      if (!integrator.evaluate(state, estimates, feedback)) { fail(t, feedback_error()); break; }
-      po = &integrator.output();
-    }
-
-    const bool saturated = sample_statistics(t, *po);
-    if (k % out_every == 0) log_row(*po);
-    if (k == n_control) { sum.completed = true; break; }
-    if (options.progress && t >= next_progress) {
-      options.progress(t, s.duration);
-      next_progress += options.progress_interval;
-    }
-
-    // Integrate over the control period: commands held (ZOH) or the controller at every
-    // stage with the estimates as auxiliary state (continuous).
-    // The period ends on the exact next instant (k + 1) Tc in both modes (not t + Tc, which
-    // differs from it in the last bit for about a third of the periods at Tc = 1 ms): the
-    // monitor's reference sample at the period's end is then always the next instant's.
-    const double t_next = static_cast<double>(k + 1) * Tc;
-    if (zoh) {
-      if (!(actuated ? advance(*actuators, integrator, state, t_next, observer)
-                     : integrator.advance(state, input, t_next, observer))) {
-        fail(state.t, integrator.error());
-        break;
-      }
-    } else if (!integrator.advance_feedback(state, estimates, feedback, t_next, observer)) {
-      continuous_step_failed();
-      break;
-    }
-    if (!filter.advance(t_next, &fault)) { fail(t, gen.describe(fault)); break; }
-    if (saturated) sum.time_saturated += Tc;
-    if (zoh) estimates.noalias() += Tc * cout_.estimate_dot;  // forward Euler over the period
-    if (stop) {
-      // Log the state at the end of the period in which the constraint was crossed, with
-      // the plant input held from the last evaluation inside the constraints (the barriers,
-      // and so the law, are undefined beyond the crossing).
-      if (sample_ref(state.t)) {
-        const PlantOutput* end = actuated ? evaluate(*actuators, integrator, state)
-                                          : &integrator.evaluate(state, zoh ? input : held_input);
-        if (end) log_row(*end);
-      }
-    }
-  }
-  if (wind_model && wind_samples > 0) {
-    const double n = static_cast<double>(wind_samples);
-    wind_sum.mean /= n;
-    wind_sum.mean_speed /= n;
-    wind_sum.std = (wind_sq / n - wind_sum.mean.cwiseProduct(wind_sum.mean)).cwiseMax(0.0).cwiseSqrt();
-    wind_sum.window_clamped = wind_state->clamped;
-    sum.wind = wind_sum;
-  }
-  const auto& st = integrator.stats();
-  sum.slack_events = st.slack_events;
-  sum.taut_events = st.taut_events;
-  sum.simulated_time = state.t;
-  if (!std::isfinite(sum.min_tension)) sum.min_tension = 0.0;
-  if (!std::isfinite(sum.min_commanded_thrust)) sum.min_commanded_thrust = 0.0;
+  loop.report();
   sum.wall_time = wall_time();
-  if (options.progress) options.progress(state.t, s.duration);
+  if (options.progress) options.progress(loop.state.t, s.duration);
   return sum;
 }
 
