@@ -1,7 +1,10 @@
 // The stages of simulate() on their own: the trajectory log table (names and values from
-// one table) and the constraint monitor (worst ratios, the first crossing, a step collapse).
+// one table), the constraint monitor (worst ratios, the first crossing, a step collapse)
+// and the flight's failures (when an event acts, the team law's view of a freed vehicle).
 #include "simulate_stages.h"
 
+#include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -243,6 +246,40 @@ TEST(ConstraintMonitor, AStepCollapseAtTheBoundIsItsCrossing) {
   Summary sum;
   monitor.report(sum);
   EXPECT_EQ(sum.min_tension, 0.0);  // no tension was recorded
+}
+
+TEST(FlightEvents, ABreakActsAtTheFirstControlInstantAndFreesItsVehicle) {
+  // GIVEN a cable break of vehicle 2 at 0.0105 s, control period 1 ms
+  Scenario s = load_shipped_scenario("test-short.yaml");
+  const int N = s.model.num_uavs();
+  Model plant = s.model;
+  State st = make_initial_state(plant, s.initial);
+  Integrator integrator(plant, s.integrator);
+  std::vector<Event> list{Event{Event::Kind::kCableBreak, 0.0105, 1, 0.0}};
+  FlightEvents events(list, N, 1e-3);
+  std::vector<EventRecord> applied;
+  applied.reserve(1);
+  // WHEN the control instants 10 ms and 11 ms come
+  events.apply_due(0.010, plant, st, integrator, applied);
+  const bool before = events.dropped()[1];
+  events.apply_due(0.011, plant, st, integrator, applied);
+  // THEN it acts at 11 ms, once, and the team law's view feeds vehicle 2 its reference
+  EXPECT_FALSE(before);
+  ASSERT_EQ(applied.size(), 1u);
+  EXPECT_EQ(applied[0].applied_time, 0.011);
+  EXPECT_TRUE(events.dropped()[1]);
+  EXPECT_FALSE(std::isfinite(plant.quadrotors[1].cable_length));
+  Measurement m(N);
+  m.p_i.setConstant(1.0);
+  m.v_i.setConstant(2.0);
+  ReferenceSample ref(N);
+  for (int i = 0; i < N; ++i) ref.p_di[i].setConstant(5.0 + i);
+  const Measurement& view = events.team_measurement(m, ref);
+  EXPECT_EQ(view.p_i.col(1), ref.p_di[1].col(0));
+  EXPECT_EQ(view.v_i.col(1), ref.p_di[1].col(1));
+  EXPECT_EQ(view.p_i.col(0), m.p_i.col(0));  // the others as measured
+  events.apply_due(0.012, plant, st, integrator, applied);
+  EXPECT_EQ(applied.size(), 1u);
 }
 
 }  // namespace
