@@ -552,6 +552,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
   LoopSetup setup(s);
   if (setup.error) {
     sum.numerical_failure = fmt::format("cannot start: {}", *setup.error);
+    sum.refused = true;
     sum.numerical_failure_time = 0.0;
     sum.wall_time = wall_time();
     return sum;
@@ -564,6 +565,7 @@ Summary simulate(const Scenario& s, TrajectorySink* sink, const SimulateOptions&
     wind_model = make_scenario_wind(s, &we);
     if (!wind_model) {
       sum.numerical_failure = fmt::format("cannot start: {}: {}", we.key, we.message);
+      sum.refused = true;
       sum.wall_time = wall_time();
       return sum;
     }

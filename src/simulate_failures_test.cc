@@ -31,6 +31,7 @@ TEST(SimulateFailures, BadControllerParametersAreRefusedAndDoNotRun) {
   ASSERT_TRUE(sum.numerical_failure);
   EXPECT_THAT(*sum.numerical_failure, HasSubstr("cannot start"));
   EXPECT_THAT(*sum.numerical_failure, HasSubstr(*why));
+  EXPECT_TRUE(sum.refused);
   EXPECT_EQ(sum.numerical_failure_time, 0.0);
   EXPECT_EQ(sum.control_steps, 0);
   EXPECT_EQ(sum.integration_steps, 0);

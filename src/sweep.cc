@@ -206,7 +206,7 @@ std::optional<Verdict> parse_verdict(std::string_view name) {
 MemberOutcome outcome_of(const Summary& summary) {
   MemberOutcome o;
   o.summary = summary;
-  if (summary.numerical_failure && summary.numerical_failure->rfind("cannot start: ", 0) == 0) {
+  if (summary.refused) {
     o.verdict = Verdict::kRefused;
     o.reason = *summary.numerical_failure;
   } else if (!summary.constraints_held) {

@@ -206,6 +206,8 @@ TEST(SweepVerdicts, GivenSummaries_WhenJudged_ThenHeldCrossedFailedRefused) {
   EXPECT_EQ(outcome_of(s).verdict, Verdict::kFailed);
   EXPECT_NE(outcome_of(s).reason.find("non-finite state"), std::string::npos);
   s.numerical_failure = "cannot start: rank(P) < 6";
+  EXPECT_EQ(outcome_of(s).verdict, Verdict::kFailed);  // the flag decides, not the text
+  s.refused = true;
   EXPECT_EQ(outcome_of(s).verdict, Verdict::kRefused);
   for (Verdict v : {Verdict::kHeld, Verdict::kCrossed, Verdict::kFailed, Verdict::kRefused, Verdict::kInfeasible})
     EXPECT_EQ(parse_verdict(verdict_name(v)), v);

@@ -94,6 +94,9 @@ struct Summary {
   std::optional<WindSummary> wind;  ///< set when environment.wind is on
   std::vector<EventRecord> events;  ///< failures that happened (cotrans/events.h), in order
   std::optional<std::string> numerical_failure;  ///< set: the run stopped on a NaN etc.
+  /// The run never started (set-up refused: the message in numerical_failure begins with
+  /// "cannot start: "). A program branches on this, not on the text.
+  bool refused = false;
   double numerical_failure_time = 0.0;
 };
 

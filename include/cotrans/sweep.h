@@ -94,7 +94,7 @@ struct MemberOutcome {
 };
 
 /// The verdict of a finished flight: crossed if a constraint was crossed, else failed on a
-/// numerical failure ("cannot start: ..." is a refusal), else held.
+/// numerical failure (Summary::refused: a refusal), else held.
 MemberOutcome outcome_of(const Summary& summary);
 
 // ---- statistics ----
