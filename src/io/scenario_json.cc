@@ -1,7 +1,14 @@
+// The resolved scenario as JSON: the tables of io/scenario_schema.h in order, structured
+// values (shapes, wind, noise, events...) by their own rules below.
 #include "io/scenario_json.h"
 
+#include <cstddef>
+#include <optional>
 #include <string>
+#include <variant>
 #include <vector>
+
+#include "io/scenario_schema.h"
 
 namespace cotrans::io {
 
@@ -20,8 +27,6 @@ json inertia(const Mat3& J) {
   for (int r = 0; r < 3; ++r) rows.push_back(vec(J.row(r).transpose()));
   return rows;
 }
-
-json bound(const BoundSpec& b) { return json{{"start", b.start}, {"end", b.end}, {"rate", b.rate}}; }
 
 json wind_json(const WindSpec& w) {
   json out;
@@ -69,25 +74,6 @@ json body_noise_json(const BodyNoise& b) {
   return out;
 }
 
-json sensing_json(const SensingSpec& g) {
-  json out = json::object();
-  if (g.payload.active()) out["payload"] = body_noise_json(g.payload);
-  if (g.vehicles.active()) out["vehicles"] = body_noise_json(g.vehicles);
-  if (g.cable_direction.active()) out["cable_direction"] = noise_json(g.cable_direction);
-  out["delay"] = g.delay;
-  out["rate"] = g.rate;
-  return out;
-}
-
-json actuators_json(const ActuatorSpec& a) {
-  json out = json::object();
-  if (!a.thrust_time_constant.empty()) out["thrust_time_constant"] = per_vehicle(a.thrust_time_constant);
-  if (!a.torque_time_constant.empty()) out["torque_time_constant"] = per_vehicle(a.torque_time_constant);
-  if (!a.thrust_rate_limit.empty()) out["thrust_rate_limit"] = per_vehicle(a.thrust_rate_limit);
-  out["computation_delay"] = a.computation_delay;
-  return out;
-}
-
 json events_json(const std::vector<Event>& events) {
   json out = json::array();
   for (const Event& e : events) {
@@ -98,147 +84,120 @@ json events_json(const std::vector<Event>& events) {
   return out;
 }
 
-json known_json(const KnownModel& k) {
+// Writes a value of the schema (scenario_schema.h) as JSON.
+struct ValueJson {
+  const Scenario& s;
+  int i;
+  json operator()(const SchemaCustom&) const { return nullptr; }
+  json operator()(const SchemaNested&) const { return nullptr; }
+  json operator()(const SchemaChoice& c) const {
+    return c.options[static_cast<std::size_t>(c.read(s, i))];
+  }
+  json operator()(const SchemaMember<Vec3>& m) const { return vec(m.read(s, i)); }
+  json operator()(const SchemaMember<Mat3>& m) const { return inertia(m.read(s, i)); }
+  json operator()(const SchemaMember<std::vector<double>>& m) const { return per_vehicle(m.read(s, i)); }
+  json operator()(const SchemaMember<std::optional<double>>& m) const { return *m.read(s, i); }
+  template <class V>
+  json operator()(const SchemaMember<V>& m) const {
+    return m.read(s, i);
+  }
+};
+
+// The custom values (SchemaCustom), by key path; nothing for a key it does not write.
+std::optional<json> custom_json(const std::string& path, const Scenario& s);
+
+// A mapping of the schema in table order: the keys whose `written` holds, an unset optional
+// left out, nested tables and custom values written by their own rules.
+json table_json(const SchemaTable& table, const std::string& path, const Scenario& s, int i) {
   json out = json::object();
-  if (k.payload_mass) out["payload_mass"] = *k.payload_mass;
-  if (!k.mass.empty()) out["mass"] = per_vehicle(k.mass);
-  if (!k.cable_length.empty()) out["cable_length"] = per_vehicle(k.cable_length);
-  if (!k.max_thrust.empty()) out["max_thrust"] = per_vehicle(k.max_thrust);
-  if (!k.attachment.empty()) {
-    json a = json::array();
-    for (const Vec3& r : k.attachment) a.push_back(vec(r));
-    out["attachment"] = a;
+  for (const SchemaField& f : table) {
+    if (f.written && !f.written(s, i)) continue;
+    const std::string p = path.empty() ? f.key : path + "." + f.key;
+    if (const auto* n = std::get_if<SchemaNested>(&f.access)) {
+      out[f.key] = table_json(n->table(), p, s, i);
+    } else if (std::holds_alternative<SchemaCustom>(f.access)) {
+      if (auto v = custom_json(p, s)) out[f.key] = std::move(*v);
+    } else if (const auto* o = std::get_if<SchemaMember<std::optional<double>>>(&f.access);
+               o && !o->read(s, i)) {
+      continue;
+    } else {
+      out[f.key] = std::visit(ValueJson{s, i}, f.access);
+    }
   }
   return out;
 }
 
-}  // namespace
+json shape_json(const PayloadShape& shape) {
+  if (shape.kind == PayloadShape::Kind::kBox) return json{{"box", vec(shape.box_sides)}};
+  json vertices = json::array();
+  for (const auto& v : shape.vertices) vertices.push_back(vec2(v));
+  return json{{"prism", json{{"vertices", vertices}, {"height", shape.height}}}};
+}
 
-json scenario_to_json(const Scenario& s) {
-  const Model& m = s.model;
-  const InitialCondition& ic = s.initial;
-  const int N = m.num_uavs();
-  json j;
-  j["gravity"] = m.gravity;
-  j["duration"] = s.duration;
-
-  json payload;
-  payload["mass"] = m.payload.mass;
-  payload["inertia"] = inertia(m.payload.inertia);
-  payload["position"] = vec(ic.payload_position);
-  payload["euler"] = vec(ic.payload_euler);
-  payload["velocity"] = vec(ic.payload_velocity);
-  payload["angular_velocity"] = vec(ic.payload_angular_velocity);
-  const PayloadShape& shape = s.payload_shape;
-  if (shape.kind == PayloadShape::Kind::kBox) {
-    payload["shape"] = json{{"box", vec(shape.box_sides)}};
-  } else if (shape.kind == PayloadShape::Kind::kPrism) {
-    json vertices = json::array();
-    for (const auto& v : shape.vertices) vertices.push_back(vec2(v));
-    payload["shape"] = json{{"prism", json{{"vertices", vertices}, {"height", shape.height}}}};
-  }
-  // Drag and wind keys appear when they are on (the still-air file stays as it was); with
-  // wind the payload's drag is always written, since its default depends on the shape.
-  const bool wind = s.environment.wind.enabled;
-  if (wind || m.payload.drag_area != Vec3::Zero()) payload["drag"] = vec(m.payload.drag_area);
-  j["payload"] = payload;
-
-  auto at = [](const std::vector<Vec3>& v, int i) {
-    return i < static_cast<int>(v.size()) ? v[i] : Vec3::Zero().eval();
-  };
+json quadrotors_json(const Scenario& s) {
   json quads = json::array();
-  for (int i = 0; i < N; ++i) {
-    const QuadrotorModel& q = m.quadrotors[i];
-    json e;
-    e["mass"] = q.mass;
-    e["inertia"] = inertia(q.inertia);
-    e["max_thrust"] = q.max_thrust;
-    e["cable_length"] = q.cable_length;
-    e["attachment"] = vec(q.attachment);
-    e["cable_direction"] = vec(at(ic.cable_direction, i));
-    e["euler"] = vec(at(ic.uav_euler, i));
-    e["velocity"] = vec(at(ic.uav_velocity, i));
-    e["angular_velocity"] = vec(at(ic.uav_angular_velocity, i));
-    if (q.rotor)
-      e["rotor"] = json{{"arm_length", q.rotor->arm_length},
-                        {"thrust_factor", q.rotor->thrust_factor},
-                        {"drag_factor", q.rotor->drag_factor},
-                        {"max_speed", q.rotor->max_speed}};
-    if (q.drag_area != Vec3::Zero()) e["drag"] = vec(q.drag_area);
-    if (q.rotor_drag != 0.0) e["rotor_drag"] = q.rotor_drag;
-    quads.push_back(e);
-  }
-  j["quadrotors"] = quads;
+  for (int i = 0; i < s.model.num_uavs(); ++i)
+    quads.push_back(table_json(schema::quadrotor(), "quadrotors[]", s, i));
+  return quads;
+}
 
-  const CableSettings& c = m.cables;
-  j["cables"] = json{{"model", c.kind == CableKind::kRigid ? "rigid" : "elastic"},
-                     {"stiffness", c.stiffness},
-                     {"damping", c.damping},
-                     {"baumgarte_rate", c.baumgarte_rate},
-                     {"slack_threshold", c.slack_threshold}};
-
-  const IntegratorSettings& g = s.integrator;
-  j["simulation"] = json{{"integrator", g.kind == IntegratorKind::kRk4 ? "rk4" : "dopri5"},
-                         {"dt", g.dt},
-                         {"rtol", g.rtol},
-                         {"atol", g.atol},
-                         {"control_rate", s.simulation.control_rate},
-                         {"mode", s.simulation.mode == ControlMode::kZoh ? "zoh" : "continuous"},
-                         {"output_rate", s.simulation.output_rate}};
-
-  const ReferenceSpec& r = s.reference;
-  json ref;
-  ref["payload_position"] = r.payload_position;
-  ref["payload_euler"] = r.payload_euler;
-  if (r.uav_yaw.size() == 1) ref["uav_yaw"] = r.uav_yaw[0];
-  else ref["uav_yaw"] = r.uav_yaw;
-  const FormationSpec& f = r.formation;
-  ref["formation"] = json{{"rule", f.rule == FormationRule::kLookahead ? "lookahead" : "balanced"},
-                          {"phi", f.phi},
-                          {"lookahead", f.lookahead},
-                          {"spread", f.spread},
-                          {"nominal_inertia", inertia(f.nominal_inertia)},
-                          {"hover_distance", f.hover_distance},
-                          {"filter_bandwidth", f.filter_bandwidth},
-                          {"filter_order", f.filter_order},
-                          {"start", f.start == FormationSpec::Start::kInitial ? "initial" : "balanced"},
-                          {"start_blend_time", f.start_blend_time}};
-  j["reference"] = ref;
-
-  const ConstraintSpec& k = s.constraints;
-  j["constraints"] = json{{"payload", bound(k.payload)},
-                          {"uav", bound(k.uav)},
-                          {"separation_upper", bound(k.separation_upper)},
-                          {"separation_lower", bound(k.separation_lower)}};
-
+// The variant, then every gain (a number for payload keys, a list of N per vehicle), then
+// what the controller is told.
+json controller_json(const Scenario& s) {
   json ctl;
-  ctl["variant"] = s.controller.variant == ControllerVariant::kPrinted ? "printed" : "corrected";
+  ctl["variant"] = std::visit(ValueJson{s, 0}, schema::field(schema::controller(), "variant").access);
   for_each_controller_param(s.controller, [&](std::string_view key, const std::vector<double>& v) {
     if (v.size() == 1) ctl[std::string(key)] = v[0];
     else ctl[std::string(key)] = v;
   });
-  if (!s.known.empty()) ctl["known"] = known_json(s.known);
-  j["controller"] = ctl;
-
-  json obstacles = json::array();
-  for (const Obstacle& o : s.obstacles)
-    obstacles.push_back(json{{"center", vec2(o.center)},
-                             {"radius", o.radius},
-                             {"z", json::array({o.z_min, o.z_max})}});
-  j["obstacles"] = obstacles;
-  j["disturbance_seed"] = s.disturbance_seed;
-  if (wind || m.air_density != Model{}.air_density) {
-    json env;
-    env["air_density"] = m.air_density;
-    if (wind) env["wind"] = wind_json(s.environment.wind);
-    j["environment"] = env;
-  }
-  // The disturbed world's other blocks, when on (still-air, ideal files stay as they were).
-  if (s.sensing.enabled()) j["sensing"] = sensing_json(s.sensing);
-  if (s.actuators.enabled()) j["actuators"] = actuators_json(s.actuators);
-  if (!s.events.empty()) j["events"] = events_json(s.events);
-  return j;
+  const SchemaField& known = schema::field(schema::controller(), "known");
+  if (known.written(s, 0)) ctl["known"] = table_json(schema::known(), "controller.known", s, 0);
+  return ctl;
 }
+
+json obstacles_json(const std::vector<Obstacle>& obstacles) {
+  json out = json::array();
+  for (const Obstacle& o : obstacles)
+    out.push_back(json{{"center", vec2(o.center)},
+                       {"radius", o.radius},
+                       {"z", json::array({o.z_min, o.z_max})}});
+  return out;
+}
+
+std::optional<json> custom_json(const std::string& path, const Scenario& s) {
+  const ReferenceSpec& r = s.reference;
+  if (path == "payload.shape") {
+    if (s.payload_shape.kind == PayloadShape::Kind::kNone) return std::nullopt;
+    return shape_json(s.payload_shape);
+  }
+  // Drag appears when it is on (the still-air file stays as it was); with wind the payload's
+  // drag is always written, since its default depends on the shape.
+  if (path == "payload.drag") {
+    if (!s.environment.wind.enabled && s.model.payload.drag_area == Vec3::Zero()) return std::nullopt;
+    return vec(s.model.payload.drag_area);
+  }
+  if (path == "quadrotors") return quadrotors_json(s);
+  if (path == "reference.payload_position") return r.payload_position;
+  if (path == "reference.payload_euler") return r.payload_euler;
+  if (path == "reference.uav_yaw") return r.uav_yaw.size() == 1 ? json(r.uav_yaw[0]) : json(r.uav_yaw);
+  if (path == "controller") return controller_json(s);
+  if (path == "controller.known.attachment") {
+    json a = json::array();
+    for (const Vec3& x : s.known.attachment) a.push_back(vec(x));
+    return a;
+  }
+  if (path == "obstacles") return obstacles_json(s.obstacles);
+  if (path == "environment.wind") return wind_json(s.environment.wind);
+  if (path == "sensing.payload") return body_noise_json(s.sensing.payload);
+  if (path == "sensing.vehicles") return body_noise_json(s.sensing.vehicles);
+  if (path == "sensing.cable_direction") return noise_json(s.sensing.cable_direction);
+  if (path == "events") return events_json(s.events);
+  return std::nullopt;  // quadrotor_defaults: the dump writes every vehicle in full
+}
+
+}  // namespace
+
+json scenario_to_json(const Scenario& s) { return table_json(schema::top(), "", s, 0); }
 
 json scenario_provenance_json(const Scenario& s) {
   json j;

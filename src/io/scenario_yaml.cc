@@ -1,8 +1,10 @@
-// YAML scenario loader: maps the file format of docs/scenario.md onto Scenario, one key at a
-// time, and reports the first problem with its file, key path, line and fix.
+// YAML scenario loader: maps the file format of docs/scenario.md onto Scenario, walking the
+// tables of io/scenario_schema.h (plain keys read generically, structured ones by hand), and
+// reports the first problem with its file, key path, line and fix.
 #include "io/scenario_yaml.h"
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <charconv>
 #include <cstdint>
@@ -13,13 +15,17 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <variant>
 #include <vector>
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include "io/did_you_mean.h"
+#include "io/scenario_schema.h"
 #include "text.h"
 
 namespace cotrans::io {
@@ -270,29 +276,38 @@ class Loader {
             fmt::format("write one of {}", list));
   }
 
-  void read_payload(const YAML::Node& n, Scenario& s);
+  // A mapping of the schema (scenario_schema.h): its keys checked, then every given key read
+  // in the table's order (a required one missing is an error); custom keys by read_custom.
+  void read_table(const YAML::Node& n, const std::string& path, const SchemaTable& table,
+                  Scenario& s, int i);
+  void read_key(const YAML::Node& n, const std::string& path, const SchemaField& f, Scenario& s,
+                int i);
+  // One plain value of the schema into s (vehicle i).
+  void read_value(const SchemaField& f, const YAML::Node& n, const std::string& path, Scenario& s,
+                  int i);
+  double checked(const SchemaField& f, double v, const std::string& path) const {
+    if (f.check)
+      if (auto bad = f.check(v)) fail_at(path, bad->first, bad->second);
+    return v;
+  }
+  // The SchemaCustom keys, by key path.
+  void read_custom(const YAML::Node& n, const std::string& path, Scenario& s);
   void read_payload_drag(const YAML::Node& n, Scenario& s);
-  void read_environment(const YAML::Node& n, Scenario& s);
+  void read_wind(const YAML::Node& w, const std::string& path, Scenario& s);
   void read_turbulence(const YAML::Node& n, const std::string& path, WindSpec& spec);
   void read_gusts(const YAML::Node& n, const std::string& path, WindSpec& spec);
   void read_shape(const YAML::Node& n, const std::string& path, PayloadShape& shape);
   void read_quadrotors(const YAML::Node& defaults, const YAML::Node& list, Scenario& s);
-  void read_quadrotor_field(const YAML::Node& n, const std::string& path, const std::string& field,
-                            int i, Scenario& s);
+  void check_quadrotor_defaults(const YAML::Node& defaults, const std::string& path);
   void read_rotor(const YAML::Node& entry, const YAML::Node& defaults, const std::string& path,
-                  const std::string& defaults_path, RotorModel& r);
-  void read_cables(const YAML::Node& n, CableSettings& c);
-  void read_simulation(const YAML::Node& n, Scenario& s);
-  void read_reference(const YAML::Node& n, Scenario& s);
-  void read_constraints(const YAML::Node& n, ConstraintSpec& c);
-  void read_bound(const YAML::Node& n, const std::string& path, BoundSpec& b);
+                  const std::string& defaults_path, Scenario& s, int i);
+  void read_expressions3(const YAML::Node& v, const std::string& path, std::array<std::string, 3>& dst);
+  void read_uav_yaw(const YAML::Node& v, const std::string& path, ReferenceSpec& r);
   void read_controller(const YAML::Node& n, Scenario& s);
   void read_obstacles(const YAML::Node& n, Scenario& s);
-  void read_known(const YAML::Node& n, Scenario& s);
+  void read_known_attachment(const YAML::Node& a, const std::string& path, KnownModel& k);
   void read_noise(const YAML::Node& n, const std::string& path, QuantityNoise& q);
   void read_body_noise(const YAML::Node& n, const std::string& path, BodyNoise& b);
-  void read_sensing(const YAML::Node& n, SensingSpec& g);
-  void read_actuators(const YAML::Node& n, ActuatorSpec& a);
   void read_events(const YAML::Node& n, Scenario& s);
   // One number (every vehicle) or a list of numbers (one per vehicle).
   std::vector<double> per_vehicle(const YAML::Node& n, const std::string& path) {
@@ -301,70 +316,83 @@ class Loader {
   }
 
   std::string file_;
+  YAML::Node root_;                           // the file's top-level mapping
   std::map<std::string, Where> where_;        // key path -> line/column of its key or element
   std::map<std::string, std::string> alias_;  // merged path -> path it was read from
   bool payload_drag_given_ = false;
 };
 
-const std::vector<std::string> kTopKeys = {
-    "gravity",     "duration",    "payload",    "quadrotor_defaults", "quadrotors", "cables",
-    "simulation",  "reference",   "constraints", "controller",        "obstacles",
-    "disturbance_seed", "environment", "sensing", "actuators", "events"};
-const std::vector<std::string> kPayloadKeys = {"mass",     "inertia",          "position", "euler",
-                                               "velocity", "angular_velocity", "shape", "drag"};
-const std::vector<std::string> kQuadKeys = {
-    "mass",  "inertia",  "max_thrust",       "cable_length", "attachment", "cable_direction",
-    "euler", "velocity", "angular_velocity", "rotor", "drag", "rotor_drag"};
-// Fields every vehicle must have, from its entry or from quadrotor_defaults.
-const std::vector<std::pair<std::string, std::string>> kQuadRequired = {
-    {"mass", "the vehicle mass in kg"},
-    {"inertia", "the vehicle inertia [Jxx, Jyy, Jzz] in kg m^2"},
-    {"max_thrust", "the thrust limit F_M in N"},
-    {"cable_length", "the cable length l_i in m"},
-    {"attachment", "r_i, the attachment point in the payload body frame, in m"},
-    {"cable_direction", "e_i(0), the world-frame unit vector from the UAV to its attachment point"}};
-const std::vector<std::string> kRotorKeys = {"arm_length", "thrust_factor", "drag_factor",
-                                             "max_speed"};
-
 void Loader::load(const YAML::Node& root, Scenario& s) {
   if (!root.IsDefined() || root.IsNull())
     fail("", YAML::Mark::null_mark(), "the file is empty",
          "write a scenario (see docs/scenario.md or scenarios/example-hover.yaml)");
-  check_map(root, "", kTopKeys);
-  if (has(root, "gravity")) s.model.gravity = number(root["gravity"], "gravity");
-  if (has(root, "duration")) s.duration = number(root["duration"], "duration");
-  read_payload(required(root, "", "payload", "the payload's mass and inertia"), s);
-  const YAML::Node defaults = root["quadrotor_defaults"];
-  read_quadrotors(defaults, required(root, "", "quadrotors", "a list with one entry per vehicle"), s);
-  if (has(root, "cables")) read_cables(root["cables"], s.model.cables);
-  if (has(root, "simulation")) read_simulation(root["simulation"], s);
-  if (has(root, "reference")) read_reference(root["reference"], s);
-  if (has(root, "constraints")) read_constraints(root["constraints"], s.constraints);
-  read_controller(root["controller"], s);
-  if (has(root, "obstacles")) read_obstacles(root["obstacles"], s);
-  if (has(root, "disturbance_seed"))
-    s.disturbance_seed = seed(root["disturbance_seed"], "disturbance_seed");
-  if (has(root, "environment")) read_environment(root["environment"], s);
-  if (has(root, "sensing")) read_sensing(root["sensing"], s.sensing);
-  if (has(root, "actuators")) read_actuators(root["actuators"], s.actuators);
-  if (has(root, "events")) read_events(root["events"], s);
+  root_ = root;
+  read_table(root, "", schema::top(), s, 0);
+  // Without a controller block every parameter takes the default variant's value.
+  if (!has(root, "controller"))
+    s.controller = default_params(ControllerParams{}.variant, s.model.num_uavs());
 }
 
-void Loader::read_payload(const YAML::Node& n, Scenario& s) {
-  const std::string p = "payload";
-  check_map(n, p, kPayloadKeys);
-  s.model.payload.mass = number(required(n, p, "mass", "the payload mass in kg"), p + ".mass");
-  s.model.payload.inertia =
-      inertia(required(n, p, "inertia", "the payload inertia [Jxx, Jyy, Jzz] in kg m^2"),
-              p + ".inertia");
-  InitialCondition& ic = s.initial;
-  if (has(n, "position")) ic.payload_position = vec3(n["position"], p + ".position");
-  if (has(n, "euler")) ic.payload_euler = vec3(n["euler"], p + ".euler");
-  if (has(n, "velocity")) ic.payload_velocity = vec3(n["velocity"], p + ".velocity");
-  if (has(n, "angular_velocity"))
-    ic.payload_angular_velocity = vec3(n["angular_velocity"], p + ".angular_velocity");
-  if (has(n, "shape")) read_shape(n["shape"], p + ".shape", s.payload_shape);
-  if (has(n, "drag")) read_payload_drag(n["drag"], s);
+void Loader::read_table(const YAML::Node& n, const std::string& path, const SchemaTable& table,
+                        Scenario& s, int i) {
+  check_map(n, path, schema::keys(table));
+  for (const bool last : {false, true})
+    for (const SchemaField& f : table)
+      if (f.read_last == last) read_key(n, path, f, s, i);
+}
+
+void Loader::read_key(const YAML::Node& n, const std::string& path, const SchemaField& f,
+                      Scenario& s, int i) {
+  const YAML::Node v = n[f.key];
+  if (!v.IsDefined()) {
+    if (!f.required.empty())
+      fail_at(path, fmt::format("missing key '{}'", f.key),
+              fmt::format("add '{}: ...' ({})", f.key, f.required));
+    return;
+  }
+  const std::string p = child(path, f.key);
+  if (const auto* t = std::get_if<SchemaNested>(&f.access)) read_table(v, p, t->table(), s, i);
+  else if (std::holds_alternative<SchemaCustom>(f.access)) read_custom(v, p, s);
+  else read_value(f, v, p, s, i);
+}
+
+void Loader::read_value(const SchemaField& f, const YAML::Node& n, const std::string& path,
+                        Scenario& s, int i) {
+  std::visit(
+      [&](const auto& a) {
+        using A = std::decay_t<decltype(a)>;
+        if constexpr (std::is_same_v<A, SchemaMember<double>> ||
+                      std::is_same_v<A, SchemaMember<std::optional<double>>>)
+          a.get(s, i) = checked(f, number(n, path), path);
+        else if constexpr (std::is_same_v<A, SchemaMember<int>>)
+          a.get(s, i) = static_cast<int>(checked(f, number(n, path), path));
+        else if constexpr (std::is_same_v<A, SchemaMember<std::uint64_t>>) a.get(s, i) = seed(n, path);
+        else if constexpr (std::is_same_v<A, SchemaMember<Vec3>>) a.get(s, i) = vec3(n, path);
+        else if constexpr (std::is_same_v<A, SchemaMember<Mat3>>) a.get(s, i) = inertia(n, path);
+        else if constexpr (std::is_same_v<A, SchemaMember<std::vector<double>>>)
+          a.get(s, i) = per_vehicle(n, path);
+        else if constexpr (std::is_same_v<A, SchemaChoice>) a.set(s, i, choice(n, path, a.options));
+      },
+      f.access);
+}
+
+void Loader::read_custom(const YAML::Node& n, const std::string& p, Scenario& s) {
+  if (p == "quadrotor_defaults") return;  // read with each entry of quadrotors
+  if (p == "quadrotors") read_quadrotors(root_["quadrotor_defaults"], n, s);
+  else if (p == "payload.shape") read_shape(n, p, s.payload_shape);
+  else if (p == "payload.drag") read_payload_drag(n, s);
+  else if (p == "reference.payload_position") read_expressions3(n, p, s.reference.payload_position);
+  else if (p == "reference.payload_euler") read_expressions3(n, p, s.reference.payload_euler);
+  else if (p == "reference.uav_yaw") read_uav_yaw(n, p, s.reference);
+  else if (p == "controller") read_controller(n, s);
+  else if (p == "controller.known.attachment") read_known_attachment(n, p, s.known);
+  else if (p == "obstacles") read_obstacles(n, s);
+  else if (p == "environment.wind") read_wind(n, p, s);
+  else if (p == "sensing.payload") read_body_noise(n, p, s.sensing.payload);
+  else if (p == "sensing.vehicles") read_body_noise(n, p, s.sensing.vehicles);
+  else if (p == "sensing.cable_direction") read_noise(n, p, s.sensing.cable_direction);
+  else if (p == "events") read_events(n, s);
+  else throw std::logic_error("scenario loader: no reader for the custom key " + p);
 }
 
 void Loader::read_payload_drag(const YAML::Node& n, Scenario& s) {
@@ -377,7 +405,7 @@ void Loader::read_payload_drag(const YAML::Node& n, Scenario& s) {
   const char* fix = "write drag: [CdA_x, CdA_y, CdA_z] (m^2, payload body axes) or "
                     "drag: {coefficient: 1.05} (areas from payload.shape)";
   if (!n.IsMap()) fail_at(p, fmt::format("expected a list or a mapping, got {}", describe(n)), fix);
-  check_map(n, p, {"coefficient"});
+  check_map(n, p, schema::keys(schema::payload_drag()));
   const double cd = has(n, "coefficient") ? number(n["coefficient"], p + ".coefficient")
                                           : kBoxDragCoefficient;
   if (s.payload_shape.kind == PayloadShape::Kind::kNone)
@@ -386,14 +414,8 @@ void Loader::read_payload_drag(const YAML::Node& n, Scenario& s) {
   s.model.payload.drag_area = shape_drag_areas(s.payload_shape, cd);
 }
 
-void Loader::read_environment(const YAML::Node& n, Scenario& s) {
-  const std::string p = "environment";
-  check_map(n, p, {"air_density", "wind"});
-  if (has(n, "air_density")) s.model.air_density = number(n["air_density"], p + ".air_density");
-  if (!has(n, "wind")) return;
-  const std::string wp = p + ".wind";
-  const YAML::Node w = n["wind"];
-  check_map(w, wp, {"mean", "turbulence", "gusts"});
+void Loader::read_wind(const YAML::Node& w, const std::string& wp, Scenario& s) {
+  check_map(w, wp, schema::keys(schema::wind()));
   WindSpec& spec = s.environment.wind;
   spec.enabled = true;
   if (has(w, "mean")) {
@@ -414,8 +436,7 @@ void Loader::read_environment(const YAML::Node& n, Scenario& s) {
 }
 
 void Loader::read_turbulence(const YAML::Node& n, const std::string& p, WindSpec& spec) {
-  check_map(n, p, {"intensity", "wind_speed_6m", "sigma", "scale_length", "altitude",
-                   "transport_speed"});
+  check_map(n, p, schema::keys(schema::turbulence()));
   TurbulenceSpec t;
   if (has(n, "intensity") && has(n, "wind_speed_6m"))
     fail_at(p + ".intensity", "is given together with wind_speed_6m",
@@ -451,7 +472,7 @@ void Loader::read_gusts(const YAML::Node& n, const std::string& p, WindSpec& spe
   for (std::size_t i = 0; i < n.size(); ++i) {
     const std::string q = index(p, i);
     note(q, n[i].Mark());
-    check_map(n[i], q, {"time", "amplitude", "direction", "duration", "length"});
+    check_map(n[i], q, schema::keys(schema::gust()));
     GustSpec g;
     g.time = number(required(n[i], q, "time", "when the gust front reaches the payload, in s"), q + ".time");
     g.amplitude = number(required(n[i], q, "amplitude", "the peak gust speed in m/s"), q + ".amplitude");
@@ -465,7 +486,7 @@ void Loader::read_gusts(const YAML::Node& n, const std::string& p, WindSpec& spe
 }
 
 void Loader::read_shape(const YAML::Node& n, const std::string& path, PayloadShape& shape) {
-  check_map(n, path, {"box", "prism"});
+  check_map(n, path, schema::keys(schema::shape()));
   if (n.size() != 1)
     fail_at(path, "must hold exactly one of 'box' or 'prism'",
             "write shape: {box: [sx, sy, sz]} or shape: {prism: {vertices: [[x, y], ...], height: h}}");
@@ -476,7 +497,7 @@ void Loader::read_shape(const YAML::Node& n, const std::string& path, PayloadSha
   }
   const std::string p = path + ".prism";
   const YAML::Node prism = n["prism"];
-  check_map(prism, p, {"vertices", "height"});
+  check_map(prism, p, schema::keys(schema::prism()));
   shape.kind = PayloadShape::Kind::kPrism;
   const YAML::Node v = required(prism, p, "vertices", "the polygon [[x, y], ...] in m");
   if (!v.IsSequence())
@@ -491,34 +512,16 @@ void Loader::read_shape(const YAML::Node& n, const std::string& path, PayloadSha
   shape.height = number(required(prism, p, "height", "the prism height in m"), p + ".height");
 }
 
-void Loader::read_quadrotor_field(const YAML::Node& n, const std::string& path,
-                                  const std::string& field, int i, Scenario& s) {
-  // i < 0: quadrotor_defaults, parsed only to check it.
-  QuadrotorModel dummy;
-  QuadrotorModel& q = i >= 0 ? s.model.quadrotors[i] : dummy;
-  Vec3 v3;
-  if (field == "mass") q.mass = number(n, path);
-  else if (field == "inertia") q.inertia = inertia(n, path);
-  else if (field == "max_thrust") q.max_thrust = number(n, path);
-  else if (field == "cable_length") q.cable_length = number(n, path);
-  else if (field == "attachment") q.attachment = vec3(n, path);
-  else if (field == "drag") q.drag_area = vec3(n, path);
-  else if (field == "rotor_drag") q.rotor_drag = number(n, path);
-  else {
-    v3 = vec3(n, path);
-    if (i < 0) return;
-    InitialCondition& ic = s.initial;
-    if (field == "cable_direction") ic.cable_direction[i] = v3;
-    else if (field == "euler") ic.uav_euler[i] = v3;
-    else if (field == "velocity") ic.uav_velocity[i] = v3;
-    else if (field == "angular_velocity") ic.uav_angular_velocity[i] = v3;
-  }
-}
-
 void Loader::read_rotor(const YAML::Node& entry, const YAML::Node& defaults,
-                        const std::string& path, const std::string& defaults_path, RotorModel& r) {
-  if (entry.IsDefined()) check_map(entry, path, kRotorKeys);
-  for (const std::string& k : kRotorKeys) {
+                        const std::string& path, const std::string& defaults_path, Scenario& s,
+                        int i) {
+  const SchemaTable& table = schema::rotor();
+  if (entry.IsDefined()) check_map(entry, path, schema::keys(table));
+  std::string units;
+  for (const SchemaField& f : table) units += fmt::format("{}{} {}", units.empty() ? "" : ", ", f.key, f.doc);
+  s.model.quadrotors[i].rotor = RotorModel{};
+  for (const SchemaField& f : table) {
+    const std::string& k = f.key;
     YAML::Node src;
     std::string p;
     if (entry.IsDefined() && entry[k].IsDefined()) {
@@ -530,28 +533,35 @@ void Loader::read_rotor(const YAML::Node& entry, const YAML::Node& defaults,
       alias_.emplace(child(path, k), p);
     } else {
       fail_at(entry.IsDefined() ? path : defaults_path, fmt::format("missing key '{}'", k),
-              fmt::format("add '{}: ...' to the rotor block (arm_length [m], thrust_factor "
-                          "[N s^2], drag_factor [N m s^2], max_speed [rad/s])",
-                          k));
+              fmt::format("add '{}: ...' to the rotor block ({})", k, units));
     }
-    const double v = number(src, p);
-    if (k == "arm_length") r.arm_length = v;
-    else if (k == "thrust_factor") r.thrust_factor = v;
-    else if (k == "drag_factor") r.drag_factor = v;
-    else r.max_speed = v;
+    read_value(f, src, p, s, i);
+  }
+}
+
+// quadrotor_defaults is read with each entry; here its keys and values are only checked (into
+// a scratch one-vehicle scenario).
+void Loader::check_quadrotor_defaults(const YAML::Node& defaults, const std::string& dp) {
+  const SchemaTable& table = schema::quadrotor();
+  check_map(defaults, dp, schema::keys(table));
+  Scenario scratch;
+  scratch.model.quadrotors.resize(1);
+  scratch.initial.cable_direction.resize(1);
+  scratch.initial.uav_euler.resize(1);
+  scratch.initial.uav_velocity.resize(1);
+  scratch.initial.uav_angular_velocity.resize(1);
+  for (const SchemaField& f : table) {
+    if (!defaults[f.key].IsDefined()) continue;
+    if (const auto* t = std::get_if<SchemaNested>(&f.access))
+      check_map(defaults[f.key], child(dp, f.key), schema::keys(t->table()));
+    else
+      read_value(f, defaults[f.key], child(dp, f.key), scratch, 0);
   }
 }
 
 void Loader::read_quadrotors(const YAML::Node& defaults, const YAML::Node& list, Scenario& s) {
   const std::string dp = "quadrotor_defaults";
-  if (defaults.IsDefined()) {
-    check_map(defaults, dp, kQuadKeys);
-    for (const std::string& f : kQuadKeys) {
-      if (!defaults[f].IsDefined()) continue;
-      if (f == "rotor") check_map(defaults[f], child(dp, f), kRotorKeys);
-      else read_quadrotor_field(defaults[f], child(dp, f), f, -1, s);
-    }
-  }
+  if (defaults.IsDefined()) check_quadrotor_defaults(defaults, dp);
   if (!list.IsSequence())
     fail_at("quadrotors", fmt::format("expected a list of vehicles, got {}", describe(list)),
             "write one '- mass: ...' entry per vehicle under 'quadrotors:'");
@@ -561,175 +571,72 @@ void Loader::read_quadrotors(const YAML::Node& defaults, const YAML::Node& list,
   s.initial.uav_euler.assign(N, Vec3::Zero());
   s.initial.uav_velocity.assign(N, Vec3::Zero());
   s.initial.uav_angular_velocity.assign(N, Vec3::Zero());
+  const SchemaTable& table = schema::quadrotor();
   for (int i = 0; i < N; ++i) {
     const std::string p = index("quadrotors", i);
     const YAML::Node e = list[i];
     note(p, e.Mark());
-    check_map(e, p, kQuadKeys);
-    for (const std::string& f : kQuadKeys) {
-      if (f == "rotor") continue;
-      const std::string fp = child(p, f);
-      if (e[f].IsDefined()) {
-        read_quadrotor_field(e[f], fp, f, i, s);
-      } else if (defaults.IsDefined() && defaults[f].IsDefined()) {
-        alias_.emplace(fp, child(dp, f));
-        read_quadrotor_field(defaults[f], child(dp, f), f, i, s);
-      } else {
-        for (const auto& [req, what] : kQuadRequired)
-          if (req == f)
-            fail_at(p, fmt::format("missing key '{}' (and no quadrotor_defaults.{})", f, f),
-                    fmt::format("add '{}: ...' ({}) to this entry or to quadrotor_defaults", f, what));
+    check_map(e, p, schema::keys(table));
+    for (const SchemaField& f : table) {
+      if (std::holds_alternative<SchemaNested>(f.access)) continue;  // rotor: below
+      const std::string fp = child(p, f.key);
+      if (e[f.key].IsDefined()) {
+        read_value(f, e[f.key], fp, s, i);
+      } else if (defaults.IsDefined() && defaults[f.key].IsDefined()) {
+        alias_.emplace(fp, child(dp, f.key));
+        read_value(f, defaults[f.key], child(dp, f.key), s, i);
+      } else if (!f.required.empty()) {
+        fail_at(p, fmt::format("missing key '{}' (and no quadrotor_defaults.{})", f.key, f.key),
+                fmt::format("add '{}: ...' ({}) to this entry or to quadrotor_defaults", f.key,
+                            f.required));
       }
     }
     const YAML::Node re = e["rotor"];
     const YAML::Node rd = defaults.IsDefined() ? defaults["rotor"] : YAML::Node(YAML::NodeType::Undefined);
-    if (re.IsDefined() || rd.IsDefined()) {
-      RotorModel r;
-      read_rotor(re, rd, child(p, "rotor"), child(dp, "rotor"), r);
-      s.model.quadrotors[i].rotor = r;
-    }
+    if (re.IsDefined() || rd.IsDefined()) read_rotor(re, rd, child(p, "rotor"), child(dp, "rotor"), s, i);
   }
 }
 
-void Loader::read_cables(const YAML::Node& n, CableSettings& c) {
-  const std::string p = "cables";
-  check_map(n, p, {"model", "stiffness", "damping", "baumgarte_rate", "slack_threshold"});
-  if (has(n, "model"))
-    c.kind = choice(n["model"], p + ".model", {"rigid", "elastic"}) == 0 ? CableKind::kRigid
-                                                                          : CableKind::kElastic;
-  if (has(n, "stiffness")) c.stiffness = number(n["stiffness"], p + ".stiffness");
-  if (has(n, "damping")) c.damping = number(n["damping"], p + ".damping");
-  if (has(n, "baumgarte_rate")) c.baumgarte_rate = number(n["baumgarte_rate"], p + ".baumgarte_rate");
-  if (has(n, "slack_threshold"))
-    c.slack_threshold = number(n["slack_threshold"], p + ".slack_threshold");
-}
-
-void Loader::read_simulation(const YAML::Node& n, Scenario& s) {
-  const std::string p = "simulation";
-  check_map(n, p, {"integrator", "dt", "rtol", "atol", "control_rate", "mode", "output_rate"});
-  IntegratorSettings& g = s.integrator;
-  if (has(n, "integrator"))
-    g.kind = choice(n["integrator"], p + ".integrator", {"rk4", "dopri5"}) == 0
-                 ? IntegratorKind::kRk4
-                 : IntegratorKind::kDopri5;
-  if (has(n, "dt")) g.dt = number(n["dt"], p + ".dt");
-  if (has(n, "rtol")) g.rtol = number(n["rtol"], p + ".rtol");
-  if (has(n, "atol")) g.atol = number(n["atol"], p + ".atol");
-  if (has(n, "control_rate")) s.simulation.control_rate = number(n["control_rate"], p + ".control_rate");
-  if (has(n, "mode"))
-    s.simulation.mode = choice(n["mode"], p + ".mode", {"zoh", "continuous"}) == 0
-                            ? ControlMode::kZoh
-                            : ControlMode::kContinuous;
-  if (has(n, "output_rate")) s.simulation.output_rate = number(n["output_rate"], p + ".output_rate");
-}
-
-void Loader::read_reference(const YAML::Node& n, Scenario& s) {
-  const std::string p = "reference";
-  check_map(n, p, {"payload_position", "payload_euler", "uav_yaw", "formation"});
-  ReferenceSpec& r = s.reference;
+void Loader::read_expressions3(const YAML::Node& v, const std::string& kp,
+                               std::array<std::string, 3>& dst) {
   const char* three = "a list of 3 expressions of t, e.g. [\"0.2*t\", \"0\", \"-1.5\"]";
-  for (const char* key : {"payload_position", "payload_euler"}) {
-    if (!has(n, key)) continue;
-    const std::string kp = child(p, key);
-    const YAML::Node v = n[key];
-    if (!v.IsSequence() || v.size() != 3)
-      fail_at(kp, fmt::format("expected {}, got {}", three, describe(v)), fmt::format("write {}", three));
-    auto& dst = std::string_view(key) == "payload_position" ? r.payload_position : r.payload_euler;
-    for (std::size_t k = 0; k < 3; ++k) {
+  if (!v.IsSequence() || v.size() != 3)
+    fail_at(kp, fmt::format("expected {}, got {}", three, describe(v)), fmt::format("write {}", three));
+  for (std::size_t k = 0; k < 3; ++k) {
+    note(index(kp, k), v[k].Mark());
+    dst[k] = text(v[k], index(kp, k), "an expression of t (a string)");
+  }
+}
+
+void Loader::read_uav_yaw(const YAML::Node& v, const std::string& kp, ReferenceSpec& r) {
+  r.uav_yaw.clear();
+  if (v.IsSequence()) {
+    for (std::size_t k = 0; k < v.size(); ++k) {
       note(index(kp, k), v[k].Mark());
-      dst[k] = text(v[k], index(kp, k), "an expression of t (a string)");
+      r.uav_yaw.push_back(text(v[k], index(kp, k), "an expression of t (a string)"));
     }
+  } else {
+    r.uav_yaw.push_back(text(v, kp, "an expression of t, or a list with one per vehicle"));
   }
-  if (has(n, "uav_yaw")) {
-    const YAML::Node v = n["uav_yaw"];
-    const std::string kp = p + ".uav_yaw";
-    r.uav_yaw.clear();
-    if (v.IsSequence()) {
-      for (std::size_t k = 0; k < v.size(); ++k) {
-        note(index(kp, k), v[k].Mark());
-        r.uav_yaw.push_back(text(v[k], index(kp, k), "an expression of t (a string)"));
-      }
-    } else {
-      r.uav_yaw.push_back(text(v, kp, "an expression of t, or a list with one per vehicle"));
-    }
-  }
-  if (has(n, "formation")) {
-    const std::string fp = p + ".formation";
-    const YAML::Node f = n["formation"];
-    check_map(f, fp, {"rule", "phi", "lookahead", "spread", "nominal_inertia", "hover_distance",
-                      "filter_bandwidth", "filter_order", "start", "start_blend_time"});
-    FormationSpec& fs = r.formation;
-    if (has(f, "rule"))
-      fs.rule = choice(f["rule"], fp + ".rule", {"lookahead", "balanced"}) == 0
-                    ? FormationRule::kLookahead
-                    : FormationRule::kBalanced;
-    if (has(f, "phi")) fs.phi = number(f["phi"], fp + ".phi");
-    if (has(f, "lookahead")) fs.lookahead = number(f["lookahead"], fp + ".lookahead");
-    if (has(f, "spread")) fs.spread = number(f["spread"], fp + ".spread");
-    if (has(f, "nominal_inertia"))
-      fs.nominal_inertia = inertia(f["nominal_inertia"], fp + ".nominal_inertia");
-    if (has(f, "hover_distance")) fs.hover_distance = number(f["hover_distance"], fp + ".hover_distance");
-    if (has(f, "filter_bandwidth"))
-      fs.filter_bandwidth = number(f["filter_bandwidth"], fp + ".filter_bandwidth");
-    if (has(f, "start"))
-      fs.start = choice(f["start"], fp + ".start", {"initial", "balanced"}) == 0
-                     ? FormationSpec::Start::kInitial
-                     : FormationSpec::Start::kBalanced;
-    if (has(f, "start_blend_time"))
-      fs.start_blend_time = number(f["start_blend_time"], fp + ".start_blend_time");
-    if (has(f, "filter_order")) {
-      const std::string op = fp + ".filter_order";
-      const double m = number(f["filter_order"], op);
-      if (m != std::floor(m) || m < 1 || m > kMaxFilterOrder)
-        fail_at(op, fmt::format("must be a whole number from 1 to {} (got {})", kMaxFilterOrder, m),
-                "give the order m of the low-pass filter (lambda / (s + lambda))^m, e.g. 4");
-      fs.filter_order = static_cast<int>(m);
-    }
-  }
-}
-
-void Loader::read_bound(const YAML::Node& n, const std::string& path, BoundSpec& b) {
-  check_map(n, path, {"start", "end", "rate"});
-  if (has(n, "start")) b.start = number(n["start"], path + ".start");
-  if (has(n, "end")) b.end = number(n["end"], path + ".end");
-  if (has(n, "rate")) b.rate = number(n["rate"], path + ".rate");
-}
-
-void Loader::read_constraints(const YAML::Node& n, ConstraintSpec& c) {
-  const std::string p = "constraints";
-  check_map(n, p, {"payload", "uav", "separation_upper", "separation_lower"});
-  if (has(n, "payload")) read_bound(n["payload"], p + ".payload", c.payload);
-  if (has(n, "uav")) read_bound(n["uav"], p + ".uav", c.uav);
-  if (has(n, "separation_upper"))
-    read_bound(n["separation_upper"], p + ".separation_upper", c.separation_upper);
-  if (has(n, "separation_lower"))
-    read_bound(n["separation_lower"], p + ".separation_lower", c.separation_lower);
 }
 
 void Loader::read_controller(const YAML::Node& n, Scenario& s) {
   // A key left out takes the variant's default (default_params), so the variant comes first.
   const int N = s.model.num_uavs();
   const std::string p = "controller";
-  ControllerVariant variant = ControllerParams{}.variant;
-  if (!n.IsDefined()) {
-    s.controller = default_params(variant, N);
-    return;
-  }
-  std::vector<std::string> keys = {"variant", "known"};
-  for_each_controller_param(default_params(variant, N),
+  const SchemaTable& table = schema::controller();
+  std::vector<std::string> keys = schema::keys(table);
+  for_each_controller_param(default_params(ControllerParams{}.variant, N),
                             [&](std::string_view k, const std::vector<double>&) { keys.emplace_back(k); });
   check_map(n, p, keys);
-  if (has(n, "variant"))
-    variant = choice(n["variant"], p + ".variant", {"printed", "corrected"}) == 0
-                  ? ControllerVariant::kPrinted
-                  : ControllerVariant::kCorrected;
-  s.controller = default_params(variant, N);
+  if (has(n, "variant")) read_value(schema::field(table, "variant"), n["variant"], p + ".variant", s, 0);
+  s.controller = default_params(s.controller.variant, N);
   for (const auto& kv : n) {
     const YAML::Node k = kv.first;
     const std::string key = k.Scalar();
     if (key == "variant") continue;
     if (key == "known") {
-      read_known(kv.second, s);
+      read_table(kv.second, child(p, key), schema::known(), s, 0);
       continue;
     }
     const std::string kp = child(p, key);
@@ -745,25 +652,14 @@ void Loader::read_controller(const YAML::Node& n, Scenario& s) {
   }
 }
 
-void Loader::read_known(const YAML::Node& n, Scenario& s) {
-  const std::string p = "controller.known";
-  check_map(n, p, {"payload_mass", "mass", "cable_length", "max_thrust", "attachment"});
-  KnownModel& k = s.known;
-  if (has(n, "payload_mass")) k.payload_mass = number(n["payload_mass"], p + ".payload_mass");
-  if (has(n, "mass")) k.mass = per_vehicle(n["mass"], p + ".mass");
-  if (has(n, "cable_length")) k.cable_length = per_vehicle(n["cable_length"], p + ".cable_length");
-  if (has(n, "max_thrust")) k.max_thrust = per_vehicle(n["max_thrust"], p + ".max_thrust");
-  if (has(n, "attachment")) {
-    const YAML::Node a = n["attachment"];
-    const std::string ap = p + ".attachment";
-    if (!a.IsSequence())
-      fail_at(ap, fmt::format("expected a list of [x, y, z], got {}", describe(a)),
-              "give one [x, y, z] per vehicle, payload frame, in m");
-    k.attachment.clear();
-    for (std::size_t i = 0; i < a.size(); ++i) {
-      note(index(ap, i), a[i].Mark());
-      k.attachment.push_back(vec3(a[i], index(ap, i)));
-    }
+void Loader::read_known_attachment(const YAML::Node& a, const std::string& ap, KnownModel& k) {
+  if (!a.IsSequence())
+    fail_at(ap, fmt::format("expected a list of [x, y, z], got {}", describe(a)),
+            "give one [x, y, z] per vehicle, payload frame, in m");
+  k.attachment.clear();
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    note(index(ap, i), a[i].Mark());
+    k.attachment.push_back(vec3(a[i], index(ap, i)));
   }
 }
 
@@ -773,7 +669,7 @@ void Loader::read_noise(const YAML::Node& n, const std::string& p, QuantityNoise
     q.sigma = number(n, p);
     return;
   }
-  check_map(n, p, {"sigma", "bias", "bias_walk"});
+  check_map(n, p, schema::keys(schema::noise()));
   if (has(n, "sigma")) q.sigma = number(n["sigma"], p + ".sigma");
   if (has(n, "bias")) {
     const YAML::Node b = n["bias"];
@@ -783,36 +679,11 @@ void Loader::read_noise(const YAML::Node& n, const std::string& p, QuantityNoise
 }
 
 void Loader::read_body_noise(const YAML::Node& n, const std::string& p, BodyNoise& b) {
-  check_map(n, p, {"position", "velocity", "attitude", "angular_rate"});
+  check_map(n, p, schema::keys(schema::body_noise()));
   if (has(n, "position")) read_noise(n["position"], p + ".position", b.position);
   if (has(n, "velocity")) read_noise(n["velocity"], p + ".velocity", b.velocity);
   if (has(n, "attitude")) read_noise(n["attitude"], p + ".attitude", b.attitude);
   if (has(n, "angular_rate")) read_noise(n["angular_rate"], p + ".angular_rate", b.angular_rate);
-}
-
-void Loader::read_sensing(const YAML::Node& n, SensingSpec& g) {
-  const std::string p = "sensing";
-  check_map(n, p, {"payload", "vehicles", "cable_direction", "delay", "rate"});
-  if (has(n, "payload")) read_body_noise(n["payload"], p + ".payload", g.payload);
-  if (has(n, "vehicles")) read_body_noise(n["vehicles"], p + ".vehicles", g.vehicles);
-  if (has(n, "cable_direction"))
-    read_noise(n["cable_direction"], p + ".cable_direction", g.cable_direction);
-  if (has(n, "delay")) g.delay = number(n["delay"], p + ".delay");
-  if (has(n, "rate")) g.rate = number(n["rate"], p + ".rate");
-}
-
-void Loader::read_actuators(const YAML::Node& n, ActuatorSpec& a) {
-  const std::string p = "actuators";
-  check_map(n, p, {"thrust_time_constant", "torque_time_constant", "thrust_rate_limit",
-                   "computation_delay"});
-  if (has(n, "thrust_time_constant"))
-    a.thrust_time_constant = per_vehicle(n["thrust_time_constant"], p + ".thrust_time_constant");
-  if (has(n, "torque_time_constant"))
-    a.torque_time_constant = per_vehicle(n["torque_time_constant"], p + ".torque_time_constant");
-  if (has(n, "thrust_rate_limit"))
-    a.thrust_rate_limit = per_vehicle(n["thrust_rate_limit"], p + ".thrust_rate_limit");
-  if (has(n, "computation_delay"))
-    a.computation_delay = number(n["computation_delay"], p + ".computation_delay");
 }
 
 void Loader::read_events(const YAML::Node& n, Scenario& s) {
@@ -824,7 +695,7 @@ void Loader::read_events(const YAML::Node& n, Scenario& s) {
   for (std::size_t j = 0; j < n.size(); ++j) {
     const std::string p = index("events", j);
     note(p, n[j].Mark());
-    check_map(n[j], p, {"time", "kind", "uav", "fraction"});
+    check_map(n[j], p, schema::keys(schema::event()));
     Event e;
     e.time = number(required(n[j], p, "time", "the time of the failure in s"), p + ".time");
     e.kind = choice(required(n[j], p, "kind", "cable_break or thrust_loss"), p + ".kind",
@@ -854,7 +725,7 @@ void Loader::read_obstacles(const YAML::Node& n, Scenario& s) {
   for (std::size_t i = 0; i < n.size(); ++i) {
     const std::string p = index("obstacles", i);
     note(p, n[i].Mark());
-    check_map(n[i], p, {"center", "radius", "z"});
+    check_map(n[i], p, schema::keys(schema::obstacle()));
     Obstacle o;
     o.center = vec2(required(n[i], p, "center", "[x, y] of the axis in m"), p + ".center");
     o.radius = number(required(n[i], p, "radius", "the radius in m"), p + ".radius");
