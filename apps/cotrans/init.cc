@@ -2,10 +2,15 @@
 // quadrotors, made by the formation generator (include/cotrans/formation.h). The file maps
 // back onto exactly the generated Scenario (io::load_scenario_file; tested in
 // src/formation_test.cc): numbers are written in their shortest round-trip form.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -14,42 +19,73 @@
 #include "cotrans/formation.h"
 #include "cotrans/version.h"
 #include "io/atomic_file.h"
+#include "io/scenario_schema.h"
 
 namespace cotrans::cli {
 namespace {
 
+using io::SchemaField;
+using io::SchemaNested;
+using io::SchemaTable;
+namespace schema = io::schema;
+
 std::string num(double v) { return fmt::format("{}", v); }
-std::string vec(const Vec3& v) { return fmt::format("[{}, {}, {}]", num(v.x()), num(v.y()), num(v.z())); }
 // A YAML double-quoted scalar (JSON string syntax is valid YAML).
 std::string quoted(const std::string& s) { return nlohmann::json(s).dump(); }
 
-std::string inertia(const Mat3& J) {
-  const bool diagonal = J(0, 1) == 0.0 && J(0, 2) == 0.0 && J(1, 2) == 0.0 && J(1, 0) == 0.0 &&
-                        J(2, 0) == 0.0 && J(2, 1) == 0.0;
-  if (diagonal) return vec(J.diagonal());
-  return fmt::format("[{}, {}, {}]", vec(J.row(0).transpose()), vec(J.row(1).transpose()),
-                     vec(J.row(2).transpose()));
+// The keys, values and comments come from the file format's tables (io/scenario_schema.h);
+// which keys are written, in which order and with which extra remarks is this file's choice.
+const std::string& doc(const SchemaTable& table, std::string_view key) {
+  return schema::field(table, key).doc;
+}
+// "key: value" of vehicle i.
+std::string entry(const SchemaTable& table, std::string_view key, const Scenario& s, int i = 0) {
+  return fmt::format("{}: {}", key, schema::flow_value(schema::field(table, key), s, i));
+}
+// "{key: value, ...}" of the given keys.
+std::string flow(const SchemaTable& table, const std::vector<std::string>& keys, const Scenario& s) {
+  std::string out;
+  for (const std::string& k : keys) out += (out.empty() ? "" : ", ") + entry(table, k, s);
+  return "{" + out + "}";
+}
+const SchemaTable& nested_table(const SchemaTable& table, std::string_view key) {
+  return std::get<SchemaNested>(schema::field(table, key).access).table();
 }
 
-std::string bound(const BoundSpec& b) {
-  return fmt::format("{{start: {}, end: {}, rate: {}}}", num(b.start), num(b.end), num(b.rate));
-}
+// The text of the file, a section at a time.
+class YamlText {
+ public:
+  explicit YamlText(const Scenario& s) : s_(s) {}
+  void header(const TeamSpec& spec, const FormationSurvey& survey);
+  void payload();
+  void quadrotors();
+  void simulation();
+  void reference();
+  void constraints_and_controller();
+  const std::string& text() const { return y_; }
 
-std::string scenario_yaml(const Scenario& s, const TeamSpec& spec, const FormationSurvey& survey) {
-  const int N = s.model.num_uavs();
-  const QuadrotorModel& q0 = s.model.quadrotors[0];
-  const InitialCondition& ic = s.initial;
-  const FormationSpec& f = s.reference.formation;
-  std::string y;
-  auto line = [&](const std::string& text) { y += text + "\n"; };
+ private:
+  void line(const std::string& text) { y_ += text + "\n"; }
   // "text   # comment" with the comment at column 40 (or one space after a long text).
-  auto note = [&](const std::string& text, const std::string& comment) {
+  void note(const std::string& text, const std::string& comment) {
     const size_t pad = text.size() < 38 ? 38 - text.size() : 1;
     line(text + std::string(pad, ' ') + "# " + comment);
-  };
+  }
+  // "  key: value   # its doc" of a table's entry (vehicle i).
+  void documented(const SchemaTable& table, std::string_view key, const std::string& indent,
+                  const std::string& extra = "", int i = 0) {
+    note(indent + entry(table, key, s_, i), doc(table, key) + extra);
+  }
 
+  const Scenario& s_;
+  std::string y_;
+};
+
+void YamlText::header(const TeamSpec& spec, const FormationSurvey& survey) {
+  const Scenario& s = s_;
+  const int N = s.model.num_uavs();
   line(fmt::format("# {} quadrotors carrying one {} payload on {} m cables, made by `cotrans init {}`",
-                   N, spec.shape == TeamSpec::Shape::kBox ? "box" : "prism", num(q0.cable_length), N));
+                   N, spec.shape == TeamSpec::Shape::kBox ? "box" : "prism", num(s.model.quadrotors[0].cable_length), N));
   line(fmt::format("# (cotrans {}, the formation generator of include/cotrans/formation.h).", kVersion));
   line("# Units SI, z points down (altitudes are negative z), ZYX Euler angles in rad.");
   line("# The format is described in docs/scenario.md; `cotrans run FILE` flies it.");
@@ -59,7 +95,7 @@ std::string scenario_yaml(const Scenario& s, const TeamSpec& spec, const Formati
   line("#    the first on the +x axis; payload inertia: the uniform solid of the shape;");
   line("#  - team and cables: Section V's vehicles (1 kg, 75 N) and 2.5 m cables;");
   line(fmt::format("#  - formation: balanced, spread {} (cable directions from the allocation (35)",
-                   num(f.spread)));
+                   num(s.reference.formation.spread)));
   line("#    of the reference wrench, leaned outward by an internal force). Along the reference");
   line(fmt::format("#    the cables lean at most {:.1f} deg from vertical, the smallest tension is "
                    "{:.2f} N,",
@@ -76,96 +112,116 @@ std::string scenario_yaml(const Scenario& s, const TeamSpec& spec, const Formati
   line(fmt::format("#    min(1 m, closest distance - clearance {} m), end 0.2 m, rate 0.15 1/s, so two",
                    num(spec.clearance)));
   line("#    UAVs on the lower edge of their funnel stay at least the clearance apart.");
+}
+
+void YamlText::payload() {
+  const SchemaTable& top = schema::top();
+  const SchemaTable& p = schema::payload();
   line("");
-  line(fmt::format("gravity: {}", num(s.model.gravity)));
-  note(fmt::format("duration: {}", num(s.duration)), "simulated time [s]");
+  line(entry(top, "gravity", s_));
+  documented(top, "duration", "");
   line("");
   line("payload:");
-  note(fmt::format("  mass: {}", num(s.model.payload.mass)), "m_L [kg]");
-  note(fmt::format("  inertia: {}", inertia(s.model.payload.inertia)), "J_L [kg m^2], payload frame");
-  note(fmt::format("  position: {}", vec(ic.payload_position)), "p_L(0) [m] = p_dL(0)");
-  note(fmt::format("  euler: {}", vec(ic.payload_euler)), "Theta_L(0) [rad]");
-  note(fmt::format("  velocity: {}", vec(ic.payload_velocity)), "p_L'(0) [m/s] = p_dL'(0)");
-  note(fmt::format("  angular_velocity: {}", vec(ic.payload_angular_velocity)), "w_L(0) [rad/s], body frame");
-  const PayloadShape& shape = s.payload_shape;
+  documented(p, "mass", "  ");
+  documented(p, "inertia", "  ");
+  documented(p, "position", "  ", " = p_dL(0)");
+  documented(p, "euler", "  ");
+  documented(p, "velocity", "  ", " = p_dL'(0)");
+  documented(p, "angular_velocity", "  ");
+  const PayloadShape& shape = s_.payload_shape;
   if (shape.kind == PayloadShape::Kind::kBox) {
-    note(fmt::format("  shape: {{box: {}}}", vec(shape.box_sides)), "drawing only");
+    note(fmt::format("  shape: {{box: [{}, {}, {}]}}", num(shape.box_sides.x()), num(shape.box_sides.y()),
+                     num(shape.box_sides.z())), doc(p, "shape"));
   } else if (shape.kind == PayloadShape::Kind::kPrism) {
     std::string v;
-    for (const Eigen::Vector2d& p : shape.vertices)
-      v += fmt::format("{}[{}, {}]", v.empty() ? "" : ", ", num(p.x()), num(p.y()));
-    note(fmt::format("  shape: {{prism: {{vertices: [{}], height: {}}}}}", v,
-                     num(shape.height)), "drawing only");
+    for (const Eigen::Vector2d& x : shape.vertices)
+      v += fmt::format("{}[{}, {}]", v.empty() ? "" : ", ", num(x.x()), num(x.y()));
+    note(fmt::format("  shape: {{prism: {{vertices: [{}], height: {}}}}}", v, num(shape.height)),
+         doc(p, "shape"));
   }
+}
+
+// The shared values once in quadrotor_defaults (vehicle 0's), then each vehicle's own.
+void YamlText::quadrotors() {
+  const SchemaTable& q = schema::quadrotor();
+  const std::vector<std::string> shared = {"mass", "inertia", "max_thrust", "cable_length"};
   line("");
-  note("quadrotor_defaults:", "every vehicle unless its entry says otherwise");
-  note(fmt::format("  mass: {}", num(q0.mass)), "m_i [kg]");
-  note(fmt::format("  inertia: {}", inertia(q0.inertia)), "J_i [kg m^2]");
-  note(fmt::format("  max_thrust: {}", num(q0.max_thrust)), "F_Mi [N]");
-  note(fmt::format("  cable_length: {}", num(q0.cable_length)), "l_i [m]");
+  note("quadrotor_defaults:", doc(schema::top(), "quadrotor_defaults"));
+  for (const std::string& k : shared) documented(q, k, "  ");
   line("");
   note("quadrotors:", "attachment = r_i (payload frame); cable_direction =");
   note("", "e_di(0) (world, UAV -> attachment point); euler,");
   note("", "velocity, angular_velocity: the UAV at t = 0");
-  for (int i = 0; i < N; ++i) {
-    const size_t ui = static_cast<size_t>(i);
-    const QuadrotorModel& q = s.model.quadrotors[ui];
-    line(fmt::format("  - attachment: {}", vec(q.attachment)));
-    if (q.mass != q0.mass) line(fmt::format("    mass: {}", num(q.mass)));
-    if (q.inertia != q0.inertia) line(fmt::format("    inertia: {}", inertia(q.inertia)));
-    if (q.max_thrust != q0.max_thrust) line(fmt::format("    max_thrust: {}", num(q.max_thrust)));
-    if (q.cable_length != q0.cable_length) line(fmt::format("    cable_length: {}", num(q.cable_length)));
-    line(fmt::format("    cable_direction: {}", vec(ic.cable_direction[ui])));
-    line(fmt::format("    euler: {}", vec(ic.uav_euler[ui])));
-    line(fmt::format("    velocity: {}", vec(ic.uav_velocity[ui])));
-    line(fmt::format("    angular_velocity: {}", vec(ic.uav_angular_velocity[ui])));
+  for (int i = 0; i < s_.model.num_uavs(); ++i) {
+    line("  - " + entry(q, "attachment", s_, i));
+    for (const std::string& k : shared)
+      if (!schema::same_value(schema::field(q, k), s_, i, 0)) line("    " + entry(q, k, s_, i));
+    for (const char* k : {"cable_direction", "euler", "velocity", "angular_velocity"})
+      line("    " + entry(q, k, s_, i));
   }
+}
+
+void YamlText::reference() {
+  const SchemaTable& r = schema::reference();
+  const ReferenceSpec& ref = s_.reference;
+  auto three = [](const std::array<std::string, 3>& e) {
+    return fmt::format("[{}, {}, {}]", quoted(e[0]), quoted(e[1]), quoted(e[2]));
+  };
   line("");
-  const IntegratorSettings& g = s.integrator;
-  line(fmt::format("simulation: {{integrator: {}, dt: {}, control_rate: {}, mode: {}, output_rate: {}}}",
-                   g.kind == IntegratorKind::kRk4 ? "rk4" : "dopri5", num(g.dt),
-                   num(s.simulation.control_rate),
-                   s.simulation.mode == ControlMode::kZoh ? "zoh" : "continuous",
-                   num(s.simulation.output_rate)));
-  line("");
-  const ReferenceSpec& r = s.reference;
   line("reference:");
-  note(fmt::format("  payload_position: [{}, {}, {}]", quoted(r.payload_position[0]),
-                   quoted(r.payload_position[1]), quoted(r.payload_position[2])), "p_dL(t) [m]");
-  note(fmt::format("  payload_euler: [{}, {}, {}]", quoted(r.payload_euler[0]),
-                   quoted(r.payload_euler[1]), quoted(r.payload_euler[2])), "Theta_dL(t) [rad]");
-  if (r.uav_yaw.size() == 1) {
-    note(fmt::format("  uav_yaw: {}", quoted(r.uav_yaw[0])), "psi_di(t), every vehicle");
+  note("  payload_position: " + three(ref.payload_position), doc(r, "payload_position"));
+  note("  payload_euler: " + three(ref.payload_euler), doc(r, "payload_euler"));
+  if (ref.uav_yaw.size() == 1) {
+    note(fmt::format("  uav_yaw: {}", quoted(ref.uav_yaw[0])), doc(r, "uav_yaw") + ", every vehicle");
   } else {
     std::string v;
-    for (const std::string& e : r.uav_yaw) v += (v.empty() ? "" : ", ") + quoted(e);
+    for (const std::string& e : ref.uav_yaw) v += (v.empty() ? "" : ", ") + quoted(e);
     line(fmt::format("  uav_yaw: [{}]", v));
   }
-  if (f.rule == FormationRule::kBalanced) {
+  const SchemaTable& f = schema::formation();
+  if (ref.formation.rule == FormationRule::kBalanced) {
     note("  formation:", "balanced: cables from the reference wrench");
-    line("    rule: balanced");
-    note(fmt::format("    spread: {}", num(f.spread)), "internal force, fraction of m_L g / N");
-    note(fmt::format("    filter_bandwidth: {}", num(f.filter_bandwidth)),
-         "low-pass of p_dL for the formation [rad/s], 0 = none");
-    line(fmt::format("    filter_order: {}", f.filter_order));
-    if (f.nominal_inertia != Mat3::Zero())
-      line(fmt::format("    nominal_inertia: {}", inertia(f.nominal_inertia)));
+    line("    " + entry(f, "rule", s_));
+    documented(f, "spread", "    ");
+    documented(f, "filter_bandwidth", "    ");
+    line("    " + entry(f, "filter_order", s_));
+    if (ref.formation.nominal_inertia != Mat3::Zero()) line("    " + entry(f, "nominal_inertia", s_));
   } else {
-    line(fmt::format("  formation: {{rule: lookahead, phi: {}, lookahead: {}, hover_distance: {}}}",
-                     num(f.phi), num(f.lookahead), num(f.hover_distance)));
+    line("  formation: " + flow(f, {"rule", "phi", "lookahead", "hover_distance"}, s_));
+  }
+}
+
+void YamlText::simulation() {
+  line("");
+  line("simulation: " +
+       flow(schema::simulation(), {"integrator", "dt", "control_rate", "mode", "output_rate"}, s_));
+}
+
+void YamlText::constraints_and_controller() {
+  const SchemaTable& top = schema::top();
+  line("");
+  // The families aligned: "  payload:          {start: ..., end: ..., rate: ...}".
+  const SchemaTable& c = schema::constraints();
+  size_t width = 0;
+  for (const SchemaField& family : c) width = std::max(width, family.key.size() + 2);
+  note("constraints:", doc(top, "constraints"));
+  for (const SchemaField& family : c) {
+    const SchemaTable& bound = nested_table(c, family.key);
+    note(fmt::format("  {:<{}}{}", family.key + ":", width, flow(bound, schema::keys(bound), s_)), family.doc);
   }
   line("");
-  const ConstraintSpec& c = s.constraints;
-  note("constraints:", "Omega(t) = (start - end) exp(-rate t) + end [m]");
-  note(fmt::format("  payload:          {}", bound(c.payload)), "Omega_dHL of (11)");
-  note(fmt::format("  uav:              {}", bound(c.uav)), "Omega_dHi of (12)");
-  note(fmt::format("  separation_upper: {}", bound(c.separation_upper)), "Omega_Hij of (13)");
-  note(fmt::format("  separation_lower: {}", bound(c.separation_lower)), "Omega_Wij of (13)");
-  line("");
-  note(fmt::format("controller: {{variant: {}}}",
-                   s.controller.variant == ControllerVariant::kPrinted ? "printed" : "corrected"),
-       "every gain at the variant's defaults (docs/scenario.md)");
-  return y;
+  note("controller: " + flow(schema::controller(), {"variant"}, s_), doc(top, "controller"));
+}
+
+std::string scenario_yaml(const Scenario& s, const TeamSpec& spec, const FormationSurvey& survey) {
+  YamlText y(s);
+  y.header(spec, survey);
+  y.payload();
+  y.quadrotors();
+  y.simulation();
+  y.reference();
+  y.constraints_and_controller();
+  return y.text();
 }
 
 }  // namespace
