@@ -69,9 +69,13 @@ include(GNUInstallDirs)
 #     no files, no YAML, no CLI.
 #   cotrans_io (cotrans::io): src/io/: scenario files, CSV, MAT, JSON, report, figures.
 # cotrans_lib links both, for the tool, the tests and the benchmarks.
+# Two internal, header-only targets (never installed) name what reaches past the public API:
+#   cotrans_perf: src/perf/, the measurement set-up shared by `cotrans bench` and bench/;
+#   cotrans_internal: the private headers of cotrans_core (src/*.h, e.g. lcp.h), for the
+#     benchmarks that time a private piece on its own.
 file(GLOB_RECURSE COTRANS_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc)
 list(FILTER COTRANS_CORE_SOURCES EXCLUDE REGEX "_test\\.cc$")
-list(FILTER COTRANS_CORE_SOURCES EXCLUDE REGEX "/src/(io|testing)/")
+list(FILTER COTRANS_CORE_SOURCES EXCLUDE REGEX "/src/(io|testing|perf)/")
 file(GLOB_RECURSE COTRANS_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/io/*.cc)
 list(FILTER COTRANS_IO_SOURCES EXCLUDE REGEX "_test\\.cc$")
 
@@ -133,6 +137,20 @@ add_library(cotrans_lib INTERFACE)
 target_link_libraries(cotrans_lib INTERFACE cotrans_core cotrans_io)
 target_include_directories(cotrans_lib INTERFACE ${CMAKE_SOURCE_DIR}/src)
 
+# Measurement set-up (src/perf/fixture.h: teams, controller fixtures, timed flights) on the
+# public API. In the product's tree rather than bench/ because `cotrans bench` needs it and a
+# product must not include from the benchmark folder; the Google Benchmark suite links it too,
+# so both tools time the same set-up.
+add_library(cotrans_perf INTERFACE)
+target_include_directories(cotrans_perf INTERFACE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(cotrans_perf INTERFACE cotrans_core)
+
+# The private headers of cotrans_core, said out loud: only a benchmark of a private piece
+# (bench/plant_bench.cc times the tension LCP of src/lcp.h alone) links this.
+add_library(cotrans_internal INTERFACE)
+target_include_directories(cotrans_internal INTERFACE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(cotrans_internal INTERFACE cotrans_core)
+
 # The scenario `cotrans run` runs with no arguments, built into the binary.
 set(COTRANS_BUILTIN_SCENARIO_NAME paper)
 if(NOT EXISTS ${CMAKE_SOURCE_DIR}/scenarios/paper.yaml)
@@ -148,7 +166,7 @@ file(GLOB COTRANS_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/cotrans
 list(FILTER COTRANS_APP_SOURCES EXCLUDE REGEX "_test\\.cc$")
 add_executable(cotrans ${COTRANS_APP_SOURCES} ${CMAKE_BINARY_DIR}/generated/builtin_scenario.cc)
 target_include_directories(cotrans PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(cotrans PRIVATE cotrans_lib cotrans_warnings CLI11::CLI11 fmt::fmt
+target_link_libraries(cotrans PRIVATE cotrans_lib cotrans_perf cotrans_warnings CLI11::CLI11 fmt::fmt
   nlohmann_json::nlohmann_json yaml-cpp)
 
 # The package: `find_package(cotrans)` gives cotrans::core and cotrans::io (examples/embed).

@@ -8,7 +8,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include "fixture.h"
+#include "perf/fixture.h"
 
 namespace cotrans::bench {
 

@@ -1,6 +1,6 @@
 // The controller (Section IV) and the closed loop: one controller_step for each variant (via
 // ControllerParams::variant, the scenario's gains), one zero-order-hold control period
-// (bench/fixture.h, ClosedLoop), and whole flights through simulate() with no trajectory sink
+// (src/perf/fixture.h, ClosedLoop), and whole flights through simulate() with no trajectory sink
 // (what `cotrans run --summary-only` does), on the generated teams N = 3..64.
 #include <benchmark/benchmark.h>
 

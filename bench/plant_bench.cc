@@ -5,7 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_util.h"
-#include "lcp.h"
+#include "lcp.h"  // private to cotrans_core: linked as cotrans_internal (bench/CMakeLists.txt)
 
 namespace cotrans::bench {
 namespace {

@@ -2,7 +2,7 @@
 // measurements (docs/benchmarks.md), without Google Benchmark:
 //
 //  1. Per-step costs, for every team size N of the sweep (teams from the formation
-//     generator, bench/fixture.h, the same set-up as the Google Benchmark suite):
+//     generator, src/perf/fixture.h, the same set-up as the Google Benchmark suite):
 //       plant_derivative  one plant_derivative(), rigid cables, every cable taut
 //       rk4_step          one RK4 step of the hybrid integrator (dt of the scenario, 1 ms)
 //       reference_sample  one ReferenceGenerator::sample() (the scenario's formation)
@@ -41,12 +41,12 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "../../bench/fixture.h"
 #include "commands.h"
 #include "cotrans/version.h"
 #include "io/csv.h"
 #include "io/replay.h"
 #include "io/scenario_yaml.h"
+#include "perf/fixture.h"
 
 namespace cotrans::cli {
 

@@ -21,11 +21,11 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "../../bench/fixture.h"
 #include "commands.h"
 #include "cotrans/version.h"
 #include "io/sweep_file.h"
 #include "io/sweep_members.h"
+#include "perf/fixture.h"
 
 namespace cotrans::cli {
 

@@ -10,7 +10,10 @@
 //                        measurement, controller, RK4 over the period with the constraint
 //                        monitor's reference sample at every step, forward-Euler estimates)
 //
-// Header-only on purpose: `cotrans bench` includes it without linking anything from bench/.
+// Where it lives: the product's `cotrans bench` needs it, so it is not in bench/ (the CLI must
+// not reach into the benchmark folder), and it is not part of cotrans::core or cotrans::io
+// (it is measurement set-up, not library API, and is not installed). It is the header-only
+// internal target cotrans_perf (top CMakeLists.txt), which the CLI and bench/ both link.
 // Everything here uses the library's public API only, and whatever controller variant and
 // gains the generated scenario carries (formation.h: the corrected design's defaults).
 #include <algorithm>
