@@ -238,192 +238,192 @@ std::string shipped_scenario(const std::string& name) {
   return "";
 }
 
-}  // namespace
+// The per-step measurements, in the order of the table's columns.
+const std::vector<std::string> kStepNames = {"plant_derivative", "rk4_step", "reference_sample",
+                                             "controller_step", "control_period"};
 
-int cmd_bench(const BenchOptions& opt) {
-  const double budget = opt.quick ? 0.01 : 0.25;       // CPU seconds per per-step figure
-  const double team_flight = opt.quick ? 0.1 : 10.0;   // simulated seconds per team flight
-  std::vector<int> sizes = opt.sizes;
-  if (sizes.empty()) sizes = opt.quick ? std::vector<int>{3, 4, 8} : bench::team_sizes();
-  for (int N : sizes) {
-    if (N < 3) {
-      std::fprintf(stderr, "cotrans bench: --sizes: every N must be >= 3 (got %d)\n", N);
-      return kExitBadInput;
-    }
-  }
-
-  const auto wall0 = std::chrono::steady_clock::now();
+// Every figure of one `cotrans bench`.
+struct BenchResults {
+  std::vector<int> sizes;
+  double budget = 0.0;  // CPU seconds per per-step figure
   std::vector<StepStat> steps;
   std::vector<FlightStat> flights;
   std::vector<FlightStat> replays;
   std::vector<std::string> notes;
+  json scaling = json::object();  // step name -> exponent p of median_ns ~ N^p (null: n/a)
+  double total_wall = 0.0;
+};
+
+// Section 1 of the header: the five per-step costs of one team.
+void time_steps(const bench::Team& team, int N, double budget, std::vector<StepStat>& steps) {
+  const Model& model = team.scenario.model;
+  {
+    PlantWorkspace ws(model);
+    PlantOutput out(N);
+    steps.push_back(time_step("plant_derivative", N, budget, [&] {
+      plant_derivative(model, team.state0, team.hover, ws, out);
+    }));
+  }
+  {
+    IntegratorSettings s = team.scenario.integrator;
+    s.kind = IntegratorKind::kRk4;
+    Integrator integ(model, s);
+    State st = team.state0;
+    long k = 0;
+    steps.push_back(time_step("rk4_step", N, budget, [&] {
+      if (++k % 1000 == 0) st = team.state0;  // stay near the reference
+      integ.advance(st, team.hover, st.t + s.dt);
+    }));
+  }
+  {
+    ReferenceSample ref = team.gen->make_sample();
+    const double* xf = bench::filter_state_or_null(team);
+    long k = 0;
+    steps.push_back(time_step("reference_sample", N, budget, [&] {
+      team.gen->sample(1e-3 * static_cast<double>(k++ % 40000), ref, nullptr, xf);
+    }));
+  }
+  {
+    bench::ControlFixture c(team, team.scenario.controller.variant, bench::perturbed(team.state0, 1));
+    steps.push_back(time_step("controller_step", N, budget, [&] { c.step(); }));
+  }
+  {
+    bench::ClosedLoop loop(team);
+    steps.push_back(time_step("control_period", N, budget, [&] { loop.period(); }));
+  }
+}
+
+// Section 2 of the header: the built-in scenario, paper-windy (when found) and the teams.
+// False (the message printed) when a scenario does not load.
+bool time_flights(const BenchOptions& opt, double team_flight, BenchResults& r) {
+  {
+    Scenario sc;
+    if (auto err = io::load_scenario_string(builtin_scenario_yaml(),
+                                            std::string(builtin_scenario_name()) + ".yaml", sc)) {
+      std::fprintf(stderr, "cotrans bench: built-in scenario: %s\n", err->to_string().c_str());
+      return false;
+    }
+    if (opt.quick) sc.duration = std::min(sc.duration, 1.0);
+    r.flights.push_back({builtin_scenario_name(), sc.model.num_uavs(), sc.duration, bench::time_flight(sc)});
+  }
+  if (const std::string windy = shipped_scenario("paper-windy.yaml"); !windy.empty()) {
+    Scenario sc;
+    if (auto err = io::load_scenario_file(windy, sc)) {
+      std::fprintf(stderr, "cotrans bench: %s\n", err->to_string().c_str());
+      return false;
+    }
+    if (opt.quick) sc.duration = std::min(sc.duration, 1.0);
+    r.flights.push_back({"paper-windy", sc.model.num_uavs(), sc.duration, bench::time_flight(sc)});
+  } else if (!opt.json) {
+    std::fprintf(stderr, "cotrans bench: scenarios/paper-windy.yaml not found: its flight is skipped\n");
+  }
+  for (int N : r.sizes) {
+    if (!opt.json) std::fprintf(stderr, "cotrans bench: flight N = %d ...\n", N);
+    const bench::Team team = bench::make_team(N, bench::FormationKind::kBalanced, team_flight);
+    r.flights.push_back({fmt::format("team-{}", N), N, team_flight, bench::time_flight(team.scenario)});
+  }
+  return true;
+}
+
+// Sections 1 to 3 of the header. Exit status: kExitOk, or the failure's (message printed).
+int measure(const BenchOptions& opt, BenchResults& r) {
+  const double team_flight = opt.quick ? 0.1 : 10.0;  // simulated seconds per team flight
+  const auto wall0 = std::chrono::steady_clock::now();
   try {
-    // 1. Per-step costs.
-    for (int N : sizes) {
+    for (int N : r.sizes) {
       if (!opt.json) std::fprintf(stderr, "cotrans bench: N = %d ...\n", N);
       const bench::Team team = bench::make_team(N);
       if (team.payload.rfind("box", 0) != 0)
-        notes.push_back(fmt::format("N = {}: payload {} (cotrans init's payload for N > 8)", N,
-                                    team.payload));
-      const Model& model = team.scenario.model;
-      {
-        PlantWorkspace ws(model);
-        PlantOutput out(N);
-        steps.push_back(time_step("plant_derivative", N, budget, [&] {
-          plant_derivative(model, team.state0, team.hover, ws, out);
-        }));
-      }
-      {
-        IntegratorSettings s = team.scenario.integrator;
-        s.kind = IntegratorKind::kRk4;
-        Integrator integ(model, s);
-        State st = team.state0;
-        long k = 0;
-        steps.push_back(time_step("rk4_step", N, budget, [&] {
-          if (++k % 1000 == 0) st = team.state0;  // stay near the reference
-          integ.advance(st, team.hover, st.t + s.dt);
-        }));
-      }
-      {
-        ReferenceSample ref = team.gen->make_sample();
-        const double* xf = bench::filter_state_or_null(team);
-        long k = 0;
-        steps.push_back(time_step("reference_sample", N, budget, [&] {
-          team.gen->sample(1e-3 * static_cast<double>(k++ % 40000), ref, nullptr, xf);
-        }));
-      }
-      {
-        bench::ControlFixture c(team, team.scenario.controller.variant,
-                                bench::perturbed(team.state0, 1));
-        steps.push_back(time_step("controller_step", N, budget, [&] { c.step(); }));
-      }
-      {
-        bench::ClosedLoop loop(team);
-        steps.push_back(time_step("control_period", N, budget, [&] { loop.period(); }));
-      }
+        r.notes.push_back(fmt::format("N = {}: payload {} (cotrans init's payload for N > 8)", N,
+                                      team.payload));
+      time_steps(team, N, r.budget, r.steps);
     }
-
-    // 2. Whole flights.
-    {
-      Scenario sc;
-      if (auto err = io::load_scenario_string(builtin_scenario_yaml(),
-                                              std::string(builtin_scenario_name()) + ".yaml", sc)) {
-        std::fprintf(stderr, "cotrans bench: built-in scenario: %s\n", err->to_string().c_str());
-        return kExitBadInput;
-      }
-      if (opt.quick) sc.duration = std::min(sc.duration, 1.0);
-      flights.push_back({builtin_scenario_name(), sc.model.num_uavs(), sc.duration,
-                         bench::time_flight(sc)});
-    }
-    if (const std::string windy = shipped_scenario("paper-windy.yaml"); !windy.empty()) {
-      Scenario sc;
-      if (auto err = io::load_scenario_file(windy, sc)) {
-        std::fprintf(stderr, "cotrans bench: %s\n", err->to_string().c_str());
-        return kExitBadInput;
-      }
-      if (opt.quick) sc.duration = std::min(sc.duration, 1.0);
-      flights.push_back({"paper-windy", sc.model.num_uavs(), sc.duration, bench::time_flight(sc)});
-    } else if (!opt.json) {
-      std::fprintf(stderr, "cotrans bench: scenarios/paper-windy.yaml not found: its flight is skipped\n");
-    }
-    for (int N : sizes) {
-      if (!opt.json) std::fprintf(stderr, "cotrans bench: flight N = %d ...\n", N);
-      const bench::Team team = bench::make_team(N, bench::FormationKind::kBalanced, team_flight);
-      flights.push_back({fmt::format("team-{}", N), N, team_flight,
-                         bench::time_flight(team.scenario)});
-    }
-    {
-      if (!opt.json) std::fprintf(stderr, "cotrans bench: replay ...\n");
-      const bench::Team team = bench::make_team(4);
-      const double duration = opt.quick ? 0.05 : 5.0;
-      const std::string path =
-          (std::filesystem::temp_directory_path() /
-           fmt::format("cotrans-bench-replay-{}.csv", static_cast<long>(::getpid())))
-              .string();
-      replays.push_back({"replay-team-4", 4, duration, time_replay(team, duration, 1e-4, path)});
-    }
+    if (!time_flights(opt, team_flight, r)) return kExitBadInput;
+    if (!opt.json) std::fprintf(stderr, "cotrans bench: replay ...\n");
+    const bench::Team team = bench::make_team(4);
+    const double duration = opt.quick ? 0.05 : 5.0;
+    const std::string path =
+        (std::filesystem::temp_directory_path() /
+         fmt::format("cotrans-bench-replay-{}.csv", static_cast<long>(::getpid())))
+            .string();
+    r.replays.push_back({"replay-team-4", 4, duration, time_replay(team, duration, 1e-4, path)});
   } catch (const std::exception& e) {
     std::fprintf(stderr, "cotrans bench: %s\n", e.what());
     return kExitNumericalFailure;
   }
-  const double total_wall =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-
+  r.total_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   // Scaling: cost ~ N^p per measurement, fitted over the sizes measured.
-  std::vector<std::string> names = {"plant_derivative", "rk4_step", "reference_sample",
-                                    "controller_step", "control_period"};
-  json scaling = json::object();
-  for (const auto& n : names) {
+  for (const auto& n : kStepNames) {
     std::vector<std::pair<int, double>> pts;
-    for (const auto& s : steps)
+    for (const auto& s : r.steps)
       if (s.name == n) pts.emplace_back(s.N, s.median_ns);
-    scaling[n] = nan_to_null(fit_exponent(pts));
+    r.scaling[n] = nan_to_null(fit_exponent(pts));
   }
+  return kExitOk;
+}
 
-  if (opt.json) {
-    json j;
-    j["schema_version"] = 1;
-    j["tool"] = "cotrans bench";
-    j["version"] = kVersion;
-    j["commit"] = kGitCommit;
-    j["quick"] = opt.quick;
-    j["machine"] = machine_info();
-    j["method"] = {
-        {"steps", fmt::format("thread CPU time, median (and minimum) of {} equal batches of "
-                              "about {} s each, per operation [ns]",
-                              kBatches, budget / kBatches)},
-        {"flights", "wall time of one simulate() call with no trajectory sink (set-up "
-                    "included); real_time_factor = simulated_s / wall_s"},
-        {"scaling", "least-squares exponent p of median_ns ~ N^p over the sizes measured"}};
-    j["sizes"] = sizes;
-    json js = json::array();
-    for (const auto& s : steps)
-      js.push_back({{"name", s.name}, {"N", s.N}, {"median_ns", s.median_ns},
-                    {"min_ns", s.min_ns}, {"per_second", 1e9 / s.median_ns},
-                    {"ops_per_batch", s.ops}});
-    j["steps"] = js;
-    auto flight_json = [](const FlightStat& f) {
-      return json{{"scenario", f.scenario},
-                  {"N", f.N},
-                  {"duration_s", f.duration},
-                  {"simulated_s", f.timing.simulated},
-                  {"wall_s", f.timing.wall},
-                  {"cpu_s", f.timing.cpu},
-                  {"real_time_factor", f.timing.real_time_factor()},
-                  {"cpu_real_time_factor", f.timing.cpu_real_time_factor()},
-                  {"completed", f.timing.completed},
-                  {"constraints_held", f.timing.constraints_held},
-                  {"numerical_failure", f.timing.numerical_failure},
-                  {"control_steps", f.timing.control_steps},
-                  {"cpu_per_control_period_us",
-                   f.timing.control_steps > 0 ? 1e6 * f.timing.cpu / static_cast<double>(f.timing.control_steps) : 0.0},
-                  {"integration_steps", f.timing.integration_steps}};
-    };
-    json jf = json::array();
-    for (const auto& f : flights) jf.push_back(flight_json(f));
-    j["flights"] = jf;
-    json jr = json::array();
-    for (const auto& f : replays) jr.push_back(flight_json(f));
-    j["replays"] = jr;
-    j["scaling_exponent"] = scaling;
-    j["notes"] = notes;
-    j["total_wall_s"] = total_wall;
-    std::printf("%s\n", j.dump(2).c_str());
-    return kExitOk;
-  }
+double cpu_per_control_period_us(const bench::FlightTiming& t) {
+  return t.control_steps > 0 ? 1e6 * t.cpu / static_cast<double>(t.control_steps) : 0.0;
+}
 
-  const json m = machine_info();
-  std::printf("cotrans bench%s: %s, %u logical cores, %s, %s build; load average %.2f\n",
-              opt.quick ? " --quick" : "", m["cpu_model"].get<std::string>().c_str(),
-              m["logical_cores"].get<unsigned>(), m["compiler"].get<std::string>().c_str(),
-              m["build"]["build_type"].get<std::string>().c_str(),
-              m["load_average"][0].get<double>());
+json flight_json(const FlightStat& f) {
+  return json{{"scenario", f.scenario},
+              {"N", f.N},
+              {"duration_s", f.duration},
+              {"simulated_s", f.timing.simulated},
+              {"wall_s", f.timing.wall},
+              {"cpu_s", f.timing.cpu},
+              {"real_time_factor", f.timing.real_time_factor()},
+              {"cpu_real_time_factor", f.timing.cpu_real_time_factor()},
+              {"completed", f.timing.completed},
+              {"constraints_held", f.timing.constraints_held},
+              {"numerical_failure", f.timing.numerical_failure},
+              {"control_steps", f.timing.control_steps},
+              {"cpu_per_control_period_us", cpu_per_control_period_us(f.timing)},
+              {"integration_steps", f.timing.integration_steps}};
+}
+
+void print_json(const BenchOptions& opt, const BenchResults& r) {
+  json j;
+  j["schema_version"] = 1;
+  j["tool"] = "cotrans bench";
+  j["version"] = kVersion;
+  j["commit"] = kGitCommit;
+  j["quick"] = opt.quick;
+  j["machine"] = machine_info();
+  j["method"] = {
+      {"steps", fmt::format("thread CPU time, median (and minimum) of {} equal batches of "
+                            "about {} s each, per operation [ns]",
+                            kBatches, r.budget / kBatches)},
+      {"flights", "wall time of one simulate() call with no trajectory sink (set-up "
+                  "included); real_time_factor = simulated_s / wall_s"},
+      {"scaling", "least-squares exponent p of median_ns ~ N^p over the sizes measured"}};
+  j["sizes"] = r.sizes;
+  json js = json::array();
+  for (const auto& s : r.steps)
+    js.push_back({{"name", s.name}, {"N", s.N}, {"median_ns", s.median_ns},
+                  {"min_ns", s.min_ns}, {"per_second", 1e9 / s.median_ns},
+                  {"ops_per_batch", s.ops}});
+  j["steps"] = js;
+  json jf = json::array();
+  for (const auto& f : r.flights) jf.push_back(flight_json(f));
+  j["flights"] = jf;
+  json jr = json::array();
+  for (const auto& f : r.replays) jr.push_back(flight_json(f));
+  j["replays"] = jr;
+  j["scaling_exponent"] = r.scaling;
+  j["notes"] = r.notes;
+  j["total_wall_s"] = r.total_wall;
+  std::printf("%s\n", j.dump(2).c_str());
+}
+
+void print_step_table(const BenchResults& r) {
   std::printf("\nper-step cost [ns, thread CPU time, median of %d batches]\n", kBatches);
   std::printf("%5s %12s %12s %12s %12s %12s %12s\n", "N", "plant_deriv", "rk4_step",
               "reference", "controller", "period", "period x RT");
-  for (int N : sizes) {
+  for (int N : r.sizes) {
     auto get = [&](const std::string& n) {
-      for (const auto& s : steps)
+      for (const auto& s : r.steps)
         if (s.N == N && s.name == n) return s.median_ns;
       return std::nan("");
     };
@@ -433,34 +433,62 @@ int cmd_bench(const BenchOptions& opt) {
                 1e6 / period);  // 1 ms control period / its cost
   }
   std::printf("%5s", "N^p");
-  for (const auto& n : names) {
-    const json& p = scaling[n];
+  for (const auto& n : kStepNames) {
+    const json& p = r.scaling[n];
     std::printf(" %12s", p.is_null() ? "n/a" : fmt::format("{:.2f}", p.get<double>()).c_str());
   }
+}
+
+void print_table(const BenchOptions& opt, const BenchResults& r) {
+  const json m = machine_info();
+  std::printf("cotrans bench%s: %s, %u logical cores, %s, %s build; load average %.2f\n",
+              opt.quick ? " --quick" : "", m["cpu_model"].get<std::string>().c_str(),
+              m["logical_cores"].get<unsigned>(), m["compiler"].get<std::string>().c_str(),
+              m["build"]["build_type"].get<std::string>().c_str(),
+              m["load_average"][0].get<double>());
+  print_step_table(r);
   std::printf("\n\nwhole flights (simulate(), no trajectory; set-up included; x real time by "
               "wall and by the thread's CPU time)\n");
   std::printf("%-14s %4s %10s %10s %10s %10s %9s %9s %10s  %s\n", "scenario", "N", "asked [s]",
               "flown [s]", "wall [s]", "cpu [s]", "x RT wall", "x RT cpu", "us/period", "result");
-  for (const auto& f : flights)
+  for (const auto& f : r.flights)
     std::printf("%-14s %4d %10.2f %10.3f %10.3f %10.3f %9.1f %9.1f %10.2f  %s\n", f.scenario.c_str(),
                 f.N, f.duration, f.timing.simulated, f.timing.wall, f.timing.cpu,
                 f.timing.real_time_factor(), f.timing.cpu_real_time_factor(),
-                f.timing.control_steps > 0 ? 1e6 * f.timing.cpu / static_cast<double>(f.timing.control_steps) : 0.0,
+                cpu_per_control_period_us(f.timing),
                 f.timing.completed ? (f.timing.constraints_held ? "completed, held"
                                                                 : "completed, crossed")
                    : f.timing.numerical_failure ? "stopped: numerical failure"
                                                 : "stopped: a constraint was crossed");
   std::printf("\nreplay (io::run_replay as `cotrans replay`: hover inputs, one row per 1e-4 s "
               "RK4 step, CSV written)\n");
-  for (const auto& f : replays)
+  for (const auto& f : r.replays)
     std::printf("%-14s %4d %10.2f %10.3f %10.3f %10.3f %9.1f %9.1f  %ld steps, %s\n",
                 f.scenario.c_str(), f.N, f.duration, f.timing.simulated, f.timing.wall,
                 f.timing.cpu, f.timing.real_time_factor(), f.timing.cpu_real_time_factor(),
                 f.timing.integration_steps,
                 f.timing.completed ? "completed" : "stopped: numerical failure");
-  for (const auto& n : notes) std::printf("note: %s\n", n.c_str());
+  for (const auto& n : r.notes) std::printf("note: %s\n", n.c_str());
   std::printf("(the machine may be shared: re-run when it is quiet; %.1f s in total)\n",
-              total_wall);
+              r.total_wall);
+}
+
+}  // namespace
+
+int cmd_bench(const BenchOptions& opt) {
+  BenchResults r;
+  r.budget = opt.quick ? 0.01 : 0.25;
+  r.sizes = opt.sizes;
+  if (r.sizes.empty()) r.sizes = opt.quick ? std::vector<int>{3, 4, 8} : bench::team_sizes();
+  for (int N : r.sizes) {
+    if (N < 3) {
+      std::fprintf(stderr, "cotrans bench: --sizes: every N must be >= 3 (got %d)\n", N);
+      return kExitBadInput;
+    }
+  }
+  if (const int status = measure(opt, r); status != kExitOk) return status;
+  if (opt.json) print_json(opt, r);
+  else print_table(opt, r);
   return kExitOk;
 }
 
