@@ -115,6 +115,92 @@ void print_result(const nlohmann::ordered_json& s, const fs::path& dir) {
               dir.string().c_str());
 }
 
+// SIGINT / SIGTERM set g_stop while the members fly (a second signal: default action).
+class StopOnSignal {
+ public:
+  StopOnSignal() {
+    g_stop.store(false);
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sa.sa_flags = SA_RESETHAND;  // a second signal: default action
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  void restore() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
+// Flies the members `todo` on `jobs` threads, each row written to `rows` as it arrives; the
+// progress bar (when `bar`) redrawn at most 10 times a second.
+Counts fly_members(const io::SweepPlan& plan, const std::vector<long>& todo, int jobs,
+                   io::MembersFile& rows, bool bar, bool& write_failed, Clock::time_point t0) {
+  std::mutex mu;
+  std::condition_variable cv;
+  Counts counts;
+  bool finished = false;
+  std::thread runner([&] {
+    io::run_members(plan, todo, jobs, [&](const io::MemberRow& row) {
+      const std::string line = io::format_member_row(plan, row);
+      std::lock_guard<std::mutex> lock(mu);
+      write_failed = !rows.write(line) || write_failed;
+      ++counts.done;
+      switch (row.verdict) {
+        case sweep::Verdict::kHeld: ++counts.held; break;
+        case sweep::Verdict::kCrossed: ++counts.crossed; break;
+        case sweep::Verdict::kFailed: ++counts.failed; break;
+        default: ++counts.other; break;
+      }
+      cv.notify_one();
+    }, &g_stop);
+    std::lock_guard<std::mutex> lock(mu);
+    finished = true;
+    cv.notify_one();
+  });
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    double last_draw = 0.0;
+    while (!finished) {
+      cv.wait_for(lock, std::chrono::milliseconds(100));
+      if (bar && seconds_since(t0) - last_draw >= 0.1) {  // at most 10 lines per second
+        last_draw = seconds_since(t0);
+        draw_progress(counts, static_cast<long>(todo.size()), plan.count, last_draw, false);
+      }
+    }
+  }
+  runner.join();
+  return counts;
+}
+
+// After the members: summary.json, the page and the exit status.
+int finish_sweep(const io::SweepPlan& plan, const SweepOptions& opt, const fs::path& dir,
+                 io::SweepRunInfo& info, long already_done, const Counts& counts, bool write_failed) {
+  nlohmann::ordered_json summary;
+  info.members_run = counts.done;
+  info.complete = already_done + counts.done == plan.count;
+  const auto summary_error = io::write_sweep_summary(plan, dir, info, &summary);
+  if (summary_error) std::fprintf(stderr, "cotrans sweep: %s\n", summary_error->c_str());
+  if (summary_error || write_failed) {
+    if (write_failed) std::fprintf(stderr, "cotrans sweep: writing members.csv failed (disk full?)\n");
+    return kExitNumericalFailure;
+  }
+  const auto page = io::write_sweep_report(dir);
+  if (!opt.quiet) print_result(summary, dir);
+  if (page) std::fprintf(stderr, "note: sweep.html not written: %s\n", page->c_str());
+  if (!info.complete) {
+    std::fprintf(stderr, "cotrans sweep: interrupted with %ld of %ld members done; `cotrans sweep %s --resume%s` "
+                 "flies the rest\n", already_done + counts.done, plan.count, opt.file.c_str(),
+                 opt.out.empty() ? "" : (" --out " + opt.out).c_str());
+    return kExitInterrupted;
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int cmd_sweep(const SweepOptions& opt) {
@@ -135,7 +221,6 @@ int cmd_sweep(const SweepOptions& opt) {
   const std::set<long>& done = folder.done;
   const int jobs = opt.jobs > 0 ? opt.jobs : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   io::SweepRunInfo info{opt.command_line, dir.string(), 0.0, 0, jobs, false};
-  nlohmann::ordered_json summary;
   io::MembersFile rows;
   std::string error;
   if (!rows.open(dir / "members.csv", folder.keep_bytes, io::members_csv_header(plan), &error)) {
@@ -143,81 +228,23 @@ int cmd_sweep(const SweepOptions& opt) {
     return kExitBadInput;
   }
   if (done.empty()) {  // "complete": false until the end
+    nlohmann::ordered_json summary;
     if (auto err = io::write_sweep_summary(plan, dir, info, &summary)) std::fprintf(stderr, "cotrans sweep: %s\n", err->c_str());
   }
 
   std::vector<long> todo;
   for (long k = 0; k < plan.count; ++k)
     if (!done.count(k)) todo.push_back(k);
-  g_stop.store(false);
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sa.sa_flags = SA_RESETHAND;  // a second signal: default action
-  sigemptyset(&sa.sa_mask);
-  struct sigaction old_int {}, old_term {};
-  sigaction(SIGINT, &sa, &old_int);
-  sigaction(SIGTERM, &sa, &old_term);
-
-  std::mutex mu;
-  std::condition_variable cv;
-  Counts counts;
-  bool write_failed = false, finished = false;
-  const auto t0 = Clock::now();
-  std::thread runner([&] {
-    io::run_members(plan, todo, jobs, [&](const io::MemberRow& row) {
-      const std::string line = io::format_member_row(plan, row);
-      std::lock_guard<std::mutex> lock(mu);
-      write_failed = !rows.write(line) || write_failed;
-      ++counts.done;
-      switch (row.verdict) {
-        case sweep::Verdict::kHeld: ++counts.held; break;
-        case sweep::Verdict::kCrossed: ++counts.crossed; break;
-        case sweep::Verdict::kFailed: ++counts.failed; break;
-        default: ++counts.other; break;
-      }
-      cv.notify_one();
-    }, &g_stop);
-    std::lock_guard<std::mutex> lock(mu);
-    finished = true;
-    cv.notify_one();
-  });
+  StopOnSignal signals;
   const bool bar = !opt.quiet && ::isatty(STDOUT_FILENO);
-  {
-    std::unique_lock<std::mutex> lock(mu);
-    double last_draw = 0.0;
-    while (!finished) {
-      cv.wait_for(lock, std::chrono::milliseconds(100));
-      if (bar && seconds_since(t0) - last_draw >= 0.1) {  // at most 10 lines per second
-        last_draw = seconds_since(t0);
-        draw_progress(counts, static_cast<long>(todo.size()), plan.count, last_draw, false);
-      }
-    }
-  }
-  runner.join();
+  bool write_failed = false;
+  const auto t0 = Clock::now();
+  const Counts counts = fly_members(plan, todo, jobs, rows, bar, write_failed, t0);
   rows.sync();
-  sigaction(SIGINT, &old_int, nullptr);
-  sigaction(SIGTERM, &old_term, nullptr);
+  signals.restore();
   if (bar) draw_progress(counts, static_cast<long>(todo.size()), plan.count, seconds_since(t0), true);
-
   info.wall_time = seconds_since(t0);
-  info.members_run = counts.done;
-  info.complete = static_cast<long>(done.size()) + counts.done == plan.count;
-  const auto summary_error = io::write_sweep_summary(plan, dir, info, &summary);
-  if (summary_error) std::fprintf(stderr, "cotrans sweep: %s\n", summary_error->c_str());
-  if (summary_error || write_failed) {
-    if (write_failed) std::fprintf(stderr, "cotrans sweep: writing members.csv failed (disk full?)\n");
-    return kExitNumericalFailure;
-  }
-  const auto page = io::write_sweep_report(dir);
-  if (!opt.quiet) print_result(summary, dir);
-  if (page) std::fprintf(stderr, "note: sweep.html not written: %s\n", page->c_str());
-  if (!info.complete) {
-    std::fprintf(stderr, "cotrans sweep: interrupted with %ld of %ld members done; `cotrans sweep %s --resume%s` "
-                 "flies the rest\n", static_cast<long>(done.size()) + counts.done, plan.count, opt.file.c_str(),
-                 opt.out.empty() ? "" : (" --out " + opt.out).c_str());
-    return kExitInterrupted;
-  }
-  return kExitOk;
+  return finish_sweep(plan, opt, dir, info, static_cast<long>(done.size()), counts, write_failed);
 }
 
 }  // namespace cotrans::cli
