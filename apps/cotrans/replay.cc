@@ -52,19 +52,24 @@ bool check_out(const ReplayOptions& o) {
   return true;
 }
 
-}  // namespace
+// Everything the replay reads, validated: the scenario (its warnings printed), the integrator
+// settings (the scenario's, with the flags' overrides) and the input table.
+struct ReplayInputs {
+  Scenario scenario;
+  IntegratorSettings settings;
+  io::CsvTable table;
+  io::ReplayInputLayout layout;
+};
 
-int cmd_replay(const ReplayOptions& options) {
-  const auto wall_start = std::chrono::steady_clock::now();
-  if (!check_out(options)) return kExitBadInput;
-  Scenario s;
+bool load_inputs(const ReplayOptions& options, ReplayInputs& in) {
+  Scenario& s = in.scenario;
   if (const auto e = io::load_scenario_file(options.scenario, s)) {
     fmt::print(stderr, "{}\n", e->to_string());
-    return kExitBadInput;
+    return false;
   }
   for (const std::string& w : s.warnings) fmt::print(stderr, "{}: warning: {}\n", options.scenario, w);
-
-  IntegratorSettings settings = s.integrator;
+  IntegratorSettings& settings = in.settings;
+  settings = s.integrator;
   if (options.integrator)
     settings.kind = *options.integrator == "dopri5" ? IntegratorKind::kDopri5 : IntegratorKind::kRk4;
   if (options.dt) settings.dt = *options.dt;
@@ -76,20 +81,21 @@ int cmd_replay(const ReplayOptions& options) {
                "  fix: change simulation.dt/rtol/atol in the scenario or the --dt/--rtol/--atol "
                "flags\n",
                options.scenario, e);
-    return kExitBadInput;
+    return false;
   }
-
-  io::CsvTable table;
-  if (const auto e = io::read_csv(options.inputs, table)) {
+  if (const auto e = io::read_csv(options.inputs, in.table)) {
     fmt::print(stderr, "{}\n", e->to_string());
-    return kExitBadInput;
+    return false;
   }
-  io::ReplayInputLayout layout;
-  if (const auto e = io::check_replay_inputs(s.model, table, layout)) {
+  if (const auto e = io::check_replay_inputs(s.model, in.table, in.layout)) {
     fmt::print(stderr, "{}\n", e->to_string());
-    return kExitBadInput;
+    return false;
   }
+  return true;
+}
 
+// The folder of --out, created when missing.
+bool make_out_folder(const ReplayOptions& options) {
   std::error_code ec;
   const fs::path out_path(options.out);
   if (out_path.has_parent_path() && !fs::exists(out_path.parent_path(), ec)) {
@@ -97,34 +103,15 @@ int cmd_replay(const ReplayOptions& options) {
     if (ec) {
       fmt::print(stderr, "{}: error: cannot create the folder: {}\n  fix: check the path of --out\n",
                  out_path.parent_path().string(), ec.message());
-      return kExitBadInput;
+      return false;
     }
   }
-  io::CsvWriter writer(options.out, io::replay_columns(s.model.num_uavs()));
-  if (!writer.ok()) {
-    fmt::print(stderr, "{}: error: {}\n  fix: check that the folder of --out is writable\n",
-               options.out, writer.error());
-    return kExitBadInput;
-  }
+  return true;
+}
 
-  // The work up front: RK4 takes t_end / dt steps (dopri5 adapts, dt is its first step).
-  const double t_end = table.at(table.num_rows() - 1, layout.t);
-  if (!options.quiet && settings.kind == IntegratorKind::kRk4)
-    fmt::print("replay: t = 0 .. {} s, about {:.3g} rk4 steps of {} s\n", t_end,
-               t_end / settings.dt, settings.dt);
-  std::fflush(stdout);
-  io::Progress bar(t_end, options.quiet ? io::ProgressMode::kQuiet : io::ProgressMode::kAuto);
-  const io::ReplayResult r = io::run_replay(s, settings, table, layout, [&](const double* row) {
-    writer.row(row);
-    bar.update(row[0]);
-  });
-  bar.finish(r.failure_time);
-  if (!writer.commit()) {
-    fmt::print(stderr, "{}: error: {}\n", options.out, writer.error());
-    return kExitNumericalFailure;
-  }
-  const double wall =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+// The outcome on the terminal and as the exit status.
+int report_replay(const ReplayOptions& options, const IntegratorSettings& settings,
+                  const io::ReplayResult& r, double t_end, double wall) {
   if (!r.ok) {
     fmt::print(stderr,
                "{}: error: numerical failure after t = {} s: {}\n"
@@ -141,6 +128,43 @@ int cmd_replay(const ReplayOptions& options) {
                settings.kind == IntegratorKind::kRk4 ? "rk4" : "dopri5", r.stats.rejected,
                r.stats.slack_events, r.stats.taut_events, wall, options.out);
   return kExitOk;
+}
+
+}  // namespace
+
+int cmd_replay(const ReplayOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  if (!check_out(options)) return kExitBadInput;
+  ReplayInputs in;
+  if (!load_inputs(options, in) || !make_out_folder(options)) return kExitBadInput;
+  const Scenario& s = in.scenario;
+  const IntegratorSettings& settings = in.settings;
+  io::CsvWriter writer(options.out, io::replay_columns(s.model.num_uavs()));
+  if (!writer.ok()) {
+    fmt::print(stderr, "{}: error: {}\n  fix: check that the folder of --out is writable\n",
+               options.out, writer.error());
+    return kExitBadInput;
+  }
+
+  // The work up front: RK4 takes t_end / dt steps (dopri5 adapts, dt is its first step).
+  const double t_end = in.table.at(in.table.num_rows() - 1, in.layout.t);
+  if (!options.quiet && settings.kind == IntegratorKind::kRk4)
+    fmt::print("replay: t = 0 .. {} s, about {:.3g} rk4 steps of {} s\n", t_end,
+               t_end / settings.dt, settings.dt);
+  std::fflush(stdout);
+  io::Progress bar(t_end, options.quiet ? io::ProgressMode::kQuiet : io::ProgressMode::kAuto);
+  const io::ReplayResult r = io::run_replay(s, settings, in.table, in.layout, [&](const double* row) {
+    writer.row(row);
+    bar.update(row[0]);
+  });
+  bar.finish(r.failure_time);
+  if (!writer.commit()) {
+    fmt::print(stderr, "{}: error: {}\n", options.out, writer.error());
+    return kExitNumericalFailure;
+  }
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return report_replay(options, settings, r, t_end, wall);
 }
 
 }  // namespace cotrans::cli
