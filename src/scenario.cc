@@ -154,6 +154,68 @@ std::optional<ScenarioError> check_environment(Scenario& s) {
   return std::nullopt;
 }
 
+// Vehicle i's mass, inertia, thrust limit, cable and (when given) rotor model.
+std::optional<ScenarioError> check_vehicle(const QuadrotorModel& q, int i, std::vector<std::string>& warnings) {
+  const std::string v = vehicle(i);
+  if (auto e = check_positive(q.mass, v + ".mass", "the vehicle mass in kg")) return e;
+  if (auto e = check_inertia(q.inertia, v + ".inertia", warnings)) return e;
+  if (auto e = check_positive(q.max_thrust, v + ".max_thrust", "the thrust limit F_M in N"))
+    return e;
+  if (auto e = check_positive(q.cable_length, v + ".cable_length", "the cable length in m"))
+    return e;
+  if (!q.attachment.allFinite())
+    return err(v + ".attachment", "has a non-finite entry",
+               "give r_i in the payload body frame, in m");
+  if (!q.rotor) return std::nullopt;
+  const RotorModel& r = *q.rotor;
+  if (auto e = check_positive(r.arm_length, v + ".rotor.arm_length", "the arm length in m"))
+    return e;
+  if (auto e = check_positive(r.thrust_factor, v + ".rotor.thrust_factor",
+                              "the thrust factor in N s^2 (F = thrust_factor * omega^2)"))
+    return e;
+  if (auto e = check_positive(r.drag_factor, v + ".rotor.drag_factor",
+                              "the yaw drag factor in N m s^2"))
+    return e;
+  if (auto e = check_positive(r.max_speed, v + ".rotor.max_speed",
+                              "the rotor speed limit in rad/s"))
+    return e;
+  return std::nullopt;
+}
+
+std::optional<ScenarioError> check_cables(const CableSettings& c) {
+  if (auto e = check_positive(c.baumgarte_rate, "cables.baumgarte_rate",
+                              "the constraint stabilisation rate in 1/s"))
+    return e;
+  if (auto e = check_positive(c.slack_threshold, "cables.slack_threshold",
+                              "the slack hysteresis in m, e.g. 1e-6"))
+    return e;
+  if (auto e = check_positive(c.stiffness, "cables.stiffness", "the cable stiffness in N/m"))
+    return e;
+  if (!(std::isfinite(c.damping) && c.damping >= 0.0))
+    return err("cables.damping", fmt::format("must be a finite number >= 0 (got {})", num(c.damping)),
+               "give the cable damping in N s/m");
+  return std::nullopt;
+}
+
+// The team must at least hold its own weight and the payload's (this also refuses masses
+// whose weight overflows, e.g. 1.8e308 kg, before any of it reaches the controller).
+std::optional<ScenarioError> check_team_weight(const Model& m) {
+  double weight = m.payload.mass, thrust = 0.0;
+  for (const QuadrotorModel& q : m.quadrotors) {
+    weight += q.mass;
+    thrust += q.max_thrust;
+  }
+  weight *= m.gravity;
+  if (!std::isfinite(weight) || !std::isfinite(thrust) || !(weight < thrust))
+    return err(std::isfinite(m.payload.mass * m.gravity) ? "quadrotors" : "payload.mass",
+               fmt::format("the team cannot hold its weight: (m_L + sum m_i) g = {:.6g} N, but the "
+                           "thrust limits add up to sum F_Mi = {:.6g} N",
+                           weight, thrust),
+               "check the masses (kg) and max_thrust (N): the vehicles together must be able to "
+               "lift the payload and themselves");
+  return std::nullopt;
+}
+
 std::optional<ScenarioError> check_model(Scenario& s) {
   Model& m = s.model;
   const int N = m.num_uavs();
@@ -170,32 +232,8 @@ std::optional<ScenarioError> check_model(Scenario& s) {
   if (auto e = check_inertia(m.payload.inertia, "payload.inertia", s.warnings)) return e;
   int rotor_count = 0;
   for (int i = 0; i < N; ++i) {
-    QuadrotorModel& q = m.quadrotors[i];
-    const std::string v = vehicle(i);
-    if (auto e = check_positive(q.mass, v + ".mass", "the vehicle mass in kg")) return e;
-    if (auto e = check_inertia(q.inertia, v + ".inertia", s.warnings)) return e;
-    if (auto e = check_positive(q.max_thrust, v + ".max_thrust", "the thrust limit F_M in N"))
-      return e;
-    if (auto e = check_positive(q.cable_length, v + ".cable_length", "the cable length in m"))
-      return e;
-    if (!q.attachment.allFinite())
-      return err(v + ".attachment", "has a non-finite entry",
-                 "give r_i in the payload body frame, in m");
-    if (q.rotor) {
-      ++rotor_count;
-      const RotorModel& r = *q.rotor;
-      if (auto e = check_positive(r.arm_length, v + ".rotor.arm_length", "the arm length in m"))
-        return e;
-      if (auto e = check_positive(r.thrust_factor, v + ".rotor.thrust_factor",
-                                  "the thrust factor in N s^2 (F = thrust_factor * omega^2)"))
-        return e;
-      if (auto e = check_positive(r.drag_factor, v + ".rotor.drag_factor",
-                                  "the yaw drag factor in N m s^2"))
-        return e;
-      if (auto e = check_positive(r.max_speed, v + ".rotor.max_speed",
-                                  "the rotor speed limit in rad/s"))
-        return e;
-    }
+    if (auto e = check_vehicle(m.quadrotors[i], i, s.warnings)) return e;
+    if (m.quadrotors[i].rotor) ++rotor_count;
   }
   if (rotor_count != 0 && rotor_count != N)
     return err("quadrotors",
@@ -203,33 +241,8 @@ std::optional<ScenarioError> check_model(Scenario& s) {
                            "for all vehicles or none",
                            rotor_count, N),
                "give rotor: {...} in quadrotor_defaults or in every entry, or in none");
-  const CableSettings& c = m.cables;
-  if (auto e = check_positive(c.baumgarte_rate, "cables.baumgarte_rate",
-                              "the constraint stabilisation rate in 1/s"))
-    return e;
-  if (auto e = check_positive(c.slack_threshold, "cables.slack_threshold",
-                              "the slack hysteresis in m, e.g. 1e-6"))
-    return e;
-  if (auto e = check_positive(c.stiffness, "cables.stiffness", "the cable stiffness in N/m"))
-    return e;
-  if (!(std::isfinite(c.damping) && c.damping >= 0.0))
-    return err("cables.damping", fmt::format("must be a finite number >= 0 (got {})", num(c.damping)),
-               "give the cable damping in N s/m");
-  // The team must at least hold its own weight and the payload's (this also refuses masses
-  // whose weight overflows, e.g. 1.8e308 kg, before any of it reaches the controller).
-  double weight = m.payload.mass, thrust = 0.0;
-  for (const QuadrotorModel& q : m.quadrotors) {
-    weight += q.mass;
-    thrust += q.max_thrust;
-  }
-  weight *= m.gravity;
-  if (!std::isfinite(weight) || !std::isfinite(thrust) || !(weight < thrust))
-    return err(std::isfinite(m.payload.mass * m.gravity) ? "quadrotors" : "payload.mass",
-               fmt::format("the team cannot hold its weight: (m_L + sum m_i) g = {:.6g} N, but the "
-                           "thrust limits add up to sum F_Mi = {:.6g} N",
-                           weight, thrust),
-               "check the masses (kg) and max_thrust (N): the vehicles together must be able to "
-               "lift the payload and themselves");
+  if (auto e = check_cables(m.cables)) return e;
+  if (auto e = check_team_weight(m)) return e;
   if (auto e = check_drag(s)) return e;
   // Anything the model's own check knows beyond the above.
   if (const std::string e = validate(m); !e.empty())
