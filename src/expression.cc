@@ -690,503 +690,323 @@ Expression::EvalStatus Expression::eval(double t, int order, double* out) const 
   return status;
 }
 
-Expression::EvalStatus Expression::eval_taylor(double t, int order, double* out) const {
-  if (order < 0 || order > kMaxOrder) {
-    return {Fault::kOrderOutOfRange, 0, static_cast<double>(order)};
-  }
-  // Fast pass on sparse series without per-operation finiteness checks; an overflow shows in
-  // the result, and a second, checking pass of the general interpreter then finds the
-  // operation that produced it.
-  const EvalStatus status = run_sparse(t, order, out);
-  if (!status.ok()) return status;
-  for (int k = 0; k <= order; ++k) {
-    if (!std::isfinite(out[k])) {
-      const double bad = out[k];
-      const EvalStatus located = run(t, order, out, true);
-      return located.ok() ? EvalStatus{Fault::kNonFinite, 0, bad} : located;
-    }
-  }
-  return status;
-}
+// ---------------------------------------------------------------------------------------
+// The interpreters. Two, not one: the series interpreter (any order, sparse series) and the
+// value interpreter (order 0, a stack of doubles). The value interpreter is what the
+// formation filter's derivative runs four times per RK4 step; at order 0 the series
+// interpreter's slot bookkeeping (lengths, padding, copies out of temporaries) costs more
+// than the arithmetic, so merging the two would slow the most frequent evaluation
+// (docs/benchmarks.md) for no gain in clarity: the value interpreter is the series one's
+// arithmetic on the first coefficient. A third, dense interpreter once located faults; the
+// series interpreter now does it itself (kLocate), with the same result: a structurally
+// zero coefficient is finite, and up to the first non-finite operation every other
+// coefficient is the dense one's to the last bit.
+// ---------------------------------------------------------------------------------------
 
-Expression::EvalStatus Expression::eval_taylor_straightforward(double t, int order,
-                                                               double* out) const {
-  if (order < 0 || order > kMaxOrder) {
-    return {Fault::kOrderOutOfRange, 0, static_cast<double>(order)};
-  }
-  // Fast pass without per-operation finiteness checks; an overflow shows in the result, and
-  // a second, checking pass then finds the operation that produced it.
-  const EvalStatus status = run(t, order, out, false);
-  if (!status.ok()) return status;
-  for (int k = 0; k <= order; ++k) {
-    if (!std::isfinite(out[k])) {
-      const double bad = out[k];
-      const EvalStatus located = run(t, order, out, true);
-      return located.ok() ? EvalStatus{Fault::kNonFinite, 0, bad} : located;
-    }
-  }
-  return status;
-}
-
-Expression::EvalStatus Expression::run(double t, int order, double* out, bool locate) const {
-  constexpr int W = kMaxOrder + 1;
-  // Evaluation slots plus three temporaries for operations that need them; one contiguous
-  // block on the stack (no heap).
-  constexpr int kTemps = 3;
-  std::array<std::array<double, W>, kMaxStack + kTemps> slot;
-  double* const t0 = slot[kMaxStack].data();
-  double* const t1 = slot[kMaxStack + 1].data();
-  double* const t2 = slot[kMaxStack + 2].data();
-  const int n = order;
-  int sp = 0;  // number of occupied slots
-  auto fault = [](Fault f, int column, double arg) { return EvalStatus{f, column, arg}; };
-  for (const Instr& in : code_) {
-    switch (in.op) {
-      case Op::kConst: {
-        double* r = slot[static_cast<size_t>(sp++)].data();
-        r[0] = in.value;
-        std::fill(r + 1, r + n + 1, 0.0);
-        break;
-      }
-      case Op::kT: {
-        double* r = slot[static_cast<size_t>(sp++)].data();
-        r[0] = t;
-        std::fill(r + 1, r + n + 1, 0.0);
-        if (n >= 1) r[1] = 1.0;
-        break;
-      }
-      case Op::kNeg: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        for (int k = 0; k <= n; ++k) a[k] = -a[k];
-        break;
-      }
-      case Op::kAdd:
-      case Op::kSub: {
-        double* a = slot[static_cast<size_t>(sp - 2)].data();
-        const double* b = slot[static_cast<size_t>(sp - 1)].data();
-        const double s = in.op == Op::kAdd ? 1.0 : -1.0;
-        for (int k = 0; k <= n; ++k) a[k] += s * b[k];
-        --sp;
-        break;
-      }
-      case Op::kMul:
-      case Op::kDiv:
-      case Op::kPow: {
-        double* a = slot[static_cast<size_t>(sp - 2)].data();
-        const double* b = slot[static_cast<size_t>(sp - 1)].data();
-        if (in.op == Op::kMul) {
-          taylor::mul(a, b, n, t0);
-        } else if (in.op == Op::kDiv) {
-          if (!taylor::div(a, b, n, t0)) return fault(Fault::kDivisionByZero, in.column, b[0]);
-        } else {
-          // Eq.: a^b = exp(b log a), defined for a > 0.
-          if (!taylor::log(a, n, t1)) return fault(Fault::kPowNonPositiveBase, in.column, a[0]);
-          taylor::mul(t1, b, n, t2);
-          taylor::exp(t2, n, t0);
-        }
-        std::copy(t0, t0 + n + 1, a);
-        --sp;
-        break;
-      }
-      case Op::kAddConst: {
-        slot[static_cast<size_t>(sp - 1)][0] += in.value;
-        break;
-      }
-      case Op::kConstSub: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        for (int k = 0; k <= n; ++k) a[k] = -a[k];
-        a[0] += in.value;
-        break;
-      }
-      case Op::kMulConst: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        for (int k = 0; k <= n; ++k) a[k] *= in.value;
-        break;
-      }
-      case Op::kDivConst: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        for (int k = 0; k <= n; ++k) a[k] /= in.value;
-        break;
-      }
-      case Op::kConstDiv: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        std::fill(t1, t1 + n + 1, 0.0);
-        t1[0] = in.value;
-        if (!taylor::div(t1, a, n, t0)) return fault(Fault::kDivisionByZero, in.column, a[0]);
-        std::copy(t0, t0 + n + 1, a);
-        break;
-      }
-      case Op::kPowInt: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (!taylor::pow_int(a, static_cast<long>(in.value), n, t0, t1, t2)) {
-          return fault(Fault::kDivisionByZero, in.column, a[0]);
-        }
-        std::copy(t0, t0 + n + 1, a);
-        break;
-      }
-      case Op::kPowReal: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (a[0] < 0.0) return fault(Fault::kPowNegativeBase, in.column, a[0]);
-        if (a[0] == 0.0) {
-          // 0^r, r not an integer: the value is 0 (r > 0); its derivatives are not finite.
-          if (n >= 1 || in.value < 0.0) return fault(Fault::kPowZeroBase, in.column, a[0]);
-          a[0] = 0.0;
-          break;
-        }
-        taylor::pow_real(a, in.value, n, t0);
-        std::copy(t0, t0 + n + 1, a);
-        break;
-      }
-      case Op::kSin:
-      case Op::kCos: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (n == 0) {
-          // The value alone (e.g. the formation filter's derivative): one libm call, the
-          // same one taylor::sincos makes for this coefficient (docs/benchmarks.md).
-          a[0] = in.op == Op::kSin ? std::sin(a[0]) : std::cos(a[0]);
-          break;
-        }
-        taylor::sincos(a, n, t0, t1);
-        const double* r = in.op == Op::kSin ? t0 : t1;
-        std::copy(r, r + n + 1, a);
-        break;
-      }
-      case Op::kTan:
-      case Op::kTanh: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (in.op == Op::kTan) {
-          taylor::tan(a, n, t0, t1);
-        } else {
-          taylor::tanh(a, n, t0, t1);
-        }
-        std::copy(t0, t0 + n + 1, a);
-        break;
-      }
-      case Op::kExp: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        taylor::exp(a, n, t0);
-        std::copy(t0, t0 + n + 1, a);
-        break;
-      }
-      case Op::kLog: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (!taylor::log(a, n, t0)) return fault(Fault::kLogNonPositive, in.column, a[0]);
-        std::copy(t0, t0 + n + 1, a);
-        break;
-      }
-      case Op::kSqrt: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (!taylor::sqrt(a, n, t0)) {
-          return fault(a[0] < 0.0 ? Fault::kSqrtNegative : Fault::kSqrtZero, in.column, a[0]);
-        }
-        std::copy(t0, t0 + n + 1, a);
-        break;
-      }
-    }
-    if (locate) {
-      const double* top = slot[static_cast<size_t>(sp - 1)].data();
-      for (int k = 0; k <= n; ++k) {
-        if (!std::isfinite(top[k])) return fault(Fault::kNonFinite, in.column, top[k]);
-      }
-    }
-  }
-  std::copy(slot[0].data(), slot[0].data() + n + 1, out);
-  return {};
-}
-
-// run() on sparse series (docs/benchmarks.md): slot s holds its coefficients 0..len[s] - 1, the
-// rest being exactly zero and never read (a constant has length 1, t and every affine function of
-// t length 2). Each operation applies run()'s recurrence with the zero terms left out, in
-// the same order, so every coefficient is run()'s to the last bit (up to the sign of a zero);
-// an operation without a sparse form pads its operands with zeros to the full order and
-// calls the same cotrans::taylor function as run(). The domain checks are run()'s, on the
-// same values.
-Expression::EvalStatus Expression::run_sparse(double t, int order, double* out) const {
-  constexpr int W = kMaxOrder + 1;
-  constexpr int kTemps = 3;
-  std::array<std::array<double, W>, kMaxStack + kTemps> slot;
-  std::array<int, kMaxStack> len;
-  double* const t0 = slot[kMaxStack].data();
-  double* const t1 = slot[kMaxStack + 1].data();
-  double* const t2 = slot[kMaxStack + 2].data();
-  if (order == 0) return run_value(t, out);
-  const int n = order;
-  const int full = n + 1;
-  int sp = 0;  // number of occupied slots
-  auto fault = [](Fault f, int column, double arg) { return EvalStatus{f, column, arg}; };
+// The series interpreter's stack: slot s holds its coefficients 0..len[s] - 1, the rest being
+// exactly zero and never read (docs/benchmarks.md: a constant has length 1, t and every
+// affine function of t length 2), plus three temporaries. One block on the C++ stack.
+namespace {
+struct SeriesStack {
+  static constexpr int kW = Expression::kMaxOrder + 1;
+  static constexpr int kTemps = 3;
+  std::array<std::array<double, kW>, Expression::kMaxStack + kTemps> slot;
+  std::array<int, Expression::kMaxStack> len;
+  int sp = 0;    // number of occupied slots
+  int n = 0;     // order
+  int full = 1;  // n + 1 coefficients
+  double* at(int s) { return slot[static_cast<size_t>(s)].data(); }
+  int& len_at(int s) { return len[static_cast<size_t>(s)]; }
+  double* top() { return at(sp - 1); }
+  double* tmp(int k) { return slot[static_cast<size_t>(Expression::kMaxStack + k)].data(); }
   // Pads slot s with zeros to the full order (for the operations without a sparse form).
-  auto pad = [&](int s) {
-    double* a = slot[static_cast<size_t>(s)].data();
-    int& l = len[static_cast<size_t>(s)];
-    std::fill(a + l, a + full, 0.0);
-    l = full;
-  };
-  for (const Instr& in : code_) {
+  void pad(int s) {
+    std::fill(at(s) + len_at(s), at(s) + full, 0.0);
+    len_at(s) = full;
+  }
+  // The full series in temporary 0 replaces the top slot.
+  void take_t0() {
+    std::copy(tmp(0), tmp(0) + full, top());
+    len_at(sp - 1) = full;
+  }
+};
+}  // namespace
+
+struct ExpressionRun {
+  using Op = Expression::Op;
+  using Instr = Expression::Instr;
+  using Fault = Expression::Fault;
+  using EvalStatus = Expression::EvalStatus;
+  static EvalStatus fault(Fault f, int column, double arg) { return EvalStatus{f, column, arg}; }
+
+  // --- series: leaves (kConst, kT) and the operations linear in one operand ---
+  static void push_const(SeriesStack& s, double v) {
+    s.at(s.sp)[0] = v;
+    s.len_at(s.sp++) = 1;
+  }
+  static void push_t(SeriesStack& s, double t) {
+    double* r = s.at(s.sp);
+    r[0] = t;
+    if (s.n >= 1) r[1] = 1.0;
+    s.len_at(s.sp++) = std::min(s.n, 1) + 1;
+  }
+  // kNeg, kConstSub, kMulConst, kDivConst on the top slot's nonzero terms; kAddConst.
+  static void linear(SeriesStack& s, const Instr& in) {
+    double* a = s.top();
+    const int l = s.len_at(s.sp - 1);
     switch (in.op) {
-      case Op::kConst: {
-        slot[static_cast<size_t>(sp)][0] = in.value;
-        len[static_cast<size_t>(sp++)] = 1;
-        break;
-      }
-      case Op::kT: {
-        double* r = slot[static_cast<size_t>(sp)].data();
-        r[0] = t;
-        if (n >= 1) r[1] = 1.0;
-        len[static_cast<size_t>(sp++)] = std::min(n, 1) + 1;
-        break;
-      }
-      case Op::kNeg: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        const int l = len[static_cast<size_t>(sp - 1)];
-        for (int k = 0; k < l; ++k) a[k] = -a[k];
-        break;
-      }
-      case Op::kAdd:
-      case Op::kSub: {
-        double* a = slot[static_cast<size_t>(sp - 2)].data();
-        const double* b = slot[static_cast<size_t>(sp - 1)].data();
-        int& la = len[static_cast<size_t>(sp - 2)];
-        const int lb = len[static_cast<size_t>(sp - 1)];
-        const double s = in.op == Op::kAdd ? 1.0 : -1.0;
-        const int lm = std::min(la, lb);
-        for (int k = 0; k < lm; ++k) a[k] += s * b[k];
-        for (int k = la; k < lb; ++k) a[k] = 0.0 + s * b[k];
-        la = std::max(la, lb);
-        --sp;
-        break;
-      }
-      case Op::kMul: {
-        double* a = slot[static_cast<size_t>(sp - 2)].data();
-        const double* b = slot[static_cast<size_t>(sp - 1)].data();
-        int& la = len[static_cast<size_t>(sp - 2)];
-        const int lb = len[static_cast<size_t>(sp - 1)];
-        const int lc = std::min(la + lb - 1, full);
-        // Cauchy product over the nonzero terms: j < la, k - j < lb (taylor::mul's order).
-        for (int k = 0; k < lc; ++k) {
-          double sum = 0.0;
-          const int j1 = std::min(k, la - 1);
-          for (int j = std::max(0, k - lb + 1); j <= j1; ++j) sum += a[j] * b[k - j];
-          t0[k] = sum;
-        }
-        std::copy(t0, t0 + lc, a);
-        la = lc;
-        --sp;
-        break;
-      }
-      case Op::kDiv:
-      case Op::kPow: {
-        pad(sp - 2);
-        pad(sp - 1);
-        double* a = slot[static_cast<size_t>(sp - 2)].data();
-        const double* b = slot[static_cast<size_t>(sp - 1)].data();
-        if (in.op == Op::kDiv) {
-          if (!taylor::div(a, b, n, t0)) return fault(Fault::kDivisionByZero, in.column, b[0]);
-        } else {
-          // Eq.: a^b = exp(b log a), defined for a > 0.
-          if (!taylor::log(a, n, t1)) return fault(Fault::kPowNonPositiveBase, in.column, a[0]);
-          taylor::mul(t1, b, n, t2);
-          taylor::exp(t2, n, t0);
-        }
-        std::copy(t0, t0 + full, a);
-        --sp;
-        break;
-      }
-      case Op::kAddConst: {
-        slot[static_cast<size_t>(sp - 1)][0] += in.value;
-        break;
-      }
-      case Op::kConstSub: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        const int l = len[static_cast<size_t>(sp - 1)];
+      case Op::kNeg: for (int k = 0; k < l; ++k) a[k] = -a[k]; break;
+      case Op::kAddConst: a[0] += in.value; break;
+      case Op::kConstSub:
         for (int k = 0; k < l; ++k) a[k] = -a[k];
         a[0] += in.value;
         break;
-      }
-      case Op::kMulConst: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        const int l = len[static_cast<size_t>(sp - 1)];
-        for (int k = 0; k < l; ++k) a[k] *= in.value;
-        break;
-      }
-      case Op::kDivConst: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        const int l = len[static_cast<size_t>(sp - 1)];
-        for (int k = 0; k < l; ++k) a[k] /= in.value;
-        break;
-      }
-      case Op::kConstDiv: {
-        pad(sp - 1);
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        std::fill(t1, t1 + full, 0.0);
-        t1[0] = in.value;
-        if (!taylor::div(t1, a, n, t0)) return fault(Fault::kDivisionByZero, in.column, a[0]);
-        std::copy(t0, t0 + full, a);
-        break;
-      }
-      case Op::kPowInt: {
-        pad(sp - 1);
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (!taylor::pow_int(a, static_cast<long>(in.value), n, t0, t1, t2)) {
-          return fault(Fault::kDivisionByZero, in.column, a[0]);
-        }
-        std::copy(t0, t0 + full, a);
-        break;
-      }
-      case Op::kPowReal: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (a[0] < 0.0) return fault(Fault::kPowNegativeBase, in.column, a[0]);
-        if (a[0] == 0.0) {
-          if (n >= 1 || in.value < 0.0) return fault(Fault::kPowZeroBase, in.column, a[0]);
-          a[0] = 0.0;
-          break;
-        }
-        pad(sp - 1);
-        taylor::pow_real(a, in.value, n, t0);
-        std::copy(t0, t0 + full, a);
-        break;
-      }
-      case Op::kSin:
-      case Op::kCos: {
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        int& l = len[static_cast<size_t>(sp - 1)];
-        if (n == 0) {
-          a[0] = in.op == Op::kSin ? std::sin(a[0]) : std::cos(a[0]);
-          break;
-        }
-        if (l == 2) {
-          // Affine argument a0 + a1 dt: taylor::sincos's sums keep their one term j = 1,
-          // s_k = a1 c_(k-1) / k, c_k = -a1 s_(k-1) / k.
-          const double a1 = a[1];
-          sin_cos(a[0], &t0[0], &t1[0]);
-          for (int k = 1; k <= n; ++k) {
-            const double ss = a1 * t1[k - 1], cc = a1 * t0[k - 1];
-            t0[k] = ss / k;
-            t1[k] = -cc / k;
-          }
-        } else {
-          pad(sp - 1);
-          taylor::sincos(a, n, t0, t1);
-        }
-        const double* r = in.op == Op::kSin ? t0 : t1;
-        std::copy(r, r + full, a);
-        l = full;
-        break;
-      }
-      case Op::kTan:
-      case Op::kTanh: {
-        pad(sp - 1);
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (in.op == Op::kTan) {
-          taylor::tan(a, n, t0, t1);
-        } else {
-          taylor::tanh(a, n, t0, t1);
-        }
-        std::copy(t0, t0 + full, a);
-        break;
-      }
-      case Op::kExp: {
-        pad(sp - 1);
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        taylor::exp(a, n, t0);
-        std::copy(t0, t0 + full, a);
-        break;
-      }
-      case Op::kLog: {
-        pad(sp - 1);
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (!taylor::log(a, n, t0)) return fault(Fault::kLogNonPositive, in.column, a[0]);
-        std::copy(t0, t0 + full, a);
-        break;
-      }
-      case Op::kSqrt: {
-        pad(sp - 1);
-        double* a = slot[static_cast<size_t>(sp - 1)].data();
-        if (!taylor::sqrt(a, n, t0)) {
-          return fault(a[0] < 0.0 ? Fault::kSqrtNegative : Fault::kSqrtZero, in.column, a[0]);
-        }
-        std::copy(t0, t0 + full, a);
-        break;
-      }
+      case Op::kMulConst: for (int k = 0; k < l; ++k) a[k] *= in.value; break;
+      case Op::kDivConst: for (int k = 0; k < l; ++k) a[k] /= in.value; break;
+      default: break;
     }
   }
-  const int l = len[0];
-  std::copy(slot[0].data(), slot[0].data() + l, out);
-  std::fill(out + l, out + full, 0.0);
-  return {};
-}
 
-// run() at order 0, each operation the arithmetic its cotrans::taylor function does on the
-// first coefficient (a quotient a * (1 / b), a^b = exp(log(a) b), an integer power by the
-// same repeated squaring), with run()'s domain checks.
-Expression::EvalStatus Expression::run_value(double t, double* out) const {
-  std::array<double, kMaxStack> v;
-  int sp = 0;
-  auto fault = [](Fault f, int column, double arg) { return EvalStatus{f, column, arg}; };
-  for (const Instr& in : code_) {
-    double& a = v[static_cast<size_t>(sp > 0 ? sp - 1 : 0)];
+  // --- series: binary operations ---
+  // a +- b over the nonzero terms of both.
+  static void add(SeriesStack& s, double sign) {
+    double* a = s.at(s.sp - 2);
+    const double* b = s.at(s.sp - 1);
+    int& la = s.len_at(s.sp - 2);
+    const int lb = s.len_at(s.sp - 1);
+    const int lm = std::min(la, lb);
+    for (int k = 0; k < lm; ++k) a[k] += sign * b[k];
+    for (int k = la; k < lb; ++k) a[k] = 0.0 + sign * b[k];
+    la = std::max(la, lb);
+    --s.sp;
+  }
+  // Cauchy product over the nonzero terms: j < la, k - j < lb (taylor::mul's order).
+  static void mul(SeriesStack& s) {
+    double* a = s.at(s.sp - 2);
+    const double* b = s.at(s.sp - 1);
+    double* c = s.tmp(0);
+    int& la = s.len_at(s.sp - 2);
+    const int lb = s.len_at(s.sp - 1);
+    const int lc = std::min(la + lb - 1, s.full);
+    for (int k = 0; k < lc; ++k) {
+      double sum = 0.0;
+      const int j1 = std::min(k, la - 1);
+      for (int j = std::max(0, k - lb + 1); j <= j1; ++j) sum += a[j] * b[k - j];
+      c[k] = sum;
+    }
+    std::copy(c, c + lc, a);
+    la = lc;
+    --s.sp;
+  }
+  // a / b and a^b = exp(b log a) (defined for a > 0), on full series.
+  static EvalStatus div_pow(SeriesStack& s, const Instr& in) {
+    s.pad(s.sp - 2);
+    s.pad(s.sp - 1);
+    double* a = s.at(s.sp - 2);
+    const double* b = s.at(s.sp - 1);
+    const int n = s.n;
+    if (in.op == Op::kDiv) {
+      if (!taylor::div(a, b, n, s.tmp(0))) return fault(Fault::kDivisionByZero, in.column, b[0]);
+    } else {
+      if (!taylor::log(a, n, s.tmp(1))) return fault(Fault::kPowNonPositiveBase, in.column, a[0]);
+      taylor::mul(s.tmp(1), b, n, s.tmp(2));
+      taylor::exp(s.tmp(2), n, s.tmp(0));
+    }
+    --s.sp;
+    s.take_t0();
+    return {};
+  }
+
+  // --- series: c / a and the powers a^k, a^r of the top slot ---
+  static EvalStatus const_div(SeriesStack& s, const Instr& in) {
+    s.pad(s.sp - 1);
+    double* a = s.top();
+    std::fill(s.tmp(1), s.tmp(1) + s.full, 0.0);
+    s.tmp(1)[0] = in.value;
+    if (!taylor::div(s.tmp(1), a, s.n, s.tmp(0))) return fault(Fault::kDivisionByZero, in.column, a[0]);
+    s.take_t0();
+    return {};
+  }
+  static EvalStatus pow_int(SeriesStack& s, const Instr& in) {
+    s.pad(s.sp - 1);
+    double* a = s.top();
+    if (!taylor::pow_int(a, static_cast<long>(in.value), s.n, s.tmp(0), s.tmp(1), s.tmp(2))) {
+      return fault(Fault::kDivisionByZero, in.column, a[0]);
+    }
+    s.take_t0();
+    return {};
+  }
+  static EvalStatus pow_real(SeriesStack& s, const Instr& in) {
+    double* a = s.top();
+    if (a[0] < 0.0) return fault(Fault::kPowNegativeBase, in.column, a[0]);
+    if (a[0] == 0.0) {
+      // 0^r, r not an integer: the value is 0 (r > 0); its derivatives are not finite.
+      if (s.n >= 1 || in.value < 0.0) return fault(Fault::kPowZeroBase, in.column, a[0]);
+      a[0] = 0.0;
+      return {};
+    }
+    s.pad(s.sp - 1);
+    taylor::pow_real(a, in.value, s.n, s.tmp(0));
+    s.take_t0();
+    return {};
+  }
+
+  // --- series: the elementary functions of the top slot ---
+  static void sin_cos_top(SeriesStack& s, bool sine) {
+    double* a = s.top();
+    const int n = s.n;
+    double* sn = s.tmp(0);
+    double* cs = s.tmp(1);
+    if (n == 0) {
+      // The value alone: one libm call, the one taylor::sincos makes for this coefficient.
+      a[0] = sine ? std::sin(a[0]) : std::cos(a[0]);
+      return;
+    }
+    if (s.len_at(s.sp - 1) == 2) {
+      // Affine argument a0 + a1 dt: taylor::sincos's sums keep their one term j = 1,
+      // s_k = a1 c_(k-1) / k, c_k = -a1 s_(k-1) / k.
+      const double a1 = a[1];
+      sin_cos(a[0], &sn[0], &cs[0]);
+      for (int k = 1; k <= n; ++k) {
+        const double ss = a1 * cs[k - 1], cc = a1 * sn[k - 1];
+        sn[k] = ss / k;
+        cs[k] = -cc / k;
+      }
+    } else {
+      s.pad(s.sp - 1);
+      taylor::sincos(a, n, sn, cs);
+    }
+    const double* r = sine ? sn : cs;
+    std::copy(r, r + s.full, a);
+    s.len_at(s.sp - 1) = s.full;
+  }
+  // tan, tanh, exp, log, sqrt on the full series (sin and cos: sin_cos_top).
+  static EvalStatus elementary(SeriesStack& s, const Instr& in) {
+    if (in.op == Op::kSin || in.op == Op::kCos) {
+      sin_cos_top(s, in.op == Op::kSin);
+      return {};
+    }
+    s.pad(s.sp - 1);
+    double* a = s.top();
+    const int n = s.n;
     switch (in.op) {
-      case Op::kConst: v[static_cast<size_t>(sp++)] = in.value; break;
-      case Op::kT: v[static_cast<size_t>(sp++)] = t; break;
-      case Op::kNeg: a = -a; break;
-      case Op::kAdd:
-      case Op::kSub:
-      case Op::kMul:
-      case Op::kDiv:
-      case Op::kPow: {
-        double& x = v[static_cast<size_t>(sp - 2)];
-        const double y = a;
-        --sp;
-        if (in.op == Op::kAdd) {
-          x += y;
-        } else if (in.op == Op::kSub) {
-          x += -1.0 * y;
-        } else if (in.op == Op::kMul) {
-          x = 0.0 + x * y;
-        } else if (in.op == Op::kDiv) {
-          if (y == 0.0) return fault(Fault::kDivisionByZero, in.column, y);
-          x = x * (1.0 / y);
-        } else {
-          if (!(x > 0.0)) return fault(Fault::kPowNonPositiveBase, in.column, x);
-          x = std::exp(0.0 + std::log(x) * y);
+      case Op::kTan: taylor::tan(a, n, s.tmp(0), s.tmp(1)); break;
+      case Op::kTanh: taylor::tanh(a, n, s.tmp(0), s.tmp(1)); break;
+      case Op::kExp: taylor::exp(a, n, s.tmp(0)); break;
+      case Op::kLog:
+        if (!taylor::log(a, n, s.tmp(0))) return fault(Fault::kLogNonPositive, in.column, a[0]);
+        break;
+      default:  // kSqrt
+        if (!taylor::sqrt(a, n, s.tmp(0))) {
+          return fault(a[0] < 0.0 ? Fault::kSqrtNegative : Fault::kSqrtZero, in.column, a[0]);
         }
         break;
+    }
+    s.take_t0();
+    return {};
+  }
+
+  // One instruction on the series stack.
+  static EvalStatus step(SeriesStack& s, const Instr& in, double t) {
+    switch (in.op) {
+      case Op::kConst: push_const(s, in.value); return {};
+      case Op::kT: push_t(s, t); return {};
+      case Op::kNeg: case Op::kAddConst: case Op::kConstSub: case Op::kMulConst:
+      case Op::kDivConst: linear(s, in); return {};
+      case Op::kAdd: add(s, 1.0); return {};
+      case Op::kSub: add(s, -1.0); return {};
+      case Op::kMul: mul(s); return {};
+      case Op::kDiv: case Op::kPow: return div_pow(s, in);
+      case Op::kConstDiv: return const_div(s, in);
+      case Op::kPowInt: return pow_int(s, in);
+      case Op::kPowReal: return pow_real(s, in);
+      default: return elementary(s, in);  // kSin .. kTanh
+    }
+  }
+
+  // The series interpreter: every value of the program as a truncated Taylor series to
+  // `order`. kLocate: stop at the first operation with a non-finite result (eval_taylor()'s
+  // second pass after a non-finite output); without, no finiteness checks.
+  template <bool kLocate>
+  static EvalStatus series(const Expression& e, double t, int order, double* out) {
+    SeriesStack s;
+    s.n = order;
+    s.full = order + 1;
+    for (const Instr& in : e.code_) {
+      const EvalStatus st = step(s, in, t);
+      if (!st.ok()) return st;
+      if constexpr (kLocate) {
+        const double* top = s.top();
+        for (int k = 0; k < s.len_at(s.sp - 1); ++k) {
+          if (!std::isfinite(top[k])) return fault(Fault::kNonFinite, in.column, top[k]);
+        }
       }
-      case Op::kAddConst: a += in.value; break;
-      case Op::kConstSub:
-        a = -a;
-        a += in.value;
+    }
+    const int l = s.len_at(0);
+    std::copy(s.at(0), s.at(0) + l, out);
+    std::fill(out + l, out + s.full, 0.0);
+    return {};
+  }
+
+  // --- the value interpreter: each operation the arithmetic its cotrans::taylor function
+  // does on the first coefficient (a quotient a * (1 / b), a^b = exp(log(a) b), an integer
+  // power by the same repeated squaring), with the series interpreter's domain checks ---
+  static EvalStatus value_binary(Op op, int column, double& x, double y) {
+    switch (op) {
+      case Op::kAdd: x += y; break;
+      case Op::kSub: x += -1.0 * y; break;
+      case Op::kMul: x = 0.0 + x * y; break;
+      case Op::kDiv:
+        if (y == 0.0) return fault(Fault::kDivisionByZero, column, y);
+        x = x * (1.0 / y);
         break;
+      default:  // kPow
+        if (!(x > 0.0)) return fault(Fault::kPowNonPositiveBase, column, x);
+        x = std::exp(0.0 + std::log(x) * y);
+        break;
+    }
+    return {};
+  }
+  static EvalStatus value_pow(const Instr& in, double& a) {
+    if (in.op == Op::kPowReal) {
+      if (a < 0.0) return fault(Fault::kPowNegativeBase, in.column, a);
+      if (a == 0.0) {
+        if (in.value < 0.0) return fault(Fault::kPowZeroBase, in.column, a);
+        a = 0.0;
+        return {};
+      }
+      a = std::pow(a, in.value);
+      return {};
+    }
+    // kPowInt, taylor::pow_int's repeated squaring.
+    const long k = static_cast<long>(in.value);
+    unsigned long m = k < 0 ? static_cast<unsigned long>(-k) : static_cast<unsigned long>(k);
+    double w = a, c = 1.0;
+    while (m != 0) {
+      if (m & 1UL) c = 0.0 + c * w;
+      m >>= 1;
+      if (m != 0) w = 0.0 + w * w;
+    }
+    if (k < 0) {
+      if (c == 0.0) return fault(Fault::kDivisionByZero, in.column, a);
+      c = 1.0 * (1.0 / c);
+    }
+    a = c;
+    return {};
+  }
+  // The one-operand operations on the value a.
+  static EvalStatus value_unary(const Instr& in, double& a) {
+    switch (in.op) {
+      case Op::kNeg: a = -a; break;
+      case Op::kAddConst: a += in.value; break;
+      case Op::kConstSub: a = -a; a += in.value; break;
       case Op::kMulConst: a *= in.value; break;
       case Op::kDivConst: a /= in.value; break;
       case Op::kConstDiv:
         if (a == 0.0) return fault(Fault::kDivisionByZero, in.column, a);
         a = in.value * (1.0 / a);
         break;
-      case Op::kPowInt: {
-        const long k = static_cast<long>(in.value);
-        unsigned long m = k < 0 ? static_cast<unsigned long>(-k) : static_cast<unsigned long>(k);
-        double w = a, c = 1.0;
-        while (m != 0) {
-          if (m & 1UL) c = 0.0 + c * w;
-          m >>= 1;
-          if (m != 0) w = 0.0 + w * w;
-        }
-        if (k < 0) {
-          if (c == 0.0) return fault(Fault::kDivisionByZero, in.column, a);
-          c = 1.0 * (1.0 / c);
-        }
-        a = c;
-        break;
-      }
-      case Op::kPowReal:
-        if (a < 0.0) return fault(Fault::kPowNegativeBase, in.column, a);
-        if (a == 0.0) {
-          if (in.value < 0.0) return fault(Fault::kPowZeroBase, in.column, a);
-          a = 0.0;
-          break;
-        }
-        a = std::pow(a, in.value);
-        break;
+      case Op::kPowInt: case Op::kPowReal: return value_pow(in, a);
       case Op::kSin: a = std::sin(a); break;
       case Op::kCos: a = std::cos(a); break;
       case Op::kTan: a = std::tan(a); break;
@@ -1196,14 +1016,52 @@ Expression::EvalStatus Expression::run_value(double t, double* out) const {
         if (!(a > 0.0)) return fault(Fault::kLogNonPositive, in.column, a);
         a = std::log(a);
         break;
-      case Op::kSqrt:
+      default:  // kSqrt
         if (a < 0.0) return fault(Fault::kSqrtNegative, in.column, a);
         a = std::sqrt(a);
         break;
     }
+    return {};
   }
-  out[0] = v[0];
-  return {};
+  static EvalStatus value(const Expression& e, double t, double* out) {
+    std::array<double, Expression::kMaxStack> v;
+    int sp = 0;
+    for (const Instr& in : e.code_) {
+      EvalStatus st;
+      switch (in.op) {
+        case Op::kConst: v[static_cast<size_t>(sp++)] = in.value; break;
+        case Op::kT: v[static_cast<size_t>(sp++)] = t; break;
+        case Op::kAdd: case Op::kSub: case Op::kMul: case Op::kDiv: case Op::kPow:
+          --sp;
+          st = value_binary(in.op, in.column, v[static_cast<size_t>(sp - 1)],
+                            v[static_cast<size_t>(sp)]);
+          break;
+        default: st = value_unary(in, v[static_cast<size_t>(sp - 1)]); break;
+      }
+      if (!st.ok()) return st;
+    }
+    out[0] = v[0];
+    return {};
+  }
+};
+
+Expression::EvalStatus Expression::eval_taylor(double t, int order, double* out) const {
+  if (order < 0 || order > kMaxOrder) {
+    return {Fault::kOrderOutOfRange, 0, static_cast<double>(order)};
+  }
+  // Fast pass without per-operation finiteness checks; an overflow shows in the result, and
+  // a second, checking pass then finds the operation that produced it.
+  const EvalStatus status =
+      order == 0 ? ExpressionRun::value(*this, t, out) : ExpressionRun::series<false>(*this, t, order, out);
+  if (!status.ok()) return status;
+  for (int k = 0; k <= order; ++k) {
+    if (!std::isfinite(out[k])) {
+      const double bad = out[k];
+      const EvalStatus located = ExpressionRun::series<true>(*this, t, order, out);
+      return located.ok() ? EvalStatus{Fault::kNonFinite, 0, bad} : located;
+    }
+  }
+  return status;
 }
 
 const char* fault_name(Expression::Fault fault) {

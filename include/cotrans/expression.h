@@ -106,13 +106,6 @@ class Expression {
   EvalStatus eval(double t, int order, double* out) const;
   /// Same, as Taylor coefficients out[k] = f^(k)(t) / k!.
   EvalStatus eval_taylor(double t, int order, double* out) const;
-  /// The general interpreter that eval_taylor() was optimised from (docs/benchmarks.md), kept
-  /// unchanged as its check: same contract, same results to rounding (expression_fast_test compares
-  /// them to 1e-12 relative). eval_taylor() skips the coefficients that are structurally
-  /// zero (a constant has one, t and affine functions of t two) and takes sin/cos of an
-  /// affine argument by its one-term recurrence. Slower; not for production use.
-  EvalStatus eval_taylor_straightforward(double t, int order, double* out) const;
-
   /// The source text as given to parse().
   const std::string& text() const { return text_; }
   /// True when the expression does not depend on t (it was folded to one constant).
@@ -134,14 +127,8 @@ class Expression {
     double value;  ///< constant operand (kConst, k*Const, kPowInt, kPowReal)
   };
   Expression() = default;
-  // The interpreter; with locate, stops at the first operation with a non-finite result.
-  EvalStatus run(double t, int order, double* out, bool locate) const;
-  // The same program on series that carry only their possibly nonzero leading coefficients
-  // (docs/benchmarks.md); no finiteness checks (eval_taylor() runs run() with locate on a
-  // non-finite result).
-  EvalStatus run_sparse(double t, int order, double* out) const;
-  // run_sparse() at order 0: the value alone, on a stack of doubles.
-  EvalStatus run_value(double t, double* out) const;
+  // The interpreters (expression.cc): the series one, and the value one for order 0.
+  friend struct ExpressionRun;
 
   std::string text_;
   std::vector<Instr> code_;  ///< postfix program
