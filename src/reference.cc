@@ -142,9 +142,9 @@ void rotation_series(const Series* Theta, int n, Series R[3][3]) {
   R[2][2] = mul(cf, ct, n);                                    // c phi c theta
 }
 
-bool eval_series(const Expression& e, double t, int n, Series& out, ReferenceFault::Signal sig,
-                 int index, ReferenceFault* fault) {
-  const Expression::EvalStatus status = e.eval_taylor(t, n, out.data());
+bool eval_into(const Expression& e, double t, int n, double* out, ReferenceFault::Signal sig,
+               int index, ReferenceFault* fault) {
+  const Expression::EvalStatus status = e.eval_taylor(t, n, out);
   if (status.ok()) return true;
   if (fault) {
     fault->signal = sig;
@@ -153,6 +153,41 @@ bool eval_series(const Expression& e, double t, int n, Series& out, ReferenceFau
     fault->status = status;
   }
   return false;
+}
+
+bool eval_series(const Expression& e, double t, int n, Series& out, ReferenceFault::Signal sig,
+                 int index, ReferenceFault* fault) {
+  return eval_into(e, t, n, out.data(), sig, index, fault);
+}
+
+// p_dL's Taylor coefficients c[a][k] = p_dL,a^(k)(t) / k!, k = 0..n (n <= kPathOrder): from
+// the path source when there is one (its derivatives, divided by k!), else from the three
+// expressions, axis by axis to the first fault.
+bool path_series(const std::vector<Expression>& exprs, const PathSource* src, double t, int n,
+                 double* const c[3], ReferenceFault* fault) {
+  if (!src) {
+    for (int a = 0; a < 3; ++a) {
+      if (!eval_into(exprs[static_cast<size_t>(a)], t, n, c[a],
+                     ReferenceFault::Signal::kPayloadPosition, a, fault)) {
+        return false;
+      }
+    }
+    return true;
+  }
+  PathJet d;
+  if (!src->derivatives(t, n, d) || !d.leftCols(n + 1).allFinite()) {
+    if (fault) {
+      *fault = ReferenceFault{};
+      fault->signal = ReferenceFault::Signal::kPayloadPath;
+      fault->t = t;
+    }
+    return false;
+  }
+  for (int a = 0; a < 3; ++a) {
+    for (int k = 0; k <= n; ++k) c[a][k] = d(a, k);
+    taylor::from_derivatives(c[a], n, c[a]);
+  }
+  return true;
 }
 
 // The start blend b(t) = 1 - S(t / T), S(x) = x^5 (126 - 420 x + 540 x^2 - 315 x^3 + 70 x^4)
@@ -269,6 +304,94 @@ double binomial(int m, int k) {
   return c;
 }
 
+
+// ----- sample()'s scratch and the balanced rule's per-cable series, kLanes cables at once -----
+
+constexpr int kNf = kFormationOrder;
+constexpr int kNr = kRefOrder;
+constexpr int kK = kNr + 1;  // coefficients of p_di, e_di, T_di
+constexpr int kLanes = 4;
+using Lanes = std::array<double, kLanes>;
+using LaneSeries = Lanes[kK];      // [k][lane]
+using LaneSeries3 = Lanes[3][kK];  // [axis][k][lane]
+
+// Every series of one sample() (on the stack, nothing allocated).
+struct SampleWork {
+  Series p[3], Theta[3];  // p_dL, Theta_dL (unless constant)
+  Series R[3][3];         // R(Theta_dL) of eq. (3) (unless constant)
+  bool blend_on = false;  // inside the start blend
+  Series blend;           // b(t)
+  Series e[3];            // one cable's e_di
+  Eigen::Matrix<double, 6, kW> W;  // balanced: the reference wrench, payload frame
+};
+
+// ||t_i||^2, as the sum over axes of the Cauchy squares.
+void lane_norm_squared(const LaneSeries3& t_i, LaneSeries& q) {
+  for (int k = 0; k < kK; ++k) {
+    Lanes qk{};
+    for (int a = 0; a < 3; ++a) {
+      Lanes sq{};
+      for (int j = 0; j <= k; ++j)
+        for (int l = 0; l < kLanes; ++l) sq[l] += t_i[a][j][l] * t_i[a][k - j][l];
+      for (int l = 0; l < kLanes; ++l) qk[l] += sq[l];
+    }
+    q[k] = qk;
+  }
+}
+
+// T_di = ||t_i|| and 1 / ||t_i||: taylor::sqrt's and taylor::div's recurrences with each
+// division by 2 T_di,0 or T_di,0 a product with the one reciprocal (equal to rounding).
+void lane_norm_and_reciprocal(const LaneSeries& q, LaneSeries& T_di, LaneSeries& inv_T) {
+  Lanes half_inv;
+  for (int l = 0; l < kLanes; ++l) {
+    T_di[0][l] = std::sqrt(q[0][l]);
+    inv_T[0][l] = 1.0 / T_di[0][l];
+    half_inv[l] = 0.5 * inv_T[0][l];
+  }
+  for (int k = 1; k < kK; ++k) {
+    Lanes sk = q[k];
+    for (int j = 1; j < k; ++j)
+      for (int l = 0; l < kLanes; ++l) sk[l] -= T_di[j][l] * T_di[k - j][l];
+    for (int l = 0; l < kLanes; ++l) T_di[k][l] = sk[l] * half_inv[l];
+  }
+  for (int k = 1; k < kK; ++k) {
+    Lanes sk{};
+    for (int j = 1; j <= k; ++j)
+      for (int l = 0; l < kLanes; ++l) sk[l] -= T_di[j][l] * inv_T[k - j][l];
+    for (int l = 0; l < kLanes; ++l) inv_T[k][l] = sk[l] * inv_T[0][l];
+  }
+}
+
+// e_di = R_dL t_i / ||t_i||, world; R the series of R(Theta_dL), or nullptr for the
+// constant Rc.
+void lane_directions(const Mat3& Rc, const Series (*R)[3], const LaneSeries3& t_i,
+                     const LaneSeries& inv_T, LaneSeries3& e_l) {
+  for (int a = 0; a < 3; ++a) {
+    Lanes tw[kK];
+    for (int k = 0; k < kK; ++k) {
+      if (!R) {
+        for (int l = 0; l < kLanes; ++l)
+          tw[k][l] = Rc(a, 0) * t_i[0][k][l] + Rc(a, 1) * t_i[1][k][l] + Rc(a, 2) * t_i[2][k][l];
+      } else {
+        Lanes twk{};
+        for (int c = 0; c < 3; ++c) {
+          Lanes sq{};
+          for (int j = 0; j <= k; ++j)
+            for (int l = 0; l < kLanes; ++l) sq[l] += R[a][c][j] * t_i[c][k - j][l];
+          for (int l = 0; l < kLanes; ++l) twk[l] += sq[l];  // R_dL t_i
+        }
+        tw[k] = twk;
+      }
+    }
+    for (int k = 0; k < kK; ++k) {
+      Lanes ek{};
+      for (int j = 0; j <= k; ++j)
+        for (int l = 0; l < kLanes; ++l) ek[l] += tw[j][l] * inv_T[k - j][l];
+      e_l[a][k] = ek;
+    }
+  }
+}
+
 }  // namespace
 
 // Omega(t) = (start - end) exp(-rate t) + end (Section V), derivative k:
@@ -313,8 +436,12 @@ FormationGeometry formation_geometry(const Model& model) {
 // ReferenceFilter
 // ---------------------------------------------------------------------------------------
 
-ReferenceFilter::ReferenceFilter(std::vector<Expression> p_dL, double lambda, int m)
-    : p_dL_(std::move(p_dL)), lambda_(lambda), m_(std::clamp(m, 1, kMaxFilterOrder)) {
+ReferenceFilter::ReferenceFilter(std::vector<Expression> p_dL, double lambda, int m,
+                                 std::shared_ptr<const PathSource> path)
+    : p_dL_(std::move(p_dL)),
+      path_(std::move(path)),
+      lambda_(lambda),
+      m_(std::clamp(m, 1, kMaxFilterOrder)) {
   // (s + lambda)^m = sum_k C(m,k) lambda^(m-k) s^k.
   for (int k = 0; k < m_; ++k) a_[static_cast<size_t>(k)] = binomial(m_, k) * std::pow(lambda_, m_ - k);
   b_ = std::pow(lambda_, m_);
@@ -322,32 +449,15 @@ ReferenceFilter::ReferenceFilter(std::vector<Expression> p_dL, double lambda, in
 
 bool ReferenceFilter::derivative(double t, const double* x, double* xdot,
                                  ReferenceFault* fault) const {
-  for (int a = 0; a < 3; ++a) {
-    Series u{};
-    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, 0, u,
-                     ReferenceFault::Signal::kPayloadPosition, a, fault)) {
-      return false;
-    }
-    const double* xa = x + m_ * a;
-    double* da = xdot + m_ * a;
-    for (int k = 0; k + 1 < m_; ++k) da[k] = xa[k + 1];
-    double y_m = b_ * u[0];
-    for (int k = 0; k < m_; ++k) y_m -= a_[static_cast<size_t>(k)] * xa[k];
-    da[m_ - 1] = y_m;
-  }
+  double u[3];
+  if (!input(t, u, fault)) return false;
+  derivative_from_input(u, x, xdot);
   return true;
 }
 
 bool ReferenceFilter::input(double t, double* u, ReferenceFault* fault) const {
-  for (int a = 0; a < 3; ++a) {
-    Series v{};
-    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, 0, v,
-                     ReferenceFault::Signal::kPayloadPosition, a, fault)) {
-      return false;
-    }
-    u[a] = v[0];
-  }
-  return true;
+  double* const c[3] = {u, u + 1, u + 2};
+  return path_series(p_dL_, path_.get(), t, 0, c, fault);
 }
 
 // derivative()'s arithmetic, on the given input.
@@ -389,15 +499,12 @@ void ReferenceFilter::output_from_input(const double* const* u, const double* x,
 bool ReferenceFilter::output(double t, const double* x, FormationJet3& y,
                              ReferenceFault* fault) const {
   const int nu = kFormationOrder - m_;  // input derivatives needed (none if negative)
+  Series ua[3]{};
+  double* const c[3] = {ua[0].data(), ua[1].data(), ua[2].data()};
+  if (nu >= 0 && !path_series(p_dL_, path_.get(), t, nu, c, fault)) return false;
   for (int a = 0; a < 3; ++a) {
-    Series u{};
-    if (nu >= 0) {
-      if (!eval_series(p_dL_[static_cast<size_t>(a)], t, nu, u,
-                       ReferenceFault::Signal::kPayloadPosition, a, fault)) {
-        return false;
-      }
-      taylor::to_derivatives(u.data(), nu, u.data());
-    }
+    Series& u = ua[a];
+    if (nu >= 0) taylor::to_derivatives(u.data(), nu, u.data());
     const double* xa = x + m_ * a;
     for (int j = 0; j <= kFormationOrder; ++j) {
       if (j < m_) {
@@ -424,12 +531,15 @@ ReferenceFilter::Start ReferenceFilter::initial_state(double t0, double* x,
   bool ok = true;
   {
     const double ts = t0 - T;
-    for (int a = 0; a < 3 && ok; ++a) {
+    {
       // Derivatives 0..m-1: up to kMaxFilterOrder coefficients, more than a Series holds.
-      std::array<double, std::max(kW, kMaxFilterOrder)> d{};
-      ok = p_dL_[static_cast<size_t>(a)].eval_taylor(ts, m_ - 1, d.data()).ok();
-      taylor::to_derivatives(d.data(), m_ - 1, d.data());
-      for (int k = 0; k < m_; ++k) x[m_ * a + k] = d[static_cast<size_t>(k)];
+      std::array<double, std::max(kW, kMaxFilterOrder)> d[3]{};
+      double* const c[3] = {d[0].data(), d[1].data(), d[2].data()};
+      ok = path_series(p_dL_, path_.get(), ts, m_ - 1, c, nullptr);
+      for (int a = 0; a < 3 && ok; ++a) {
+        taylor::to_derivatives(c[a], m_ - 1, c[a]);
+        for (int k = 0; k < m_; ++k) x[m_ * a + k] = c[a][k];
+      }
     }
     std::array<double, 3 * kMaxFilterOrder> k1{}, k2{}, k3{}, k4{}, tmp{};
     // derivative() split at its input (bit for bit the same): the input at t + h/2 serves
@@ -458,15 +568,13 @@ ReferenceFilter::Start ReferenceFilter::initial_state(double t0, double* x,
   if (ok) return Start::kSteadyState;
   // Fallback: on the reference at t0 in value and velocity.
   std::fill(x, x + ns, 0.0);
+  Series d[3]{};
+  double* const c[3] = {d[0].data(), d[1].data(), d[2].data()};
+  const int n = std::min(1, m_ - 1);
+  if (!path_series(p_dL_, path_.get(), t0, n, c, fault)) return Start::kFailed;
   for (int a = 0; a < 3; ++a) {
-    Series d{};
-    const int n = std::min(1, m_ - 1);
-    if (!eval_series(p_dL_[static_cast<size_t>(a)], t0, n, d,
-                     ReferenceFault::Signal::kPayloadPosition, a, fault)) {
-      return Start::kFailed;
-    }
-    taylor::to_derivatives(d.data(), n, d.data());
-    for (int k = 0; k <= n; ++k) x[m_ * a + k] = d[static_cast<size_t>(k)];
+    taylor::to_derivatives(c[a], n, c[a]);
+    for (int k = 0; k <= n; ++k) x[m_ * a + k] = c[a][k];
   }
   return Start::kMatched;
 }
@@ -530,150 +638,407 @@ std::string ReferenceGenerator::prepare_balanced() {
   return {};
 }
 
+// create()'s and sample()'s named steps (a friend of ReferenceGenerator: they read and,
+// in create(), fill its members).
+struct ReferenceSteps {
+  using G = ReferenceGenerator;
+  using Signal = ReferenceFault::Signal;
+
+  // ----- create() -----
+
+  // The team geometry the formation is built from: N >= 1, one cable length per attachment
+  // point, l_i > 0, r_i finite.
+  static std::string check_geometry(const FormationGeometry& geometry) {
+    const int N = geometry.num_uavs();
+    if (N < 1) return "formation: the team has no vehicles";
+    if (static_cast<int>(geometry.l_i.size()) != N) {
+      return "formation: " + std::to_string(geometry.l_i.size()) + " cable lengths for " +
+             std::to_string(N) + " attachment points";
+    }
+    for (int i = 0; i < N; ++i) {
+      const double l = geometry.l_i[static_cast<size_t>(i)];
+      if (!std::isfinite(l) || !(l > 0.0)) {
+        return "quadrotors[" + std::to_string(i) + "].cable_length: must be > 0 (got " +
+               std::to_string(l) + ")";
+      }
+      if (!geometry.r_i[static_cast<size_t>(i)].allFinite()) {
+        return "quadrotors[" + std::to_string(i) + "].attachment: must be finite";
+      }
+    }
+    return {};
+  }
+
+  // Parses p_dL (unless a path source replaces it), Theta_dL and psi_di.
+  static std::string parse_references(G& g) {
+    const ReferenceSpec& spec = g.spec_;
+    std::string msg;
+    auto parse_list = [&](const auto& texts, const char* key, std::vector<Expression>& out) {
+      for (size_t k = 0; k < texts.size(); ++k) {
+        auto e = Expression::parse(texts[k], &msg);
+        if (!e) {
+          msg = std::string(key) + "[" + std::to_string(k) + "]: " + msg;
+          return false;
+        }
+        out.push_back(std::move(*e));
+      }
+      return true;
+    };
+    if ((!spec.payload_path &&
+         !parse_list(spec.payload_position, "reference.payload_position", g.p_dL_)) ||
+        !parse_list(spec.payload_euler, "reference.payload_euler", g.Theta_dL_)) {
+      return msg;
+    }
+    const size_t ny = spec.uav_yaw.size();
+    const int N = g.num_uavs();
+    if (ny != 1 && ny != static_cast<size_t>(N)) {
+      return "reference.uav_yaw: give one expression for all vehicles or one per vehicle (" +
+             std::to_string(N) + "), got " + std::to_string(ny);
+    }
+    if (!parse_list(spec.uav_yaw, "reference.uav_yaw", g.psi_di_)) return msg;
+    return {};
+  }
+
+  // Section V's varphi_i, varpi_dL,i, the hover fallback and the filter's parameters; makes
+  // the filter.
+  static std::string check_formation(G& g) {
+    const FormationSpec& f = g.spec_.formation;
+    if (!std::isfinite(f.phi) || f.phi < 0.0 || f.phi >= 1.0) {
+      return "reference.formation.phi: must be in [0, 1) so that e_di3 > 0 (got " +
+             std::to_string(f.phi) + ")";
+    }
+    if (!std::isfinite(f.lookahead) || !(f.lookahead > 0.0)) {
+      return "reference.formation.lookahead: must be > 0 s (got " +
+             std::to_string(f.lookahead) + ")";
+    }
+    if (!std::isfinite(f.hover_distance) || !(f.hover_distance > 0.0)) {
+      return "reference.formation.hover_distance: must be > 0 m (got " +
+             std::to_string(f.hover_distance) + ")";
+    }
+    if (!std::isfinite(f.filter_bandwidth) || f.filter_bandwidth < 0.0) {
+      return "reference.formation.filter_bandwidth: must be >= 0 rad/s (got " +
+             std::to_string(f.filter_bandwidth) + ")";
+    }
+    if (f.filter_bandwidth > 0.0) {
+      if (f.filter_order < 1 || f.filter_order > kMaxFilterOrder) {
+        return "reference.formation.filter_order: must be in 1.." +
+               std::to_string(kMaxFilterOrder) + " (got " + std::to_string(f.filter_order) + ")";
+      }
+      if (f.rule == FormationRule::kLookahead) {
+        return "reference.formation.filter_bandwidth: the lookahead rule takes no filter "
+               "(it uses p_dL(t + lookahead) directly); set it to 0";
+      }
+      g.filter_.emplace(g.p_dL_, f.filter_bandwidth, f.filter_order, g.spec_.payload_path);
+    }
+    return {};
+  }
+
+  // The constants sample() takes instead of evaluating (docs/benchmarks.md): a constant
+  // attitude's R(Theta_dL) of eq. (3) and jet, constant yaws' jets, equal bounds.
+  static void fold_constants(G& g) {
+    g.attitude_constant_ = std::all_of(g.Theta_dL_.begin(), g.Theta_dL_.end(),
+                                       [](const Expression& e) { return e.is_constant(); });
+    if (g.attitude_constant_) {
+      // R(Theta_dL) once, from the same series code at order 0.
+      Series Theta0[3];
+      for (int a = 0; a < 3; ++a) {
+        if (!g.Theta_dL_[static_cast<size_t>(a)].eval_taylor(0.0, 0, Theta0[a].data()).ok()) {
+          g.attitude_constant_ = false;  // (a constant cannot fault; keep the general path)
+        }
+      }
+      Series R0[3][3];
+      rotation_series(Theta0, 0, R0);
+      for (int a = 0; a < 3; ++a)
+        for (int c = 0; c < 3; ++c) g.R_dL_const_(a, c) = R0[a][c][0];
+    }
+    if (g.attitude_constant_) {
+      for (int a = 0; a < 3; ++a) {
+        Series Th{};
+        if (!eval_series(g.Theta_dL_[static_cast<size_t>(a)], 0.0, kFormationOrder, Th,
+                         Signal::kPayloadEuler, a, nullptr)) {
+          g.attitude_constant_ = false;
+        }
+        store(Th, kFormationOrder, g.Theta_dL_const_, a);
+      }
+    }
+    g.psi_is_const_.assign(g.psi_di_.size(), 0);
+    g.psi_const_.assign(g.psi_di_.size(), RefJet1::Zero());
+    for (size_t k = 0; k < g.psi_di_.size(); ++k) {
+      Series y{};
+      if (g.psi_di_[k].is_constant() &&
+          eval_series(g.psi_di_[k], 0.0, kRefOrder, y, Signal::kUavYaw, static_cast<int>(k),
+                      nullptr)) {
+        g.psi_is_const_[k] = 1;
+        store(y, kRefOrder, g.psi_const_[k], 0);
+      }
+    }
+    const BoundSpec& u = g.constraints_.uav;
+    const BoundSpec& p = g.constraints_.payload;
+    g.uav_bound_is_payload_ = u.start == p.start && u.end == p.end && u.rate == p.rate;
+  }
+
+  // Omega of (11)-(13): every family's start, end > 0, rate >= 0.
+  static std::string check_bounds(const ConstraintSpec& constraints) {
+    const std::pair<const BoundSpec*, const char*> bounds[] = {
+        {&constraints.payload, "constraints.payload"},
+        {&constraints.uav, "constraints.uav"},
+        {&constraints.separation_upper, "constraints.separation_upper"},
+        {&constraints.separation_lower, "constraints.separation_lower"},
+    };
+    for (const auto& [b, key] : bounds) {
+      std::string msg = check_bound(*b, key);
+      if (!msg.empty()) return msg;
+    }
+    return {};
+  }
+
+  // ----- sample() -----
+
+  // The sample was made for this team.
+  static bool check_size(const G& g, double t, const ReferenceSample& out, ReferenceFault* fault) {
+    const int N = g.num_uavs();
+    if (static_cast<int>(out.p_di.size()) == N && static_cast<int>(out.e_di.size()) == N &&
+        static_cast<int>(out.psi_di.size()) == N && static_cast<int>(out.T_ref.size()) == N) {
+      return true;
+    }
+    if (fault) {
+      *fault = ReferenceFault{};
+      fault->signal = Signal::kSampleSize;
+      fault->index = static_cast<int>(out.p_di.size());
+      fault->t = t;
+    }
+    return false;
+  }
+
+  // The payload's references: p_dL to kFormationOrder, or with the filter to what p_di and
+  // the filter's output need (the filter makes p_dL_formation from it); Theta_dL to
+  // kFormationOrder, or its constant jet.
+  static bool payload(const G& g, double t, ReferenceSample& out, SampleWork& w,
+                      const double* filter_state, ReferenceFault* fault) {
+    const int np = g.filter_ ? std::max(kNr, kNf - g.filter_->order()) : kNf;
+    const bool path_source = g.spec_.payload_path != nullptr;
+    double* const pc[3] = {w.p[0].data(), w.p[1].data(), w.p[2].data()};
+    if (path_source && !path_series(g.p_dL_, g.spec_.payload_path.get(), t, np, pc, fault)) {
+      return false;
+    }
+    for (int a = 0; a < 3; ++a) {
+      if (!path_source && !eval_series(g.p_dL_[static_cast<size_t>(a)], t, np, w.p[a],
+                                       Signal::kPayloadPosition, a, fault)) {
+        return false;
+      }
+      if (!g.attitude_constant_ &&
+          !eval_series(g.Theta_dL_[static_cast<size_t>(a)], t, kNf, w.Theta[a],
+                       Signal::kPayloadEuler, a, fault)) {
+        return false;
+      }
+      store(w.p[a], kNr, out.p_dL, a);
+      if (!g.attitude_constant_) {
+        store(w.Theta[a], kNr, out.Theta_dL, a);
+        store(w.Theta[a], kNf, out.Theta_dL_formation, a);
+      }
+      if (!g.filter_) store(w.p[a], kNf, out.p_dL_formation, a);
+    }
+    if (g.attitude_constant_) {
+      out.Theta_dL = g.Theta_dL_const_.leftCols<kNr + 1>();
+      out.Theta_dL_formation = g.Theta_dL_const_;
+    }
+    if (!g.filter_) return true;
+    if (!filter_state) {
+      if (fault) {
+        *fault = ReferenceFault{};
+        fault->signal = Signal::kFilterState;
+        fault->t = t;
+      }
+      return false;
+    }
+    const double* const u[3] = {w.p[0].data(), w.p[1].data(), w.p[2].data()};
+    g.filter_->output_from_input(u, filter_state, out.p_dL_formation);  // the filter's p_dLf
+    return true;
+  }
+
+  // psi_di: one for all, or one per vehicle; constants from create().
+  static bool uav_yaw(const G& g, double t, ReferenceSample& out, ReferenceFault* fault) {
+    for (size_t k = 0; k < g.psi_di_.size(); ++k) {
+      if (g.psi_is_const_[k]) {
+        out.psi_di[k] = g.psi_const_[k];
+        continue;
+      }
+      Series y{};
+      if (!eval_series(g.psi_di_[k], t, kNr, y, Signal::kUavYaw, static_cast<int>(k), fault)) {
+        return false;
+      }
+      store(y, kNr, out.psi_di[k], 0);
+    }
+    if (g.psi_di_.size() == 1) {
+      for (int i = 1; i < g.num_uavs(); ++i) out.psi_di[static_cast<size_t>(i)] = out.psi_di[0];
+    }
+    return true;
+  }
+
+  // The balanced rule's reference wrench W = [R_dL^T F_ref; M_ref] (payload frame), from
+  // p_dL_formation: F_ref = m_L (g e_z - p''_dLf) (eq. (2)) plus the steady load (C14).
+  // Constant attitude: R_dL constant and M_ref = 0 exactly (w_d = 0).
+  static void wrench(const G& g, double t, const ReferenceSample& out, const FormationLoad* load,
+                     SampleWork& w) {
+    const FormationGeometry& geo = g.geometry_;
+    const Mat3& J_n = g.spec_.formation.nominal_inertia;
+    if (!g.attitude_constant_) {
+      const bool with_moment = J_n.cwiseAbs().maxCoeff() > 0.0;
+      reference_wrench(out.p_dL_formation, w.Theta, w.R, geo.m_L, geo.g, J_n, with_moment, kNr,
+                       load, t, w.W);
+      return;
+    }
+    w.W.setZero();
+    Series F[3];
+    for (int a = 0; a < 3; ++a) {
+      double inv_fact = 1.0;
+      for (int k = 0; k <= kNr; ++k) {
+        if (k > 1) inv_fact /= k;
+        F[a][k] = -geo.m_L * out.p_dL_formation(a, k + 2) * inv_fact;
+      }
+    }
+    F[2][0] += geo.m_L * geo.g;
+    add_load(load, t, kNr, F);  // + the steady load (C14)
+    const Mat3& Rc = g.R_dL_const_;
+    for (int a = 0; a < 3; ++a)
+      for (int k = 0; k <= kNr; ++k) {
+        double v = 0.0;
+        for (int c = 0; c < 3; ++c) v += Rc(c, a) * F[c][k];
+        w.W(a, k) = v;
+      }
+  }
+
+  // Section V's look-ahead e_di (the same for every vehicle: one phi and one varpi), from
+  // p_dL(t) and p_dL(t + varpi).
+  static bool lookahead(const G& g, double t, SampleWork& w, ReferenceFault* fault) {
+    const FormationSpec& f = g.spec_.formation;
+    Series p_ahead[3];
+    double* const c[3] = {p_ahead[0].data(), p_ahead[1].data(), p_ahead[2].data()};
+    if (!path_series(g.p_dL_, g.spec_.payload_path.get(), t + f.lookahead, kNr, c, fault)) {
+      return false;
+    }
+    lookahead_direction(w.p, p_ahead, f.phi, f.hover_distance, kNr, w.e);
+    return true;
+  }
+
+  // p_di = p_dL + R(Theta_dL) r_i - l_i e_di (Section V; R by eq. (3)) and e_di of vehicle i,
+  // from its cable direction e_i; inside the start blend + b(t) (R(Theta_L(0)) -
+  // R(Theta_dL(0))) r_i.
+  static void store_vehicle(const G& g, int i, const SampleWork& w, const Series* e_i,
+                            ReferenceSample& out) {
+    const size_t ui = static_cast<size_t>(i);
+    const Vec3& r = g.geometry_.r_i[ui];
+    const double l = g.geometry_.l_i[ui];
+    const Mat3& Rc = g.R_dL_const_;
+    for (int a = 0; a < 3; ++a) {
+      Series pi = w.p[a];
+      if (g.attitude_constant_) {
+        for (int c = 0; c < 3; ++c) pi[0] += Rc(a, c) * r[c];  // + R r_i (constant)
+      } else {
+        for (int c = 0; c < 3; ++c)
+          for (int k = 0; k < kK; ++k) pi[k] += w.R[a][c][k] * r[c];  // + R r_i
+      }
+      for (int k = 0; k < kK; ++k) pi[k] -= l * e_i[a][k];  // - l_i e_di
+      if (w.blend_on)
+        for (int k = 0; k < kK; ++k) pi[k] += w.blend[k] * g.blend_dp_[3 * i + a];
+      store(pi, kNr, out.p_di[ui], a);
+      store(e_i[a], kNr, out.e_di[ui], a);
+    }
+  }
+
+  // Eq. (35) (plus t_int) for cables i0 .. i0 + kLanes - 1 (lanes past the team repeat its
+  // last cable): t_i = [P^T (P P^T)^-1]_i W + t_int,i, coefficient by coefficient (the map
+  // is linear and constant), plus inside the start blend b(t) (t_i(0) on the initial cable
+  // - t_i,bal(0)).
+  static void lane_forces(const G& g, int i0, int nl, const SampleWork& w, LaneSeries3& t_i) {
+    for (int l = 0; l < kLanes; ++l) {
+      const int i = i0 + std::min(l, nl - 1);
+      Eigen::Matrix<double, 3, kK> T_i = g.pinv_i_[static_cast<size_t>(i)] * w.W.leftCols<kK>();
+      T_i.col(0) += g.t_int_.segment<3>(3 * i);
+      if (w.blend_on)
+        for (int k = 0; k < kK; ++k) T_i.col(k) += w.blend[k] * g.blend_dt_.segment<3>(3 * i);
+      for (int a = 0; a < 3; ++a)
+        for (int k = 0; k < kK; ++k) t_i[a][k][static_cast<size_t>(l)] = T_i(a, k);
+    }
+  }
+
+  // The balanced rule's cables, kLanes at a time side by side (each lane the same operations
+  // in the same order as one cable alone, so the recurrences' dependency chains of different
+  // cables overlap): T_di = ||t_i||, e_di = R_dL t_i / ||t_i||, with the guard that every
+  // cable pulls, hanging below its UAV (e_di z > 0, z down).
+  static bool balanced_cables(const G& g, double t, SampleWork& w, ReferenceSample& out,
+                              ReferenceFault* fault) {
+    const double tension_floor = 1e-9 * (1.0 + g.geometry_.m_L * g.geometry_.g);
+    const Series(*R)[3] = g.attitude_constant_ ? nullptr : w.R;
+    for (int i0 = 0; i0 < g.num_uavs(); i0 += kLanes) {
+      const int nl = std::min(kLanes, g.num_uavs() - i0);
+      LaneSeries3 t_i, e_l;
+      LaneSeries q, T_di, inv_T;
+      lane_forces(g, i0, nl, w, t_i);
+      lane_norm_squared(t_i, q);
+      lane_norm_and_reciprocal(q, T_di, inv_T);
+      lane_directions(g.R_dL_const_, R, t_i, inv_T, e_l);
+      for (int l = 0; l < nl; ++l) {
+        const int i = i0 + l;
+        const size_t ul = static_cast<size_t>(l);
+        const bool has_tension = q[0][ul] > tension_floor * tension_floor;
+        if (!has_tension || !(e_l[2][0][ul] > 0.0)) {
+          if (fault) {
+            *fault = ReferenceFault{};
+            fault->signal = Signal::kFormationCable;
+            fault->index = i;
+            fault->t = t;
+            fault->cable_e_z = has_tension ? e_l[2][0][ul] : 0.0;
+            fault->cable_tension = std::sqrt(std::max(q[0][ul], 0.0));
+          }
+          return false;
+        }
+        Series T{};
+        for (int k = 0; k < kK; ++k) {
+          T[k] = T_di[k][ul];
+          for (int a = 0; a < 3; ++a) w.e[a][k] = e_l[a][k][ul];
+        }
+        store(T, kNr, out.T_ref[static_cast<size_t>(i)], 0);
+        store_vehicle(g, i, w, w.e, out);
+      }
+    }
+    return true;
+  }
+
+  // Omega(t) of (11)-(13); equal bounds are one exp.
+  static void bounds(const G& g, double t, ReferenceSample& out) {
+    const ConstraintSpec& c = g.constraints_;
+    out.Omega_dHL = bound_jet(c.payload, t);
+    out.Omega_dHi = g.uav_bound_is_payload_ ? out.Omega_dHL : bound_jet(c.uav, t);
+    out.Omega_Hij = bound_jet(c.separation_upper, t);
+    out.Omega_Wij = bound_jet(c.separation_lower, t);
+  }
+};
+
 std::optional<ReferenceGenerator> ReferenceGenerator::create(const ReferenceSpec& spec,
                                                              const FormationGeometry& geometry,
                                                              const ConstraintSpec& constraints,
                                                              std::string* error) {
-  auto fail = [&](const std::string& msg) {
-    if (error) *error = msg;
-    return std::optional<ReferenceGenerator>();
-  };
-  const int N = geometry.num_uavs();
-  if (N < 1) return fail("formation: the team has no vehicles");
-  if (static_cast<int>(geometry.l_i.size()) != N) {
-    return fail("formation: " + std::to_string(geometry.l_i.size()) + " cable lengths for " +
-                std::to_string(N) + " attachment points");
-  }
-  for (int i = 0; i < N; ++i) {
-    const double l = geometry.l_i[static_cast<size_t>(i)];
-    if (!std::isfinite(l) || !(l > 0.0)) {
-      return fail("quadrotors[" + std::to_string(i) + "].cable_length: must be > 0 (got " +
-                  std::to_string(l) + ")");
-    }
-    if (!geometry.r_i[static_cast<size_t>(i)].allFinite()) {
-      return fail("quadrotors[" + std::to_string(i) + "].attachment: must be finite");
-    }
-  }
-
+  using S = ReferenceSteps;
+  const FormationSpec& f = spec.formation;
   ReferenceGenerator g;
   g.spec_ = spec;
   g.geometry_ = geometry;
   g.constraints_ = constraints;
-  auto parse_list = [&](const auto& texts, const char* key, std::vector<Expression>& out) {
-    for (size_t k = 0; k < texts.size(); ++k) {
-      std::string msg;
-      auto e = Expression::parse(texts[k], &msg);
-      if (!e) {
-        if (error) *error = std::string(key) + "[" + std::to_string(k) + "]: " + msg;
-        return false;
-      }
-      out.push_back(std::move(*e));
-    }
-    return true;
-  };
-  if (!parse_list(spec.payload_position, "reference.payload_position", g.p_dL_) ||
-      !parse_list(spec.payload_euler, "reference.payload_euler", g.Theta_dL_)) {
-    return std::nullopt;
+  std::string msg = S::check_geometry(geometry);
+  if (msg.empty()) msg = S::parse_references(g);
+  if (msg.empty()) msg = S::check_formation(g);
+  if (msg.empty() && f.rule == FormationRule::kBalanced) msg = g.prepare_balanced();
+  if (msg.empty()) {
+    S::fold_constants(g);
+    msg = S::check_bounds(constraints);
   }
-  const size_t ny = spec.uav_yaw.size();
-  if (ny != 1 && ny != static_cast<size_t>(N)) {
-    return fail("reference.uav_yaw: give one expression for all vehicles or one per vehicle (" +
-                std::to_string(N) + "), got " + std::to_string(ny));
+  if (msg.empty() && f.rule == FormationRule::kBalanced &&
+      f.start == FormationSpec::Start::kInitial && !f.start_cable_direction.empty()) {
+    msg = g.prepare_start_blend();
   }
-  if (!parse_list(spec.uav_yaw, "reference.uav_yaw", g.psi_di_)) return std::nullopt;
-
-  const FormationSpec& f = spec.formation;
-  if (!std::isfinite(f.phi) || f.phi < 0.0 || f.phi >= 1.0) {
-    return fail("reference.formation.phi: must be in [0, 1) so that e_di3 > 0 (got " +
-                std::to_string(f.phi) + ")");
-  }
-  if (!std::isfinite(f.lookahead) || !(f.lookahead > 0.0)) {
-    return fail("reference.formation.lookahead: must be > 0 s (got " +
-                std::to_string(f.lookahead) + ")");
-  }
-  if (!std::isfinite(f.hover_distance) || !(f.hover_distance > 0.0)) {
-    return fail("reference.formation.hover_distance: must be > 0 m (got " +
-                std::to_string(f.hover_distance) + ")");
-  }
-  if (!std::isfinite(f.filter_bandwidth) || f.filter_bandwidth < 0.0) {
-    return fail("reference.formation.filter_bandwidth: must be >= 0 rad/s (got " +
-                std::to_string(f.filter_bandwidth) + ")");
-  }
-  if (f.filter_bandwidth > 0.0) {
-    if (f.filter_order < 1 || f.filter_order > kMaxFilterOrder) {
-      return fail("reference.formation.filter_order: must be in 1.." +
-                  std::to_string(kMaxFilterOrder) + " (got " + std::to_string(f.filter_order) +
-                  ")");
-    }
-    if (f.rule == FormationRule::kLookahead) {
-      return fail("reference.formation.filter_bandwidth: the lookahead rule takes no filter "
-                  "(it uses p_dL(t + lookahead) directly); set it to 0");
-    }
-    g.filter_.emplace(g.p_dL_, f.filter_bandwidth, f.filter_order);
-  }
-  if (f.rule == FormationRule::kBalanced) {
-    const std::string msg = g.prepare_balanced();
-    if (!msg.empty()) return fail(msg);
-  }
-  // A constant attitude reference: R(Theta_dL) once, from the same series code at order 0.
-  g.attitude_constant_ = std::all_of(g.Theta_dL_.begin(), g.Theta_dL_.end(),
-                                     [](const Expression& e) { return e.is_constant(); });
-  if (g.attitude_constant_) {
-    Series Theta0[3];
-    for (int a = 0; a < 3; ++a) {
-      if (!g.Theta_dL_[static_cast<size_t>(a)].eval_taylor(0.0, 0, Theta0[a].data()).ok()) {
-        g.attitude_constant_ = false;  // (a constant cannot fault; keep the general path)
-      }
-    }
-    Series R0[3][3];
-    rotation_series(Theta0, 0, R0);
-    for (int a = 0; a < 3; ++a)
-      for (int c = 0; c < 3; ++c) g.R_dL_const_(a, c) = R0[a][c][0];
-  }
-
-  // The constant jets of constant references, evaluated once by the code sample() ran.
-  if (g.attitude_constant_) {
-    for (int a = 0; a < 3; ++a) {
-      Series Th{};
-      if (!eval_series(g.Theta_dL_[static_cast<size_t>(a)], 0.0, kFormationOrder, Th,
-                       ReferenceFault::Signal::kPayloadEuler, a, nullptr)) {
-        g.attitude_constant_ = false;
-      }
-      store(Th, kFormationOrder, g.Theta_dL_const_, a);
-    }
-  }
-  g.psi_is_const_.assign(g.psi_di_.size(), 0);
-  g.psi_const_.assign(g.psi_di_.size(), RefJet1::Zero());
-  for (size_t k = 0; k < g.psi_di_.size(); ++k) {
-    Series y{};
-    if (g.psi_di_[k].is_constant() &&
-        eval_series(g.psi_di_[k], 0.0, kRefOrder, y, ReferenceFault::Signal::kUavYaw,
-                    static_cast<int>(k), nullptr)) {
-      g.psi_is_const_[k] = 1;
-      store(y, kRefOrder, g.psi_const_[k], 0);
-    }
-  }
-  const auto same_bound = [](const BoundSpec& a, const BoundSpec& b) {
-    return a.start == b.start && a.end == b.end && a.rate == b.rate;
-  };
-  g.uav_bound_is_payload_ = same_bound(constraints.uav, constraints.payload);
-
-  const std::pair<const BoundSpec*, const char*> bounds[] = {
-      {&constraints.payload, "constraints.payload"},
-      {&constraints.uav, "constraints.uav"},
-      {&constraints.separation_upper, "constraints.separation_upper"},
-      {&constraints.separation_lower, "constraints.separation_lower"},
-  };
-  for (const auto& [b, key] : bounds) {
-    const std::string msg = check_bound(*b, key);
-    if (!msg.empty()) return fail(msg);
-  }
-  if (f.rule == FormationRule::kBalanced && f.start == FormationSpec::Start::kInitial &&
-      !f.start_cable_direction.empty()) {
-    const std::string msg = g.prepare_start_blend();
-    if (!msg.empty()) return fail(msg);
-  }
-  return g;
+  if (msg.empty()) return g;
+  if (error) *error = msg;
+  return std::nullopt;
 }
 
 // The start blend's offsets from the balanced formation at t = 0 (sampled without a blend):
@@ -719,154 +1084,8 @@ std::string ReferenceGenerator::prepare_start_blend() {
   return "";
 }
 
-// The straightforward evaluation (the implementation before the optimisation of docs/benchmarks.md,
-// kept unchanged as the check of sample() below).
-bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
-                                                ReferenceFault* fault,
-                                                const double* filter_state) const {
-  using Signal = ReferenceFault::Signal;
-  const int N = num_uavs();
-  if (static_cast<int>(out.p_di.size()) != N || static_cast<int>(out.e_di.size()) != N ||
-      static_cast<int>(out.psi_di.size()) != N || static_cast<int>(out.T_ref.size()) != N) {
-    if (fault) {
-      *fault = ReferenceFault{};
-      fault->signal = Signal::kSampleSize;
-      fault->index = static_cast<int>(out.p_di.size());
-      fault->t = t;
-    }
-    return false;
-  }
-  out.t = t;
-  constexpr int nf = kFormationOrder;
-  constexpr int nr = kRefOrder;
-
-  // p_dL, Theta_dL to kFormationOrder.
-  Series p[3], Theta[3];
-  for (int a = 0; a < 3; ++a) {
-    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, nf, p[a], Signal::kPayloadPosition, a,
-                     fault) ||
-        !eval_series(Theta_dL_[static_cast<size_t>(a)], t, nf, Theta[a], Signal::kPayloadEuler,
-                     a, fault)) {
-      return false;
-    }
-    store(p[a], nr, out.p_dL, a);
-    store(Theta[a], nr, out.Theta_dL, a);
-    store(Theta[a], nf, out.Theta_dL_formation, a);
-    if (!filter_) store(p[a], nf, out.p_dL_formation, a);
-  }
-  if (filter_) {
-    if (!filter_state) {
-      if (fault) {
-        *fault = ReferenceFault{};
-        fault->signal = Signal::kFilterState;
-        fault->t = t;
-      }
-      return false;
-    }
-    if (!filter_->output(t, filter_state, out.p_dL_formation, fault)) return false;
-  }
-
-  // psi_di.
-  for (size_t k = 0; k < psi_di_.size(); ++k) {
-    Series y{};
-    if (!eval_series(psi_di_[k], t, nr, y, Signal::kUavYaw, static_cast<int>(k), fault)) {
-      return false;
-    }
-    store(y, nr, out.psi_di[k], 0);
-  }
-  if (psi_di_.size() == 1) {
-    for (int i = 1; i < N; ++i) out.psi_di[static_cast<size_t>(i)] = out.psi_di[0];
-  }
-
-  Series R[3][3];
-  rotation_series(Theta, nr, R);  // R(Theta_dL), eq. (3)
-  const FormationSpec& f = spec_.formation;
-  const bool balanced = f.rule == FormationRule::kBalanced;
-  const bool blend_on = balanced && blend_T_ > 0.0 && t < blend_T_;
-  const Series blend = blend_on ? start_blend(t, blend_T_, nr) : Series{};
-  Series e[3];
-  Eigen::Matrix<double, 6, kW> W;  // balanced: the reference wrench, payload frame
-  if (balanced) {
-    const bool with_moment = f.nominal_inertia.cwiseAbs().maxCoeff() > 0.0;
-    reference_wrench(out.p_dL_formation, Theta, R, geometry_.m_L, geometry_.g,
-                     f.nominal_inertia, with_moment, nr, nullptr, t, W);
-  } else {
-    // Section V's look-ahead e_di (the same for every vehicle: one phi and one varpi).
-    Series p_ahead[3];
-    for (int a = 0; a < 3; ++a) {
-      if (!eval_series(p_dL_[static_cast<size_t>(a)], t + f.lookahead, nr, p_ahead[a],
-                       Signal::kPayloadPosition, a, fault)) {
-        return false;
-      }
-    }
-    lookahead_direction(p, p_ahead, f.phi, f.hover_distance, nr, e);
-  }
-
-  // p_di = p_dL + R(Theta_dL) r_i - l_i e_di (Section V; R by eq. (3)).
-  const double tension_floor = 1e-9 * (1.0 + geometry_.m_L * geometry_.g);
-  for (int i = 0; i < N; ++i) {
-    const size_t ui = static_cast<size_t>(i);
-    const Vec3& r = geometry_.r_i[ui];
-    const double l = geometry_.l_i[ui];
-    if (balanced) {
-      // Eq. (35) (plus t_int): t_i = [P^T (P P^T)^-1]_i [R_dL^T F_ref; M_ref] + t_int,i,
-      // coefficient by coefficient (the map is linear and constant).
-      Eigen::Matrix<double, 3, kW> T_i = pinv_i_[ui] * W;
-      T_i.col(0) += t_int_.segment<3>(3 * i);
-      if (blend_on)
-        for (int k = 0; k <= nr; ++k) T_i.col(k) += blend[k] * blend_dt_.segment<3>(3 * i);
-      Series t_i[3];
-      for (int a = 0; a < 3; ++a) {
-        for (int k = 0; k < kW; ++k) t_i[a][k] = T_i(a, k);
-      }
-      Series q{};
-      for (int a = 0; a < 3; ++a) q = add(q, mul(t_i[a], t_i[a], nr), nr);  // ||t_i||^2
-      Series T_di{}, inv_T{};
-      const bool has_tension = q[0] > tension_floor * tension_floor;
-      if (has_tension) {
-        taylor::sqrt(q.data(), nr, T_di.data());           // T_di = ||t_i||
-        taylor::pow_real(q.data(), -0.5, nr, inv_T.data());  // 1 / ||t_i||
-        for (int a = 0; a < 3; ++a) {
-          Series tw{};
-          for (int c = 0; c < 3; ++c) tw = add(tw, mul(R[a][c], t_i[c], nr), nr);  // R_dL t_i
-          e[a] = mul(tw, inv_T, nr);  // e_di = R_dL t_i / ||t_i||, world
-        }
-      }
-      // Guard: the cable must pull, hanging below its UAV (e_di z > 0, z down).
-      if (!has_tension || !(e[2][0] > 0.0)) {
-        if (fault) {
-          *fault = ReferenceFault{};
-          fault->signal = Signal::kFormationCable;
-          fault->index = i;
-          fault->t = t;
-          fault->cable_e_z = has_tension ? e[2][0] : 0.0;
-          fault->cable_tension = std::sqrt(std::max(q[0], 0.0));
-        }
-        return false;
-      }
-      store(T_di, nr, out.T_ref[ui], 0);
-    } else {
-      out.T_ref[ui].setZero();
-    }
-    for (int a = 0; a < 3; ++a) {
-      Series pi = p[a];
-      for (int c = 0; c < 3; ++c) pi = add(pi, scale(R[a][c], r[c], nr), nr);  // + R r_i
-      pi = add(pi, e[a], nr, -l);                                              // - l_i e_di
-      if (blend_on) pi = add(pi, scale(blend, blend_dp_[3 * i + a], nr), nr);  // start blend
-      store(pi, nr, out.p_di[ui], a);
-      store(e[a], nr, out.e_di[ui], a);
-    }
-  }
-
-  out.Omega_dHL = bound_jet(constraints_.payload, t);
-  out.Omega_dHi = bound_jet(constraints_.uav, t);
-  out.Omega_Hij = bound_jet(constraints_.separation_upper, t);
-  out.Omega_Wij = bound_jet(constraints_.separation_lower, t);
-  return true;
-}
-
-// Optimised evaluation of the same equations as sample_straightforward() (docs/benchmarks.md; the
-// reference_fast_test compares the two at random inputs to 1e-12 relative):
+// sample() evaluates the equations of Section V and of the balanced rule
+// (docs/paper-notes.md) in these steps, with the optimisations of docs/benchmarks.md:
 //  - a constant attitude reference (Section V's Theta_dL = 0, the generator's default) uses
 //    the constant R(Theta_dL) of create(): no rotation series, R r_i a constant, R t_i a
 //    3 x 3 matrix times the coefficients, and the reference moment M_ref = 0 exactly
@@ -881,267 +1100,28 @@ bool ReferenceGenerator::sample_straightforward(double t, ReferenceSample& out,
 //    its input from it), and equal bounds (Omega_dHL, Omega_dHi) are one exp.
 bool ReferenceGenerator::sample(double t, ReferenceSample& out, ReferenceFault* fault,
                                 const double* filter_state, const FormationLoad* load) const {
-  using Signal = ReferenceFault::Signal;
-  const int N = num_uavs();
-  if (static_cast<int>(out.p_di.size()) != N || static_cast<int>(out.e_di.size()) != N ||
-      static_cast<int>(out.psi_di.size()) != N || static_cast<int>(out.T_ref.size()) != N) {
-    if (fault) {
-      *fault = ReferenceFault{};
-      fault->signal = Signal::kSampleSize;
-      fault->index = static_cast<int>(out.p_di.size());
-      fault->t = t;
-    }
+  using S = ReferenceSteps;
+  if (!S::check_size(*this, t, out, fault)) return false;
+  out.t = t;
+  SampleWork w;
+  if (!S::payload(*this, t, out, w, filter_state, fault) || !S::uav_yaw(*this, t, out, fault)) {
     return false;
   }
-  out.t = t;
-  constexpr int nf = kFormationOrder;
-  constexpr int nr = kRefOrder;
-  constexpr int K = nr + 1;  // coefficients of p_di, e_di, T_di
-
-  // p_dL to kFormationOrder, or with the filter to what p_di and the filter's output need
-  // (the filter makes p_dL_formation); Theta_dL to kFormationOrder, or its constant jet.
-  const int np = filter_ ? std::max(nr, nf - filter_->order()) : nf;
-  Series p[3], Theta[3];
-  for (int a = 0; a < 3; ++a) {
-    if (!eval_series(p_dL_[static_cast<size_t>(a)], t, np, p[a], Signal::kPayloadPosition, a,
-                     fault)) {
-      return false;
-    }
-    if (!attitude_constant_ &&
-        !eval_series(Theta_dL_[static_cast<size_t>(a)], t, nf, Theta[a], Signal::kPayloadEuler,
-                     a, fault)) {
-      return false;
-    }
-    store(p[a], nr, out.p_dL, a);
-    if (!attitude_constant_) {
-      store(Theta[a], nr, out.Theta_dL, a);
-      store(Theta[a], nf, out.Theta_dL_formation, a);
-    }
-    if (!filter_) store(p[a], nf, out.p_dL_formation, a);
-  }
-  if (attitude_constant_) {
-    out.Theta_dL = Theta_dL_const_.leftCols<nr + 1>();
-    out.Theta_dL_formation = Theta_dL_const_;
-  }
-  if (filter_) {
-    if (!filter_state) {
-      if (fault) {
-        *fault = ReferenceFault{};
-        fault->signal = Signal::kFilterState;
-        fault->t = t;
-      }
-      return false;
-    }
-    const double* const u[3] = {p[0].data(), p[1].data(), p[2].data()};
-    filter_->output_from_input(u, filter_state, out.p_dL_formation);
-  }
-
-  // psi_di.
-  for (size_t k = 0; k < psi_di_.size(); ++k) {
-    if (psi_is_const_[k]) {
-      out.psi_di[k] = psi_const_[k];
-      continue;
-    }
-    Series y{};
-    if (!eval_series(psi_di_[k], t, nr, y, Signal::kUavYaw, static_cast<int>(k), fault)) {
-      return false;
-    }
-    store(y, nr, out.psi_di[k], 0);
-  }
-  if (psi_di_.size() == 1) {
-    for (int i = 1; i < N; ++i) out.psi_di[static_cast<size_t>(i)] = out.psi_di[0];
-  }
-
-  const bool R_const = attitude_constant_;
-  const Mat3& Rc = R_dL_const_;
-  Series R[3][3];
-  if (!R_const) rotation_series(Theta, nr, R);  // R(Theta_dL), eq. (3)
-  const FormationSpec& f = spec_.formation;
-  const bool balanced = f.rule == FormationRule::kBalanced;
-  const bool blend_on = balanced && blend_T_ > 0.0 && t < blend_T_;
-  const Series blend = blend_on ? start_blend(t, blend_T_, nr) : Series{};
-  Series e[3];
-  Eigen::Matrix<double, 6, kW> W;  // balanced: the reference wrench, payload frame
+  if (!attitude_constant_) rotation_series(w.Theta, kNr, w.R);  // R(Theta_dL), eq. (3)
+  const bool balanced = spec_.formation.rule == FormationRule::kBalanced;
+  w.blend_on = balanced && blend_T_ > 0.0 && t < blend_T_;
+  w.blend = w.blend_on ? start_blend(t, blend_T_, kNr) : Series{};
   if (balanced) {
-    if (R_const) {
-      // [R_dL^T F_ref; 0]: F_ref = m_L (g e_z - p''_dLf) (eq. (2)); M_ref = 0 as w_d = 0.
-      W.setZero();
-      Series F[3];
-      for (int a = 0; a < 3; ++a) {
-        double inv_fact = 1.0;
-        for (int k = 0; k <= nr; ++k) {
-          if (k > 1) inv_fact /= k;
-          F[a][k] = -geometry_.m_L * out.p_dL_formation(a, k + 2) * inv_fact;
-        }
-      }
-      F[2][0] += geometry_.m_L * geometry_.g;
-      add_load(load, t, nr, F);  // + the steady load (C14)
-      for (int a = 0; a < 3; ++a)
-        for (int k = 0; k <= nr; ++k) {
-          double v = 0.0;
-          for (int c = 0; c < 3; ++c) v += Rc(c, a) * F[c][k];
-          W(a, k) = v;
-        }
-    } else {
-      const bool with_moment = f.nominal_inertia.cwiseAbs().maxCoeff() > 0.0;
-      reference_wrench(out.p_dL_formation, Theta, R, geometry_.m_L, geometry_.g,
-                       f.nominal_inertia, with_moment, nr, load, t, W);
-    }
+    S::wrench(*this, t, out, load, w);  // Eqs. (2), (66)
+    if (!S::balanced_cables(*this, t, w, out, fault)) return false;  // Eq. (35)
   } else {
-    // Section V's look-ahead e_di (the same for every vehicle: one phi and one varpi).
-    Series p_ahead[3];
-    for (int a = 0; a < 3; ++a) {
-      if (!eval_series(p_dL_[static_cast<size_t>(a)], t + f.lookahead, nr, p_ahead[a],
-                       Signal::kPayloadPosition, a, fault)) {
-        return false;
-      }
-    }
-    lookahead_direction(p, p_ahead, f.phi, f.hover_distance, nr, e);
-  }
-
-  // p_di = p_dL + R(Theta_dL) r_i - l_i e_di (Section V; R by eq. (3)), T_di, e_di of
-  // vehicle i from its cable direction e.
-  const auto store_vehicle = [&](int i, const Series* e_i) {
-    const size_t ui = static_cast<size_t>(i);
-    const Vec3& r = geometry_.r_i[ui];
-    const double l = geometry_.l_i[ui];
-    for (int a = 0; a < 3; ++a) {
-      Series pi = p[a];
-      if (R_const) {
-        for (int c = 0; c < 3; ++c) pi[0] += Rc(a, c) * r[c];  // + R r_i (constant)
-      } else {
-        for (int c = 0; c < 3; ++c)
-          for (int k = 0; k < K; ++k) pi[k] += R[a][c][k] * r[c];  // + R r_i
-      }
-      for (int k = 0; k < K; ++k) pi[k] -= l * e_i[a][k];  // - l_i e_di
-      if (blend_on)  // the start blend: + b(t) (R(Theta_L(0)) - R(Theta_dL(0))) r_i
-        for (int k = 0; k < K; ++k) pi[k] += blend[k] * blend_dp_[3 * i + a];
-      store(pi, nr, out.p_di[ui], a);
-      store(e_i[a], nr, out.e_di[ui], a);
-    }
-  };
-  if (!balanced) {
-    for (int i = 0; i < N; ++i) {
+    if (!S::lookahead(*this, t, w, fault)) return false;  // Section V's e_di
+    for (int i = 0; i < num_uavs(); ++i) {
       out.T_ref[static_cast<size_t>(i)].setZero();
-      store_vehicle(i, e);
-    }
-  } else {
-    // The balanced rule's per-cable series, kLanes cables at a time side by side (each
-    // lane the same operations in the same order as one cable alone, so the recurrences'
-    // dependency chains of different cables overlap). Lanes past the team repeat its last
-    // cable and are not stored.
-    constexpr int kLanes = 4;
-    using Lanes = std::array<double, kLanes>;
-    const double tension_floor = 1e-9 * (1.0 + geometry_.m_L * geometry_.g);
-    for (int i0 = 0; i0 < N; i0 += kLanes) {
-      const int nl = std::min(kLanes, N - i0);
-      Lanes t_i[3][K];  // t_i[a][k][lane]
-      for (int l = 0; l < kLanes; ++l) {
-        const int i = i0 + std::min(l, nl - 1);
-        const size_t ui = static_cast<size_t>(i);
-        // Eq. (35) (plus t_int): t_i = [P^T (P P^T)^-1]_i [R_dL^T F_ref; M_ref] + t_int,i,
-        // coefficient by coefficient (the map is linear and constant).
-        Eigen::Matrix<double, 3, K> T_i = pinv_i_[ui] * W.leftCols<K>();
-        T_i.col(0) += t_int_.segment<3>(3 * i);
-        if (blend_on)  // the start blend: + b(t) (t_i(0) on the initial cable - t_i,bal(0))
-          for (int k = 0; k < K; ++k) T_i.col(k) += blend[k] * blend_dt_.segment<3>(3 * i);
-        for (int a = 0; a < 3; ++a)
-          for (int k = 0; k < K; ++k) t_i[a][k][static_cast<size_t>(l)] = T_i(a, k);
-      }
-      // ||t_i||^2, as the sum over axes of the Cauchy squares.
-      Lanes q[K];
-      for (int k = 0; k < K; ++k) {
-        Lanes qk{};
-        for (int a = 0; a < 3; ++a) {
-          Lanes sq{};
-          for (int j = 0; j <= k; ++j)
-            for (int l = 0; l < kLanes; ++l) sq[l] += t_i[a][j][l] * t_i[a][k - j][l];
-          for (int l = 0; l < kLanes; ++l) qk[l] += sq[l];
-        }
-        q[k] = qk;
-      }
-      // T_di = ||t_i|| and 1 / ||t_i||: taylor::sqrt's and taylor::div's recurrences with
-      // each division by 2 T_di,0 or T_di,0 a product with the one reciprocal (equal to
-      // rounding).
-      Lanes T_di[K], inv_T[K];
-      {
-        Lanes half_inv;
-        for (int l = 0; l < kLanes; ++l) {
-          T_di[0][l] = std::sqrt(q[0][l]);
-          inv_T[0][l] = 1.0 / T_di[0][l];
-          half_inv[l] = 0.5 * inv_T[0][l];
-        }
-        for (int k = 1; k < K; ++k) {
-          Lanes sk = q[k];
-          for (int j = 1; j < k; ++j)
-            for (int l = 0; l < kLanes; ++l) sk[l] -= T_di[j][l] * T_di[k - j][l];
-          for (int l = 0; l < kLanes; ++l) T_di[k][l] = sk[l] * half_inv[l];
-        }
-        for (int k = 1; k < K; ++k) {
-          Lanes sk{};
-          for (int j = 1; j <= k; ++j)
-            for (int l = 0; l < kLanes; ++l) sk[l] -= T_di[j][l] * inv_T[k - j][l];
-          for (int l = 0; l < kLanes; ++l) inv_T[k][l] = sk[l] * inv_T[0][l];
-        }
-      }
-      // e_di = R_dL t_i / ||t_i||, world.
-      Lanes e_l[3][K];
-      for (int a = 0; a < 3; ++a) {
-        Lanes tw[K];
-        for (int k = 0; k < K; ++k) {
-          if (R_const) {
-            for (int l = 0; l < kLanes; ++l)
-              tw[k][l] = Rc(a, 0) * t_i[0][k][l] + Rc(a, 1) * t_i[1][k][l] +
-                         Rc(a, 2) * t_i[2][k][l];
-          } else {
-            Lanes twk{};
-            for (int c = 0; c < 3; ++c) {
-              Lanes sq{};
-              for (int j = 0; j <= k; ++j)
-                for (int l = 0; l < kLanes; ++l) sq[l] += R[a][c][j] * t_i[c][k - j][l];
-              for (int l = 0; l < kLanes; ++l) twk[l] += sq[l];  // R_dL t_i
-            }
-            tw[k] = twk;
-          }
-        }
-        for (int k = 0; k < K; ++k) {
-          Lanes ek{};
-          for (int j = 0; j <= k; ++j)
-            for (int l = 0; l < kLanes; ++l) ek[l] += tw[j][l] * inv_T[k - j][l];
-          e_l[a][k] = ek;
-        }
-      }
-      for (int l = 0; l < nl; ++l) {
-        const int i = i0 + l;
-        const size_t ul = static_cast<size_t>(l);
-        const bool has_tension = q[0][ul] > tension_floor * tension_floor;
-        // Guard: the cable must pull, hanging below its UAV (e_di z > 0, z down).
-        if (!has_tension || !(e_l[2][0][ul] > 0.0)) {
-          if (fault) {
-            *fault = ReferenceFault{};
-            fault->signal = Signal::kFormationCable;
-            fault->index = i;
-            fault->t = t;
-            fault->cable_e_z = has_tension ? e_l[2][0][ul] : 0.0;
-            fault->cable_tension = std::sqrt(std::max(q[0][ul], 0.0));
-          }
-          return false;
-        }
-        Series T{};
-        for (int k = 0; k < K; ++k) {
-          T[k] = T_di[k][ul];
-          for (int a = 0; a < 3; ++a) e[a][k] = e_l[a][k][ul];
-        }
-        store(T, nr, out.T_ref[static_cast<size_t>(i)], 0);
-        store_vehicle(i, e);
-      }
+      S::store_vehicle(*this, i, w, w.e, out);
     }
   }
-
-  out.Omega_dHL = bound_jet(constraints_.payload, t);
-  out.Omega_dHi = uav_bound_is_payload_ ? out.Omega_dHL : bound_jet(constraints_.uav, t);
-  out.Omega_Hij = bound_jet(constraints_.separation_upper, t);
-  out.Omega_Wij = bound_jet(constraints_.separation_lower, t);
+  S::bounds(*this, t, out);
   return true;
 }
 
@@ -1157,6 +1137,8 @@ std::string ReferenceGenerator::describe(const ReferenceFault& fault) const {
   switch (fault.signal) {
     case Signal::kNone: return "no fault";
     case Signal::kPayloadPosition: return expr("reference.payload_position", p_dL_);
+    case Signal::kPayloadPath:
+      return "reference.payload_path: the path source gives no finite p_dL and derivatives" + at;
     case Signal::kPayloadEuler: return expr("reference.payload_euler", Theta_dL_);
     case Signal::kUavYaw: return expr("reference.uav_yaw", psi_di_);
     case Signal::kSampleSize:

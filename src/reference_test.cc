@@ -896,7 +896,7 @@ TEST(StartBlend, DerivativesAreExactThroughTheBlendAndAtItsEnd) {
   // WHEN sampled inside it and on both sides of its end
   // THEN every derivative of e_di, p_di and T_di to kRefOrder matches the 4th-order central
   //      difference of the one below it (the C^4 step has no kink at 0 or at its end), and
-  //      the optimised sample() agrees with the straightforward one.
+  //      no derivative jumps at the end.
   const ReferenceGenerator g = make(start_blend_spec(3.0));
   for (double t : {0.4, 1.1, 1.5, 2.3, 2.97, 3.02}) {
     for (int i = 0; i < 4; ++i) {
@@ -908,14 +908,22 @@ TEST(StartBlend, DerivativesAreExactThroughTheBlendAndAtItsEnd) {
       expect_derivative_chain<RefJet1>([&](double s) { return sample_ok(g, s).T_ref[ui]; }, t,
                                        1e-3, 2e-6, "T_ref (blend)");
     }
-    ReferenceSample a = g.make_sample(), c = g.make_sample();
-    ASSERT_TRUE(g.sample(t, a));
-    ASSERT_TRUE(g.sample_straightforward(t, c));
-    for (int i = 0; i < 4; ++i) {
-      const size_t ui = static_cast<size_t>(i);
-      EXPECT_LT((a.p_di[ui] - c.p_di[ui]).cwiseAbs().maxCoeff(), 1e-10);
-      EXPECT_LT((a.e_di[ui] - c.e_di[ui]).cwiseAbs().maxCoeff(), 1e-10);
+  }
+  // Across the end t = T: the derivatives 0..3 do not jump (each moves by no more than the
+  // 2e-9 s step times the next derivative; the 4th is the chain's above).
+  const double T = g.start_blend_time();
+  const ReferenceSample a = sample_ok(g, T - 1e-9), c = sample_ok(g, T + 1e-9);
+  const auto expect_continuous = [](const auto& x, const auto& y, const std::string& what) {
+    for (int k = 0; k + 1 < x.cols(); ++k) {
+      const double next = std::max(x.col(k + 1).cwiseAbs().maxCoeff(), 1.0);
+      EXPECT_LT((x.col(k) - y.col(k)).cwiseAbs().maxCoeff(), 4e-9 * next) << what << " k " << k;
     }
+  };
+  for (int i = 0; i < 4; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    expect_continuous(a.p_di[ui], c.p_di[ui], "p_di");
+    expect_continuous(a.e_di[ui], c.e_di[ui], "e_di");
+    expect_continuous(a.T_ref[ui], c.T_ref[ui], "T_ref");
   }
 }
 

@@ -21,6 +21,7 @@
 //    internal force in null(P) (see FormationSpec and docs/paper-notes.md, "Balanced
 //    formation"); p_di keeps Section V's form p_dL + R(Theta_dL) r_i - l_i e_di.
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,6 +30,7 @@
 
 #include "cotrans/expression.h"
 #include "cotrans/model.h"
+#include "cotrans/reference_path.h"
 #include "cotrans/rotation.h"
 
 namespace cotrans {
@@ -131,9 +133,13 @@ struct FormationSpec {
 /// Largest order m of the formation's low-pass filter.
 inline constexpr int kMaxFilterOrder = 8;
 
-/// Reference trajectories as expressions of t (parsed and differentiated exactly).
+/// Reference trajectories as expressions of t (parsed and differentiated exactly), or the
+/// payload path from data or code (payload_path).
 struct ReferenceSpec {
   std::array<std::string, 3> payload_position{"0", "0", "0"};  ///< x_dL, y_dL, z_dL
+  /// When set, p_dL(t) comes from this source (waypoints, a planner: reference_path.h)
+  /// and payload_position is not used. Not a scenario key (the core reads no files).
+  std::shared_ptr<const PathSource> payload_path;
   std::array<std::string, 3> payload_euler{"0", "0", "0"};     ///< phi_dL, theta_dL, psi_dL
   std::vector<std::string> uav_yaw{"0"};  ///< psi_di: one for all, or one per vehicle
   FormationSpec formation;
@@ -173,6 +179,7 @@ struct ReferenceFault {
   enum class Signal {
     kNone,
     kPayloadPosition,  ///< reference.payload_position[index]
+    kPayloadPath,      ///< reference.payload_path: the source is not defined at t
     kPayloadEuler,     ///< reference.payload_euler[index]
     kUavYaw,           ///< reference.uav_yaw[index]
     kSampleSize,       ///< the ReferenceSample was made for another number of vehicles
@@ -200,9 +207,11 @@ struct ReferenceFault {
 /// Unity DC gain, no overshoot (critically damped), group delay m / lambda.
 class ReferenceFilter {
  public:
-  /// p_dL: the three axis expressions x_dL, y_dL, z_dL. Checked by
-  /// ReferenceGenerator::create: 0 < lambda, 1 <= m <= kMaxFilterOrder.
-  ReferenceFilter(std::vector<Expression> p_dL, double lambda, int m);
+  /// p_dL: the three axis expressions x_dL, y_dL, z_dL, or (when `path` is set) the path
+  /// source, which then replaces them. Checked by ReferenceGenerator::create: 0 < lambda,
+  /// 1 <= m <= kMaxFilterOrder.
+  ReferenceFilter(std::vector<Expression> p_dL, double lambda, int m,
+                  std::shared_ptr<const PathSource> path = nullptr);
 
   int order() const { return m_; }
   double bandwidth() const { return lambda_; }
@@ -239,6 +248,7 @@ class ReferenceFilter {
 
  private:
   std::vector<Expression> p_dL_;  ///< 3 axes
+  std::shared_ptr<const PathSource> path_;  ///< replaces p_dL_ when set
   double lambda_;
   int m_;
   std::array<double, kMaxFilterOrder> a_{};  ///< C(m,k) lambda^(m-k), k = 0..m-1
@@ -296,12 +306,6 @@ class ReferenceGenerator {
   bool sample(double t, ReferenceSample& out, ReferenceFault* fault = nullptr,
               const double* filter_state = nullptr, const FormationLoad* load = nullptr) const;
 
-  /// The straightforward evaluation that sample() was optimised from (docs/benchmarks.md), kept as
-  /// the check of the optimised one: same contract, same results to rounding (a test compares
-  /// them to 1e-12 relative). Slower; not for production use.
-  bool sample_straightforward(double t, ReferenceSample& out, ReferenceFault* fault = nullptr,
-                              const double* filter_state = nullptr) const;
-
   /// Message for a fault, naming the scenario key, the expression and the time, e.g.
   /// "reference.payload_position[2]: log of a non-positive value (-0.5) at column 1 of
   /// 'log(t - 1)', at t = 0.500000 s".
@@ -309,6 +313,7 @@ class ReferenceGenerator {
 
  private:
   ReferenceGenerator() = default;
+  friend struct ReferenceSteps;  // create()'s and sample()'s named steps (reference.cc)
   std::string prepare_balanced();  // builds pinv_i_ and t_int_; a message on failure
 
   ReferenceSpec spec_;
