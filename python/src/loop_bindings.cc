@@ -12,6 +12,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -163,6 +164,23 @@ class References {
       throw std::runtime_error(gen_->describe(fault_));
     return r;
   }
+  /// The scenario's references with p_dL replaced by the waypoint spline through (t_j, p_j)
+  /// (reference_path.h); p holds one row per time.
+  /// `scenario`: a cotrans.Scenario (its ScenarioData) or the ScenarioData itself.
+  static std::unique_ptr<References> from_waypoints(const py::object& scenario,
+                                                    const std::vector<double>& t,
+                                                    const Eigen::MatrixXd& p) {
+    Scenario s = py::hasattr(scenario, "_data") ? scenario.attr("_data").cast<Scenario>()
+                                                : scenario.cast<Scenario>();
+    if (p.cols() != 3) throw py::value_error("p: expected an array of shape (n, 3)");
+    std::vector<Vec3> points;
+    for (Eigen::Index j = 0; j < p.rows(); ++j) points.emplace_back(p.row(j).transpose());
+    std::string err;
+    auto w = WaypointPath::create(t, points, &err);
+    if (!w) throw py::value_error(err);
+    s.reference.payload_path = std::make_shared<WaypointPath>(std::move(*w));
+    return std::make_unique<References>(s);
+  }
   /// Advances the formation filter to t (call it once per control period, as run does).
   void advance(double t) {
     if (!clock_.advance(t, &fault_)) throw std::runtime_error(gen_->describe(fault_));
@@ -284,6 +302,9 @@ void bind_parts(py::module_& m) {
       .def_property_readonly("d_eij", [](const PyController& c) { return Eigen::VectorXd(c.data().output.d_eij); });
   py::class_<References>(m, "References")
       .def(py::init<const Scenario&>(), py::arg("scenario"))
+      .def_static("from_waypoints", &References::from_waypoints, py::arg("scenario"),
+                  py::arg("t"), py::arg("p"),
+                  "The scenario's references with p_dL the C2 spline through the waypoints")
       .def("sample", &References::sample, py::arg("t"), py::arg("load") = py::none())
       .def("advance", &References::advance, py::arg("t"));
 }
