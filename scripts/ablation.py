@@ -41,15 +41,14 @@ TAIL_OBJECTIVE = 0.1  # m: the design aims at last-10-s max d_eL, d_ei below thi
 
 # ----------------------------------------------------------------------------- scenario edits
 def corrections(repo):
-    """The switches use_C1..use_Cn declared in controller.h, in order."""
+    """The corrections C1..Cn declared in controller.h's struct Corrections, in order: one
+    `bool name = true;  ///< Ck: description` each, switched off by the key use_Ck."""
     with open(os.path.join(repo, "include/cotrans/control/controller.h")) as f:
         text = f.read()
-    found = sorted({int(k) for k in re.findall(r"\bdouble use_C(\d+)\s*=", text)})
-    descr = {}
-    for k in found:
-        m = re.search(r"use_C%d\s*=[^;]*;\s*///<\s*(.*)" % k, text)
-        descr[k] = m.group(1).strip() if m else ""
-    return found, descr
+    block = re.search(r"struct Corrections \{(.*?)\n\};", text, re.S)
+    fields = re.findall(r"\bbool \w+\s*=\s*true;\s*///<\s*(C(\d+):.*)", block.group(1) if block else "")
+    descr = {int(k): d.strip() for d, k in fields}
+    return sorted(descr), descr
 
 
 def edit_scenario(text, controller_keys=None, formation=None, formation_keys=None):

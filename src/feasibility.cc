@@ -175,7 +175,7 @@ std::optional<std::string> numerics_check(const Scenario& s) {
     }
   }
   // C11's feedforward filter (critically damped, poles at -omega_ffL).
-  if (corrected && p.use_C11 != 0.0 && 2.0 * p.omega_ffL / rate > 1.0)
+  if (corrected && p.corrections.filtered_path_feedforward && 2.0 * p.omega_ffL / rate > 1.0)
     return fmt::format(
         "simulation.control_rate: {} Hz cannot resolve the path feedforward filter (2 omega_ffL "
         "= {:.4g} 1/s): give control_rate >= {:.0f} Hz, or a smaller controller.omega_ffL",

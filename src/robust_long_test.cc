@@ -184,7 +184,7 @@ TEST(RobustClosedLoop, FastReferenceTermDoesNotPumpALightPayloadsTorsionalMode) 
   with.model.payload.inertia *= 0.134;
   ASSERT_FALSE(finalize_scenario(with));
   Scenario without = with;
-  without.controller.use_C11 = 0.0;
+  without.controller.corrections.filtered_path_feedforward = false;  // use_C11: 0
   // WHEN flown with C11 (the path's rates fed forward through the 10 rad/s filter) and
   //      without it (the reference's own rates fed forward)
   MemorySink sink_with, sink_without;
@@ -209,8 +209,8 @@ TEST(RobustClosedLoop, SteadyWindIsCarriedByTheForceEstimatesAndALeaningFormatio
   with.sensing = SensingSpec{};
   ASSERT_FALSE(finalize_scenario(with));
   Scenario without = with, upright = with;
-  without.controller.use_C12 = 0.0;
-  upright.controller.use_C14 = 0.0;
+  without.controller.corrections.steady_force_estimates = false;  // use_C12: 0
+  upright.controller.corrections.leaning_formation = false;  // use_C14: 0
   // WHEN flown with C12's steady-force estimates and C14's leaning formation, without the
   //      estimates, and with the estimates but the formation of still air
   MemorySink sink_with, sink_without, sink_upright;

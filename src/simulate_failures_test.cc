@@ -39,14 +39,14 @@ TEST(SimulateFailures, BadControllerParametersAreRefusedAndDoNotRun) {
 }
 
 TEST(SimulateFailures, UnsizedPerVehicleGainsAreRefused) {
-  // GIVEN a scenario whose controller is a default-constructed ControllerParams (every
-  // per-vehicle vector empty: a code-built scenario that skipped default_params)
+  // GIVEN a scenario whose controller is a default-constructed ControllerParams (no gain
+  // set, every per-vehicle vector empty: a code-built scenario that skipped default_params)
   Scenario s = load_shipped_scenario("paper-printed.yaml");
   s.controller = ControllerParams{};
   // WHEN checked and run THEN both name the first unsized vector, and nothing runs
   const auto why = preflight(s);
   ASSERT_TRUE(why);
-  EXPECT_THAT(*why, HasSubstr("expects one value or 4, has 0"));
+  EXPECT_THAT(*why, HasSubstr("K_1L is not set"));
   const Summary sum = simulate(s, nullptr, {});
   ASSERT_TRUE(sum.numerical_failure);
   EXPECT_THAT(*sum.numerical_failure, HasSubstr(*why));

@@ -199,15 +199,17 @@ Problem random_problem(Rng& rng, int N, ControllerVariant variant, Switches sw,
                   &p.k_sw_i})
     for (double& x : *v) x *= rng.u(0.8, 1.2);
   if (variant == ControllerVariant::kCorrected) {
-    double* sws[] = {&p.use_C1, &p.use_C2, &p.use_C3, &p.use_C4, &p.use_C5,
-                     &p.use_C6, &p.use_C7, &p.use_C8, &p.use_C9};
-    for (double* s : sws)
-      *s = sw == Switches::kAllOn ? 1.0 : sw == Switches::kAllOff ? 0.0
-                                                                 : (rng.u(0, 1) < 0.5 ? 1.0 : 0.0);
-    p.use_C10 = 0.0;  // the frozen step predates C10 (its law is C6's gradient with the leak)
-    p.use_C11 = 0.0;  // and C11 (it feeds the reference's own path rates forward)
-    p.use_C12 = 0.0;  // and C12 (no steady-force estimates)
-    p.use_C13 = 0.0;  // and C13 (it fails outside a funnel)
+    Corrections& c = p.corrections;
+    bool* sws[] = {&c.certainty_equivalence_thrust, &c.weighted_barrier_cross_terms,
+                   &c.projected_mass_estimate, &c.superposed_kinematic_laws,
+                   &c.formation_tensions, &c.attitude_command_filter, &c.speed_caps,
+                   &c.certainty_equivalence_payload_torque, &c.swing_damping};
+    for (bool* s : sws)
+      *s = sw == Switches::kAllOn ? true : sw == Switches::kAllOff ? false : rng.u(0, 1) < 0.5;
+    c.composite_inertia_adaptation = false;  // the frozen step predates C10 (its law is C6's gradient with the leak)
+    c.filtered_path_feedforward = false;  // and C11 (it feeds the reference's own path rates forward)
+    c.steady_force_estimates = false;  // and C12 (no steady-force estimates)
+    c.funnel_projection = false;  // and C13 (it fails outside a funnel)
   }
   std::string err;
   EXPECT_TRUE(resolve_controller_params(p, m, &err)) << err;

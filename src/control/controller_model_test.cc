@@ -39,7 +39,7 @@ TEST(Controller, RefusesBadParametersNamingTheField) {
   short_vector.K_2i = {1.0, 2.0};
   for (const Case& c : {Case{"negative gain", negative, 1000.0, "params.K_1L"},
                         Case{"vector of 2 for 4 vehicles", short_vector, 1000.0, "params.K_2i"},
-                        Case{"ControllerParams{}", ControllerParams{}, 1000.0, "params.K_ei"},
+                        Case{"ControllerParams{}", ControllerParams{}, 1000.0, "params.K_1L"},
                         Case{"zero rate", default_params(ControllerVariant::kPrinted, N), 0.0,
                              "control_rate"}}) {
     // WHEN a controller is made from them THEN nothing, and a status naming the field

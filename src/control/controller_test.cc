@@ -8,6 +8,9 @@
 #include <map>
 #include <random>
 #include <set>
+#include <string>
+#include <string_view>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -203,7 +206,7 @@ TEST(ControllerStep, MakesNoHeapAllocation) {
   ASSERT_TRUE(resolve_controller_params(p, sc.model, &err));
   const Eigen::VectorXd x = initial_estimates(p, sc.model);
   ControllerWorkspace ws(sc.model);
-  ControllerOutput out(sc.N);
+  ControllerOutput out(p, sc.N);
   controller_step(p, sc.model, ref, meas, x, ws, out);  // warm-up
   // WHEN steps are taken
   const long n = testing::count_allocations([&] {
@@ -222,6 +225,97 @@ TEST(ControllerStep, MakesNoHeapAllocation) {
 
 namespace cotrans {
 namespace {
+
+TEST(ControllerParams, ADefaultConstructedSetHoldsNoGainsAndIsRefusedNamingTheField) {
+  // GIVEN a ControllerParams{} whose per-vehicle vectors were filled from each variant's
+  //       defaults (a user who relied on the struct for the payload gains)
+  const ControllerModel model = known_parameters(section_v_model());
+  for (ControllerVariant v : {ControllerVariant::kPrinted, ControllerVariant::kCorrected}) {
+    ControllerParams p;
+    p.variant = v;
+    const ControllerParams d = default_params(v, 4);
+    for_each_controller_param(d, [&](std::string_view k, const std::vector<double>& values) {
+      if (values.size() == 4) set_controller_param(p, k, values, 4, nullptr);
+    });
+    // WHEN resolved
+    std::string err;
+    const bool ok = resolve_controller_params(p, model, &err);
+    // THEN it is refused, naming the first payload gain not set (the struct's numbers are
+    //      all NaN: neither variant's values, and no mix of the two)
+    EXPECT_FALSE(ok);
+    EXPECT_EQ(err.rfind("K_1L is not set", 0), 0u) << err;
+    EXPECT_TRUE(std::isnan(ControllerParams{}.K_1L));
+    EXPECT_TRUE(std::isnan(ControllerParams{}.omega_lean));
+    EXPECT_TRUE(std::isnan(ControllerParams{}.deadlock_threshold));
+  }
+}
+
+TEST(ControllerParams, EachVariantsDefaultsAreCompleteAndItsOwn) {
+  const ControllerModel model = known_parameters(section_v_model());
+  for (ControllerVariant v : {ControllerVariant::kPrinted, ControllerVariant::kCorrected}) {
+    // GIVEN a variant's defaults WHEN resolved THEN every key has a finite value
+    ControllerParams p = default_params(v, 4);
+    std::string err;
+    ASSERT_TRUE(resolve_controller_params(p, model, &err)) << err;
+    for_each_controller_param(p, [&](std::string_view k, const std::vector<double>& values) {
+      EXPECT_TRUE(values.size() == 1 || values.size() == 4) << k;
+      for (double x : values) EXPECT_TRUE(std::isfinite(x)) << k;
+    });
+  }
+  // AND the printed defaults do not carry the corrected design's settings: switching the
+  //     variant of a set of defaults is refused, naming the first setting not set
+  ControllerParams switched = default_params(ControllerVariant::kPrinted, 4);
+  switched.variant = ControllerVariant::kCorrected;
+  std::string err;
+  EXPECT_FALSE(resolve_controller_params(switched, model, &err));
+  EXPECT_EQ(err.rfind("v_max_L is not set", 0), 0u) << err;
+  // AND C14's filter bandwidth has one default, the derived half pendulum frequency
+  ControllerParams c = default_params(ControllerVariant::kCorrected, 4);
+  ASSERT_TRUE(resolve_controller_params(c, model, &err)) << err;
+  EXPECT_DOUBLE_EQ(c.omega_lean, 0.5 * std::sqrt(model.g / model.l_i.maxCoeff()));
+}
+
+TEST(ControllerParams, CorrectionSwitchesAreBooleansUnderTheirScenarioKeys) {
+  // GIVEN the corrected defaults (every correction on)
+  ControllerParams p = default_params(ControllerVariant::kCorrected, 4);
+  std::string err;
+  // WHEN use_C7 and use_C14 are set to 0 by key
+  ASSERT_TRUE(set_controller_param(p, "use_C7", {0.0}, 4, &err)) << err;
+  ASSERT_TRUE(set_controller_param(p, "use_C14", {0.0}, 4, &err)) << err;
+  // THEN exactly those switches are off, and the keys read back as 0 / 1 in order C1..C14
+  EXPECT_FALSE(p.corrections.speed_caps);
+  EXPECT_FALSE(p.corrections.leaning_formation);
+  EXPECT_TRUE(p.corrections.swing_damping);
+  std::vector<std::string> keys;
+  std::vector<double> values;
+  for_each_controller_param(p, [&](std::string_view k, const std::vector<double>& v) {
+    if (k.substr(0, 5) == "use_C") {
+      keys.emplace_back(k);
+      values.push_back(v.at(0));
+    }
+  });
+  ASSERT_EQ(keys.size(), 14u);
+  for (int k = 0; k < 14; ++k) {
+    EXPECT_EQ(keys[k], "use_C" + std::to_string(k + 1));
+    EXPECT_EQ(values[k], k == 6 || k == 13 ? 0.0 : 1.0) << keys[k];
+  }
+  // AND a value other than 0 or 1 is refused, naming the key
+  EXPECT_FALSE(set_controller_param(p, "use_C3", {0.5}, 4, &err));
+  EXPECT_EQ(err, "use_C3 must be 0 (off) or 1 (on)");
+  EXPECT_TRUE(p.corrections.projected_mass_estimate);
+}
+
+TEST(ControllerOutput, IsSizedForTheVariantOfItsParameters) {
+  // GIVEN each variant's parameters WHEN an output is made from them and N
+  for (ControllerVariant v : {ControllerVariant::kPrinted, ControllerVariant::kCorrected}) {
+    const ControllerParams p = default_params(v, 5);
+    const ControllerOutput out(p, 5);
+    // THEN its estimate derivative has the variant's layout
+    EXPECT_EQ(out.num_uavs(), 5);
+    EXPECT_EQ(out.estimate_dot.size(), estimate_count(p, 5));
+  }
+  EXPECT_EQ(ControllerOutput().num_uavs(), 0);
+}
 
 TEST(ControllerParams, CorrectedScaleFreeDefaultsComeFromTheTeamAndGivenValuesWin) {
   // GIVEN Section V's 1 kg, 75 N vehicles on 2.5 m cables with a 2 kg payload, and the same

@@ -4,6 +4,7 @@
 // exact derivatives can be compared with finite differences along time.
 #include <cmath>
 #include <random>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -147,6 +148,27 @@ inline Scenario random_scenario(std::mt19937& rng, double err_scale = 0.3) {
     sc.w_i.push_back(rv(0.5));
   }
   return sc;
+}
+
+/// Every switch of Corrections, C1 ... C14 in order.
+inline constexpr bool Corrections::*kEveryCorrection[] = {
+    &Corrections::certainty_equivalence_thrust,  &Corrections::weighted_barrier_cross_terms,
+    &Corrections::projected_mass_estimate,       &Corrections::superposed_kinematic_laws,
+    &Corrections::formation_tensions,            &Corrections::attitude_command_filter,
+    &Corrections::speed_caps,                    &Corrections::certainty_equivalence_payload_torque,
+    &Corrections::swing_damping,                 &Corrections::composite_inertia_adaptation,
+    &Corrections::filtered_path_feedforward,     &Corrections::steady_force_estimates,
+    &Corrections::funnel_projection,             &Corrections::leaning_formation};
+
+/// The printed variant's parameters `printed` run as the corrected variant: the same value
+/// of every key the two share, and the corrected design's own settings (which the printed
+/// variant does not have) at their defaults. Every correction on.
+inline ControllerParams printed_gains_in_corrected(const ControllerParams& printed, int N) {
+  ControllerParams p = default_params(ControllerVariant::kCorrected, N);
+  for_each_controller_param(printed, [&](std::string_view key, const std::vector<double>& v) {
+    set_controller_param(p, key, v, N, nullptr);
+  });
+  return p;
 }
 
 }  // namespace cotrans::testing

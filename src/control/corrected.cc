@@ -157,11 +157,13 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
   out.ok = true;
   out.failure = "";
   auto fail = [&out](const char* why) { set_failure(out, why); };
-  const bool C1 = prm.use_C1 != 0.0, C2 = prm.use_C2 != 0.0, C3 = prm.use_C3 != 0.0,
-             C4 = prm.use_C4 != 0.0, C5 = prm.use_C5 != 0.0, C6 = prm.use_C6 != 0.0,
-             C7 = prm.use_C7 != 0.0, C8 = prm.use_C8 != 0.0, C9 = prm.use_C9 != 0.0,
-             C10 = prm.use_C10 != 0.0, C11 = prm.use_C11 != 0.0, C12 = prm.use_C12 != 0.0,
-             C13 = prm.use_C13 != 0.0;
+  const Corrections& on = prm.corrections;
+  const bool C1 = on.certainty_equivalence_thrust, C2 = on.weighted_barrier_cross_terms,
+             C3 = on.projected_mass_estimate, C4 = on.superposed_kinematic_laws,
+             C5 = on.formation_tensions, C6 = on.attitude_command_filter, C7 = on.speed_caps,
+             C8 = on.certainty_equivalence_payload_torque, C9 = on.swing_damping,
+             C10 = on.composite_inertia_adaptation, C11 = on.filtered_path_feedforward,
+             C12 = on.steady_force_estimates, C13 = on.funnel_projection;
   // C13: the fraction of each funnel at whose inner edge a measured error is held.
   const double inner = 1.0 - prm.barrier_margin;
   out.barrier_clipped = 0;
@@ -248,7 +250,7 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
     const int kf = est::lean(est::kLeanF, N), kd = est::lean(est::kLeanFDot, N);
     const Vec3 f = est.segment<3>(kf), f_dot = est.segment<3>(kd);
     const double w = prm.omega_lean;
-    const bool C14 = C12 && prm.use_C14 != 0.0;
+    const bool C14 = C12 && on.leaning_formation;
     out.estimate_dot.segment<3>(kf) = C14 ? f_dot : Vec3::Zero();
     out.estimate_dot.segment<3>(kd) =
         C14 ? critically_damped_accel(d_hat_L, f, f_dot, w) : Vec3::Zero();  // C14

@@ -42,14 +42,14 @@ CorrectedCase corrected_case(unsigned seed, double t) {
   return {std::move(sc), std::move(p), std::move(ref), std::move(meas)};
 }
 
-/// With the correction `use_Ck` switched off, estimate vectors a and b (differing only in
+/// With the correction `switch_k` turned off, estimate vectors a and b (differing only in
 /// that correction's states) give the same commands; the outputs are left in out_a, out_b.
-void expect_switched_off_ignores(ControllerParams p, double ControllerParams::*use_Ck,
+void expect_switched_off_ignores(ControllerParams p, bool Corrections::*switch_k,
                                  const testing::Scenario& sc, const ReferenceSample& ref,
                                  const Measurement& meas, const Eigen::VectorXd& a,
                                  const Eigen::VectorXd& b, ControllerOutput& out_a,
                                  ControllerOutput& out_b) {
-  p.*use_Ck = 0.0;
+  p.corrections.*switch_k = false;
   ControllerWorkspace ws(sc.model);
   controller_step(p, sc.model, ref, meas, a, ws, out_a);
   controller_step(p, sc.model, ref, meas, b, ws, out_b);
@@ -57,9 +57,12 @@ void expect_switched_off_ignores(ControllerParams p, double ControllerParams::*u
   EXPECT_EQ(out_a.tau, out_b.tau);
 }
 
-void all_corrections(ControllerParams& p, double on) {
-  p.use_C1 = p.use_C2 = p.use_C3 = p.use_C4 = p.use_C5 = p.use_C6 = p.use_C7 = p.use_C8 =
-      p.use_C9 = p.use_C11 = p.use_C12 = p.use_C13 = on;
+/// Every correction on or off (C10 and C14 included: C10 acts only inside C6 and C8, C14
+/// only with C12).
+Corrections all_corrections(bool on) {
+  Corrections c;
+  for (bool Corrections::*member : testing::kEveryCorrection) c.*member = on;
+  return c;
 }
 
 TEST(CorrectedStep, WithEveryCorrectionOffAndPrintedGainsItIsThePrintedLaw) {
@@ -72,16 +75,15 @@ TEST(CorrectedStep, WithEveryCorrectionOffAndPrintedGainsItIsThePrintedLaw) {
     sc.fill(0.4, ref, meas);
     const ControllerParams printed =
         resolved(default_params(ControllerVariant::kPrinted, sc.N), sc.model);
-    ControllerParams off = printed;
-    off.variant = ControllerVariant::kCorrected;
-    all_corrections(off, 0.0);
+    ControllerParams off = testing::printed_gains_in_corrected(printed, sc.N);
+    off.corrections = all_corrections(false);
     off = resolved(off, sc.model);
     Eigen::VectorXd x_c = initial_estimates(off, sc.model, meas);
     std::uniform_real_distribution<double> U(0.0, 0.5);
     for (int k = 0; k < est::size(sc.N); ++k) x_c[k] += U(rng);  // non-trivial estimates
     const Eigen::VectorXd x_p = x_c.head(est::size(sc.N));
     ControllerWorkspace ws(sc.model);
-    ControllerOutput a(sc.N), b(sc.N, estimate_count(off, sc.N));
+    ControllerOutput a(printed, sc.N), b(off, sc.N);
     // WHEN both are stepped
     controller_step(printed, sc.model, ref, meas, x_p, ws, a);
     controller_step(off, sc.model, ref, meas, x_c, ws, b);
@@ -109,14 +111,15 @@ TEST(CorrectedStep, SwitchingOneCorrectionOffChangesTheCommands) {
   ControllerOutput base(sc.N, estimate_count(on, sc.N));
   controller_step(on, sc.model, ref, meas, x, ws, base);
   ASSERT_TRUE(base.ok) << base.failure;
-  double ControllerParams::* const sw[] = {
-      &ControllerParams::use_C1, &ControllerParams::use_C2, &ControllerParams::use_C3,
-      &ControllerParams::use_C4, &ControllerParams::use_C6, &ControllerParams::use_C7,
-      &ControllerParams::use_C8, &ControllerParams::use_C9};
+  bool Corrections::* const sw[] = {
+      &Corrections::certainty_equivalence_thrust, &Corrections::weighted_barrier_cross_terms,
+      &Corrections::projected_mass_estimate, &Corrections::superposed_kinematic_laws,
+      &Corrections::attitude_command_filter, &Corrections::speed_caps,
+      &Corrections::certainty_equivalence_payload_torque, &Corrections::swing_damping};
   for (const auto& member : sw) {
     // WHEN one switch is off
     ControllerParams p = on;
-    p.*member = 0.0;
+    p.corrections.*member = false;
     ControllerOutput out(sc.N, estimate_count(p, sc.N));
     controller_step(p, sc.model, ref, meas, x, ws, out);
     // THEN the step differs (every switch reaches the law); C5 needs a formation's tensions,
@@ -309,7 +312,7 @@ TEST(CorrectedStep, PathFeedforwardIsTheDocumentedFilterAndTheOnlyPathRateFedFor
     EXPECT_NEAR((out2.alpha_pi.col(i) - out.alpha_pi.col(i) - dv).norm(), 0.0, 1e-12);
   EXPECT_EQ(out2.d_eL, out.d_eL);
   // AND with C11 off the filter state changes no command
-  expect_switched_off_ignores(p, &ControllerParams::use_C11, sc, ref, meas, x, x2, out, out2);
+  expect_switched_off_ignores(p, &Corrections::filtered_path_feedforward, sc, ref, meas, x, x2, out, out2);
 }
 
 TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityErrors) {
@@ -342,7 +345,7 @@ TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityEr
   const Vec3 rate_edge = edge.estimate_dot.segment<3>(est::disturbance_L(0, sc.N));
   EXPECT_LE(rate_edge.dot(outward), 1e-9 * outward.norm());
   // AND with C12 off the estimates change no command and stay where they are
-  expect_switched_off_ignores(p, &ControllerParams::use_C12, sc, ref, meas, x0, x, zero, with);
+  expect_switched_off_ignores(p, &Corrections::steady_force_estimates, sc, ref, meas, x0, x, zero, with);
   const int from = est::disturbance_L(0, sc.N), count = est::size_corrected(sc.N) - from;
   EXPECT_EQ(with.estimate_dot.segment(from, count), Eigen::VectorXd::Zero(count));
 }
@@ -369,7 +372,7 @@ TEST(CorrectedStep, AMeasuredErrorOutsideAFunnelIsHeldAtItsInnerEdgeNotAFailure)
   EXPECT_NEAR(out.eta_eL, ubf::upper(edge * Omega, Omega).eta, 1e-9 * out.eta_eL);
   EXPECT_LT((out.alpha_pL - Vec3(x.segment<3>(est::feedforward(est::kVf, sc.N)))).dot(dir), 0.0);
   ControllerParams off = p;
-  off.use_C13 = 0.0;
+  off.corrections.funnel_projection = false;
   ControllerOutput out_off(sc.N, estimate_count(off, sc.N));
   controller_step(off, sc.model, ref, meas, x, ws, out_off);
   EXPECT_FALSE(out_off.ok);
@@ -388,7 +391,7 @@ TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {
   testing::Scenario sc = testing::random_scenario(rng);
   ControllerParams on = resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
   ControllerParams off = on;
-  off.use_C9 = 0.0;
+  off.corrections.swing_damping = false;
   ReferenceSample ref(sc.N);
   Measurement meas(sc.N);
   const Vec3 dx(0.2, -0.1, 0.0);

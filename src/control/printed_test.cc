@@ -32,7 +32,7 @@ struct Rig {
         ref(sc.N),
         meas(sc.N),
         ws(sc.model),
-        out(sc.N) {
+        out(prm, sc.N) {
     std::string err;
     EXPECT_TRUE(resolve_controller_params(prm, sc.model, &err)) << err;
     est = initial_estimates(prm, sc.model);

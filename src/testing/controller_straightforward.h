@@ -528,9 +528,11 @@ inline void sf_corrected_step(const ControllerParams& prm, const ControllerModel
   out.ok = true;
   out.failure = "";
   auto fail = [&out](const char* why) { sf_set_failure(out, why); };
-  const bool C1 = prm.use_C1 != 0.0, C2 = prm.use_C2 != 0.0, C3 = prm.use_C3 != 0.0,
-             C4 = prm.use_C4 != 0.0, C5 = prm.use_C5 != 0.0, C6 = prm.use_C6 != 0.0,
-             C7 = prm.use_C7 != 0.0, C8 = prm.use_C8 != 0.0, C9 = prm.use_C9 != 0.0;
+  const Corrections& on = prm.corrections;
+  const bool C1 = on.certainty_equivalence_thrust, C2 = on.weighted_barrier_cross_terms,
+             C3 = on.projected_mass_estimate, C4 = on.superposed_kinematic_laws,
+             C5 = on.formation_tensions, C6 = on.attitude_command_filter, C7 = on.speed_caps,
+             C8 = on.certainty_equivalence_payload_torque, C9 = on.swing_damping;
   if (est.size() != est::size_corrected(N) || out.estimate_dot.size() != est.size()) {
     fail("estimate vector of the wrong size for the corrected variant");
     return;

@@ -15,6 +15,7 @@
 // Symbols keep the paper's names (K_1L, eta_eL, rho_hat_mi); Section V's K_vi, K_Theta_i,
 // K_omega_i, v_i are Section IV's K_2i, K_3i, K_4i, nu_i and are stored under those names.
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -27,31 +28,67 @@
 
 namespace cotrans {
 
+/// The value of a ControllerParams number that is not set (see ControllerParams).
+inline constexpr double kNotSet = std::numeric_limits<double>::quiet_NaN();
+
 enum class ControllerVariant {
   kPrinted,    ///< Section IV exactly as printed (docs/paper-notes.md)
   kCorrected,  ///< the corrected design (src/control/corrected.cc), the default
 };
 
+/// The corrections of the corrected design (docs/paper-notes.md, "Corrected design"; listed
+/// with the equation each replaces in corrected.h), one switch each: true (the default) runs
+/// the correction, false the printed equation it replaces (the ablation study). The
+/// scenario keys use_C1 ... use_C14 (values 1 = on, 0 = off) map onto them one to one; the
+/// printed variant ignores them.
+struct Corrections {
+  bool certainty_equivalence_thrust = true;  ///< C1: certainty-equivalence thrust u_i = rho_hat_mi u_bar_i, u_i3 > 0, atan2
+  bool weighted_barrier_cross_terms = true;  ///< C2: weighted barrier cross-terms kappa in (21), (42)
+  bool projected_mass_estimate = true;       ///< C3: rho_hat_mi projected onto [m_i, rho_mi_max_ratio m_i]
+  bool superposed_kinematic_laws = true;     ///< C4: full p_dot_di feedforward, per-barrier superposition for (38)
+  bool formation_tensions = true;            ///< C5: tensions t_ref + P+ (w - P t_ref) (35), whole cable force fed forward (42)
+  bool attitude_command_filter = true;       ///< C6: attitude command filter and certainty-equivalence torque (56)-(61)
+  bool speed_caps = true;                    ///< C7: smooth speed and braking cap on the feedback of (18), (38)
+  bool certainty_equivalence_payload_torque = true;  ///< C8: certainty-equivalence payload torque (27)-(31)
+  bool swing_damping = true;                 ///< C9: swing damping from the measured cable directions in (38)
+  bool composite_inertia_adaptation = true;  ///< C10: composite (prediction-error) adaptation of rho_hat_Ji
+  bool filtered_path_feedforward = true;     ///< C11: path velocity and acceleration fed forward through a filter in (18), (21), (38), (42)
+  bool steady_force_estimates = true;        ///< C12: adaptive steady-force estimates on payload and vehicles in (21), (42)
+  bool funnel_projection = true;             ///< C13: measured errors outside a funnel projected onto its inner edge in (15)
+  bool leaning_formation = true;             ///< C14: the balanced formation leans into C12's payload estimate (needs C12)
+};
+
 /// Every gain of Section IV under its Section IV name. Per-vehicle gains are vectors of
 /// size N (set_controller_param replicates a single value to all vehicles).
-/// Defaults (default_params(kPrinted, N)) are Section V's values.
+///
+/// Defaults: default_params(variant, N) is the one place they are written (one table in
+/// controller.cc, one row per key with its printed and its corrected default). A
+/// default-constructed ControllerParams holds none: every number is NaN ("not set") and
+/// every per-vehicle vector empty, so resolve_controller_params and Controller::create
+/// refuse it with a message naming the first field not set. Why not in-class defaults: the
+/// variants differ in a third of the keys and the corrected variant derives twenty more
+/// from the team (NaN = derive, derive_corrected_defaults), so numbers written here would
+/// be a third list, right for at most one variant, and `ControllerParams p;` would silently
+/// run one variant's gains under the other's law. Likewise, a key the variant does not use
+/// is NaN in its defaults (the printed variant's corrected-design settings): switching the
+/// variant of a set of defaults is refused, naming the first such key.
 struct ControllerParams {
   ControllerVariant variant = ControllerVariant::kCorrected;  ///< the default
 
   // --- payload, Steps 1-4 ---
-  double K_1L = 3.55;           ///< (18) position-kinematics gain
-  double K_2L = 3.55;           ///< (21) translational-dynamics gain
-  double K_3L = 2.35;           ///< (25) attitude-kinematics gain
-  double K_4L = 2.35;           ///< (28) attitude-dynamics gain
-  double eps_L = 0.1;           ///< varepsilon_L of (21), (22), (27), (28), (30), (31)
-  double n_delta1L = 0.25;      ///< (22)
-  double sigma_delta1L = 0.1;   ///< (22)
-  double n_rhoJL = 0.25;        ///< (29)
-  double sigma_rhoJL = 0.1;     ///< (29)
-  double n_zetaL = 0.25;        ///< (30)
-  double sigma_zetaL = 0.1;     ///< (30)
-  double n_delta2L = 0.25;      ///< (31)
-  double sigma_delta2L = 0.1;   ///< (31)
+  double K_1L = kNotSet;             ///< (18) position-kinematics gain
+  double K_2L = kNotSet;             ///< (21) translational-dynamics gain
+  double K_3L = kNotSet;             ///< (25) attitude-kinematics gain
+  double K_4L = kNotSet;             ///< (28) attitude-dynamics gain
+  double eps_L = kNotSet;            ///< varepsilon_L of (21), (22), (27), (28), (30), (31)
+  double n_delta1L = kNotSet;        ///< (22)
+  double sigma_delta1L = kNotSet;    ///< (22)
+  double n_rhoJL = kNotSet;          ///< (29)
+  double sigma_rhoJL = kNotSet;      ///< (29)
+  double n_zetaL = kNotSet;          ///< (30)
+  double sigma_zetaL = kNotSet;      ///< (30)
+  double n_delta2L = kNotSet;        ///< (31)
+  double sigma_delta2L = kNotSet;    ///< (31)
 
   // --- per UAV, Steps 6-9 (size N each) ---
   std::vector<double> K_ei;          ///< (38) own-tracking barrier gain
@@ -72,73 +109,59 @@ struct ControllerParams {
   std::vector<double> sigma_zetai;   ///< (61)
 
   // --- initial adaptive estimates (not given by the paper; see docs/paper-notes.md) ---
-  double delta_hat_1L0 = 0.0;  ///< bound estimate: unknown, start at 0 (the sigma-leak's rest)
-  double rho_hat_JL0 = 1.0;    ///< estimate of 1/J_L: unknown, neutral scale 1
-  double zeta_hat_L0 = 0.0;    ///< bound estimate of ||J_L||^2: start at 0
-  double delta_hat_2L0 = 0.0;  ///< bound estimate: start at 0
+  double delta_hat_1L0 = kNotSet;    ///< bound estimate: unknown, start at 0 (the sigma-leak's rest)
+  double rho_hat_JL0 = kNotSet;      ///< estimate of 1/J_L: unknown, neutral scale 1
+  double zeta_hat_L0 = kNotSet;      ///< bound estimate of ||J_L||^2: start at 0
+  double delta_hat_2L0 = kNotSet;    ///< bound estimate: start at 0
   std::vector<double> delta_hat_i0;  ///< bound estimates: 0
   /// rho_mi = 1/underline(b)_mi >= m_i since b_mi <= 1/m_i: start at m_i.
-  /// NaN means "m_i of the known model" (resolve_controller_params fills it in).
+  /// NaN (both variants' default) means "m_i of the known model" (resolve_controller_params fills it in).
   std::vector<double> rho_hat_mi0;
   std::vector<double> rho_hat_Ji0;   ///< estimate of 1/J_i: unknown, neutral scale 1
   std::vector<double> zeta_hat_i0;   ///< bound estimate: 0
 
   // --- corrected variant only (docs/paper-notes.md, "Corrected design") ---
-  // Each correction Ck can be switched off (1 = on, 0 = the printed equation instead)
-  // for the ablation study; the printed variant ignores all of these.
-  double use_C1 = 1.0;  ///< C1: certainty-equivalence thrust u_i = rho_hat_mi u_bar_i, u_i3 > 0, atan2
-  double use_C2 = 1.0;  ///< C2: weighted barrier cross-terms kappa in (21), (42)
-  double use_C3 = 1.0;  ///< C3: rho_hat_mi projected onto [m_i, rho_mi_max_ratio m_i]
-  double use_C4 = 1.0;  ///< C4: full p_dot_di feedforward, per-barrier superposition for (38)
-  double use_C5 = 1.0;  ///< C5: tensions t_ref + P+ (w - P t_ref) (35), whole cable force fed forward (42)
-  double use_C6 = 1.0;  ///< C6: attitude command filter and certainty-equivalence torque (56)-(61)
-  double use_C7 = 1.0;  ///< C7: smooth speed and braking cap on the feedback of (18), (38)
-  double use_C8 = 1.0;  ///< C8: certainty-equivalence payload torque (27)-(31)
-  double use_C9 = 1.0;  ///< C9: swing damping from the measured cable directions in (38)
-  double kappa_L = 0.02;           ///< C2: weight of eta dEta/dd E_L in (21) [1]
-  std::vector<double> kappa_i;     ///< C2: weight of E_i in (42) [1]
-  double v_max_L = 3.0;            ///< C7: cap of the feedback speed of (18) [m/s]
-  double a_br_L = 4.0;             ///< C7: braking deceleration of (18) [m/s^2]
-  std::vector<double> v_max_i;     ///< C7: cap of the own-tracking feedback speed of (38) [m/s]
-  std::vector<double> a_br_i;      ///< C7: braking deceleration of (38) [m/s^2]
-  double a_max_L = 4.0;            ///< C7: cap of the velocity feedback of (21) [m/s^2]
-  std::vector<double> a_max_i;     ///< C7: cap of the velocity feedback of (42) [m/s^2]
-  std::vector<double> rho_mi_max_ratio;  ///< C3: 1/(1 - tanh^2 1), the (40) model's bound
-  std::vector<double> tilt_max_i;  ///< C1: largest commanded tilt [rad]
-  std::vector<double> u_min_i;     ///< C1: least u_i3 as a fraction of m_i g [1]
-  std::vector<double> omega_fi;    ///< C6: command filter bandwidth [rad/s]
-  std::vector<double> zeta_fi;     ///< C6: command filter damping ratio [1]
-  double rho_JL_min = 0.01;        ///< C8: projection interval of rho_hat_JL [kg m^2]
-  double rho_JL_max = 10.0;
-  std::vector<double> rho_Ji_min;  ///< C6: projection interval of rho_hat_Ji [kg m^2]
+  // The printed variant ignores all of these (its defaults leave them NaN: not used).
+  Corrections corrections;  ///< which corrections run (keys use_C1 ... use_C14)
+  double kappa_L = kNotSet;          ///< C2: weight of eta dEta/dd E_L in (21) [1]
+  std::vector<double> kappa_i;       ///< C2: weight of E_i in (42) [1]
+  double v_max_L = kNotSet;          ///< C7: cap of the feedback speed of (18) [m/s]
+  double a_br_L = kNotSet;           ///< C7: braking deceleration of (18) [m/s^2]
+  std::vector<double> v_max_i;       ///< C7: cap of the own-tracking feedback speed of (38) [m/s]
+  std::vector<double> a_br_i;        ///< C7: braking deceleration of (38) [m/s^2]
+  double a_max_L = kNotSet;          ///< C7: cap of the velocity feedback of (21) [m/s^2]
+  std::vector<double> a_max_i;       ///< C7: cap of the velocity feedback of (42) [m/s^2]
+  std::vector<double> rho_mi_max_ratio; ///< C3: 1/(1 - tanh^2 1), the (40) model's bound
+  std::vector<double> tilt_max_i;    ///< C1: largest commanded tilt [rad]
+  std::vector<double> u_min_i;       ///< C1: least u_i3 as a fraction of m_i g [1]
+  std::vector<double> omega_fi;      ///< C6: command filter bandwidth [rad/s]
+  std::vector<double> zeta_fi;       ///< C6: command filter damping ratio [1]
+  double rho_JL_min = kNotSet;       ///< C8: projection interval of rho_hat_JL [kg m^2]
+  double rho_JL_max = kNotSet;
+  std::vector<double> rho_Ji_min;    ///< C6: projection interval of rho_hat_Ji [kg m^2]
   std::vector<double> rho_Ji_max;
-  std::vector<double> k_sw_i;      ///< C9: swing-damping time constant [s]
-  double use_C10 = 1.0;  ///< C10: composite (prediction-error) adaptation of rho_hat_Ji
-  std::vector<double> gamma_Ji;    ///< C10: prediction-error adaptation rate [1/s]
-  std::vector<double> lambda_Ji;   ///< C10: regressor filter bandwidth [rad/s]
-  std::vector<double> y0_Ji;       ///< C10: excitation floor of the normalisation [rad/s^2]
+  std::vector<double> k_sw_i;        ///< C9: swing-damping time constant [s]
+  std::vector<double> gamma_Ji;      ///< C10: prediction-error adaptation rate [1/s]
+  std::vector<double> lambda_Ji;     ///< C10: regressor filter bandwidth [rad/s]
+  std::vector<double> y0_Ji;         ///< C10: excitation floor of the normalisation [rad/s^2]
   /// C11: the payload path's velocity and acceleration are fed forward (18), (21), (38), (42)
   /// through a critically damped second-order filter, so reference content faster than the
   /// team's loops is not turned into tension swings (the errors keep the true reference).
-  double use_C11 = 1.0;
-  double omega_ffL = 10.0;         ///< C11: bandwidth of that filter [rad/s]
+  double omega_ffL = kNotSet;        ///< C11: bandwidth of that filter [rad/s]
   /// C12: adaptive estimates of a steady force on the payload (in (21)) and on each vehicle
   /// (in (42)), such as a mean wind's drag, adapted by the velocity errors z_2L, z_2i and
   /// bounded by projection: the integral action the paper's bound estimates lack.
-  double use_C12 = 1.0;
-  double omega_IL = 0.5;           ///< C12: payload estimate's rate, relative to K_2L [1/s]
-  std::vector<double> omega_Ii;    ///< C12: vehicle estimate's rate, relative to K_2i [1/s]
+  double omega_IL = kNotSet;         ///< C12: payload estimate's rate, relative to K_2L [1/s]
+  std::vector<double> omega_Ii;      ///< C12: vehicle estimate's rate, relative to K_2i [1/s]
   /// C13: a measured error outside a funnel (sensing noise) is projected onto the funnel's
   /// inner edge (1 - barrier_margin) Omega before the barriers see it, so the law stays
   /// defined; constraints are judged on the true state, never on this projection.
-  double use_C13 = 1.0;
-  double barrier_margin = 0.05;    ///< C13: the projection's edge, a fraction of Omega [1]
+  double barrier_margin = kNotSet;   ///< C13: the projection's edge, a fraction of Omega [1]
   /// C14: the balanced formation leans into C12's payload estimate: the reference wrench of
   /// its allocation carries d_hat_L passed through a critically damped filter at
   /// omega_lean (formation_load()), so the cables, not a standing error, carry a steady
   /// force. Needs C12; the lookahead rule ignores it.
-  double use_C14 = 1.0;
-  double omega_lean = 2.0;         ///< C14: bandwidth of that filter [rad/s]
+  double omega_lean = kNotSet;       ///< C14: bandwidth of that filter [rad/s]
 
   /// Keys whose values resolve_controller_params derived from the known model (the
   /// corrected defaults that scale with the team: docs/paper-notes.md, "Scale-free
@@ -148,15 +171,17 @@ struct ControllerParams {
   // --- Remark 4 deadlock handling (not in the paper) ---
   /// ||E_i|| below which (38)'s 1/(E_i^T E_i) is replaced by 1/deadlock_threshold^2
   /// (a saturated inverse, continuous at the threshold) [units of E_i, ~m].
-  double deadlock_threshold = 1e-6;
+  double deadlock_threshold = kNotSet;
   /// The bracket of (38) counts as "not ~0" above this magnitude; ||E_i|| below the
   /// threshold with such a bracket is reported as a deadlock [m^2/s].
-  double deadlock_bracket_tol = 1e-9;
+  double deadlock_bracket_tol = kNotSet;
 };
 
 /// Defaults of a variant, per-vehicle vectors sized num_uavs: Section V's values for the
 /// printed law; the corrected variant changes the gains its corrections need
-/// (docs/paper-notes.md, "Corrected design").
+/// (docs/paper-notes.md, "Corrected design") and leaves NaN the ones it derives from the
+/// team (derive_corrected_defaults). The one place defaults are written (see
+/// ControllerParams); every correction is on.
 ControllerParams default_params(ControllerVariant variant, int num_uavs);
 
 /// Sets one numeric parameter by its Section IV key ("K_1L", "K_2i", "rho_hat_mi0", ...).
@@ -345,9 +370,14 @@ struct ControllerOutput {
   Eigen::VectorXd Xi_i;              ///< (89) (N)
   Eigen::Matrix3Xd Theta_ci;         ///< corrected: filtered attitude command (3 x N)
 
-  /// estimate_count: length of estimate_dot (-1: est::size(num_uavs), the printed layout;
-  /// the corrected variant needs estimate_count(params, N), which the step checks).
-  explicit ControllerOutput(int num_uavs = 0, int estimate_count = -1);
+  /// Sized for a team of num_uavs under the variant of `params`: estimate_dot has
+  /// estimate_count(params, num_uavs) entries, the layout the step checks.
+  ControllerOutput(const ControllerParams& params, int num_uavs);
+  /// The same with the length of estimate_dot given (estimate_count(params, num_uavs); a
+  /// step refuses any other length). There is no default for it: the layout is the variant's.
+  ControllerOutput(int num_uavs, int estimate_count);
+  /// Empty (no vehicle), to be assigned a sized output.
+  ControllerOutput() : ControllerOutput(0, 0) {}
   int num_uavs() const { return static_cast<int>(F.size()); }
 };
 
