@@ -161,21 +161,15 @@ Vec3 printed_payload_attitude(const ControllerParams& prm, const ReferenceSample
   return M_dL;
 }
 
-void printed_uav_kinematics(const ControllerParams& prm, const ReferenceSample& ref,
-                            const Measurement& ms, ControllerWorkspace& ws,
-                            ControllerOutput& out) {
-  const int N = ws.num_uavs;
-  auto fail = [&out](const char* why) { set_failure(out, why); };
+namespace {
 
-  // ===== Step 6: UAV position kinematics (E_i, alpha_pi) ==================================
+/// Step 6, own-tracking terms: E_i of (37) and the bracket of (38) (with their rates) start
+/// from vehicle i's own barrier; d_ei (8), eta_ei (15) and the constraint (12).
+void own_tracking_terms(const ControllerParams& prm, const ReferenceSample& ref,
+                        const Measurement& ms, ControllerWorkspace& ws, ControllerOutput& out) {
   const Dual Omega_dHi(ref.Omega_dHi(0), ref.Omega_dHi(1));
   const Dual Omega_dot_dHi(ref.Omega_dHi(1), ref.Omega_dHi(2));
-  const Dual Omega_Hij(ref.Omega_Hij(0), ref.Omega_Hij(1));
-  const Dual Omega_dot_Hij(ref.Omega_Hij(1), ref.Omega_Hij(2));
-  const Dual Omega_Wij(ref.Omega_Wij(0), ref.Omega_Wij(1));
-  const Dual Omega_dot_Wij(ref.Omega_Wij(1), ref.Omega_Wij(2));
-  // Own-tracking terms of E_i (37) and of the bracket of (38).
-  for (int i = 0; i < N; ++i) {
+  for (int i = 0; i < ws.num_uavs; ++i) {
     const Vec3D p_i = make_dual(ms.p_i.col(i), ms.v_i.col(i));
     const Vec3D p_di = make_dual(ref.p_di[i].col(0), ref.p_di[i].col(1));
     const Vec3D p_dot_di = make_dual(ref.p_di[i].col(1), ref.p_di[i].col(2));
@@ -194,12 +188,23 @@ void printed_uav_kinematics(const ControllerParams& prm, const ReferenceSample& 
     ws.bracket_dot[i] = br.d;
     out.d_ei[i] = d_ei.v;
     out.eta_ei[i] = eta_ei.v;
-    if (!ubf::inside_upper(d_ei.v, Omega_dHi.v)) fail("UAV tracking constraint (12) crossed");
+    if (!ubf::inside_upper(d_ei.v, Omega_dHi.v))
+      set_failure(out, "UAV tracking constraint (12) crossed");
   }
-  // Separation terms, each pair once (eta_eij = eta_eji). The O(N^2) loop in lean form:
-  // the geometry in plain doubles (PairGeometry), the barrier (15) and its partials through
-  // 1/((Omega_H - x)(Omega_W + x)) (the same expressions as ubf::two_sided, with one
-  // division instead of eight).
+}
+
+/// Step 6, separation terms of E_i (37) and of the bracket of (38), each pair once
+/// (eta_eij = eta_eji); d_eij (13), eta_eij (15), vartheta_ij (9) and the constraint (13).
+/// The O(N^2) loop in lean form: the geometry in plain doubles (PairGeometry), the barrier
+/// (15) and its partials through 1/((Omega_H - x)(Omega_W + x)) (the same expressions as
+/// ubf::two_sided, with one division instead of eight).
+void pair_terms(const ControllerParams& prm, const ReferenceSample& ref, const Measurement& ms,
+                ControllerWorkspace& ws, ControllerOutput& out) {
+  const int N = ws.num_uavs;
+  const Dual Omega_Hij(ref.Omega_Hij(0), ref.Omega_Hij(1));
+  const Dual Omega_dot_Hij(ref.Omega_Hij(1), ref.Omega_Hij(2));
+  const Dual Omega_Wij(ref.Omega_Wij(0), ref.Omega_Wij(1));
+  const Dual Omega_dot_Wij(ref.Omega_Wij(1), ref.Omega_Wij(2));
   const Dual HW = Omega_Hij * Omega_Wij;
   for (int i = 0; i < N; ++i) {
     for (int j = i + 1; j < N; ++j) {
@@ -238,12 +243,18 @@ void printed_uav_kinematics(const ControllerParams& prm, const ReferenceSample& 
       out.eta_eij[k] = eta.v;
       out.theta_ij[k] = pg.vt;
       if (!ubf::inside_two_sided(d_eij.v, Omega_Hij.v, Omega_Wij.v))
-        fail("inter-UAV safety constraint (13) crossed");
+        set_failure(out, "inter-UAV safety constraint (13) crossed");
     }
   }
+}
+
+/// Step 6, Eq. (38): alpha_pi = E_i bracket_i / (E_i^T E_i) and its exact rate, with
+/// Remark 4's saturated inverse 1/max(E^T E, threshold^2) and its deadlock report.
+void kinematic_laws(const ControllerParams& prm, const ControllerWorkspace& ws,
+                    ControllerOutput& out) {
   out.deadlock_count = 0;
   const double thr2 = prm.deadlock_threshold * prm.deadlock_threshold;
-  for (int i = 0; i < N; ++i) {
+  for (int i = 0; i < ws.num_uavs; ++i) {
     const Vec3D E_i = make_dual(ws.E.col(i), ws.E_dot.col(i));
     const Dual bracket(ws.bracket[i], ws.bracket_dot[i]);
     const Dual EtE = E_i.squaredNorm();
@@ -258,6 +269,16 @@ void printed_uav_kinematics(const ControllerParams& prm, const ReferenceSample& 
     out.deadlock[static_cast<std::size_t>(i)] = dl ? 1 : 0;
     out.deadlock_count += dl ? 1 : 0;
   }
+}
+
+}  // namespace
+
+void printed_uav_kinematics(const ControllerParams& prm, const ReferenceSample& ref,
+                            const Measurement& ms, ControllerWorkspace& ws,
+                            ControllerOutput& out) {
+  own_tracking_terms(prm, ref, ms, ws, out);                         // (37)-(38), own terms
+  pair_terms(prm, ref, ms, ws, out);                                 // (37)-(38), pairs
+  kinematic_laws(prm, ws, out);                                      // Eq. (38)
 }
 
 Vec3 printed_uav_attitude(const ControllerParams& prm, int i, const Vec3& Theta_di,
@@ -325,22 +346,27 @@ void check_finite(ControllerOutput& out) {
     set_failure(out, "non-finite controller output");
 }
 
-void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
-                  const ReferenceSample& ref, const Measurement& ms,
-                  const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
-  const int N = mdl.num_uavs;
-  const double g = mdl.g;
-  const Vec3 e_z = Vec3::UnitZ();
-  out.ok = true;
-  out.failure = "";
-  auto fail = [&out](const char* why) { set_failure(out, why); };
+void store_tensions(const ControllerWorkspace& ws, ControllerOutput& out) {
+  for (int i = 0; i < ws.num_uavs; ++i) {
+    out.T_d.col(i) = ws.t.segment<3>(3 * i);                         // T_di e_di, payload frame
+    out.T_d_norm[i] = out.T_d.col(i).norm();
+  }
+}
 
-  const double delta_hat_1L = est[est::kDelta1L];
-  const double eps_L = prm.eps_L;
-  const double eps_L2 = eps_L * eps_L;
+namespace {
 
-  // ===== Step 1: payload position kinematics ==============================================
-  // Dual numbers carry (value, time derivative): p_L' = v_L, p_dL' = p_dot_dL, ...
+/// Step 1's results Step 2 uses.
+struct PrintedPayloadTracking {
+  Vec3 e_L;                     ///< p_L - p_dL
+  double d_eL = 0.0;            ///< (7)
+  Vec3 alpha_pL, alpha_dot_pL;  ///< (18) and its exact rate
+};
+
+/// Step 1, payload position kinematics: d_eL (7), eta_eL (15), alpha_pL (18) and its exact
+/// rate; the constraint (11). Dual numbers carry (value, time derivative): p_L' = v_L, ...
+PrintedPayloadTracking payload_position_kinematics(const ControllerParams& prm,
+                                                   const ReferenceSample& ref,
+                                                   const Measurement& ms, ControllerOutput& out) {
   const Vec3D p_L = make_dual(ms.p_L, ms.v_L);
   const Vec3D p_dL = make_dual(ref.p_dL.col(0), ref.p_dL.col(1));
   const Vec3D p_dot_dL = make_dual(ref.p_dL.col(1), ref.p_dL.col(2));
@@ -354,86 +380,112 @@ void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
   const Vec3 alpha_pL = value(alpha_pL_D);
   const Vec3 alpha_dot_pL = deriv(alpha_pL_D);
   const auto U_L = ubf::upper(d_eL.v, Omega_dHL.v);                  // Eq. (15), eta_eL
-  if (!ubf::inside_upper(d_eL.v, Omega_dHL.v)) fail("payload tracking constraint (11) crossed");
+  if (!ubf::inside_upper(d_eL.v, Omega_dHL.v))
+    set_failure(out, "payload tracking constraint (11) crossed");
   out.d_eL = d_eL.v;
   out.eta_eL = U_L.eta;
   out.alpha_pL = alpha_pL;
   out.alpha_dot_pL = alpha_dot_pL;
+  return {value(e_L), d_eL.v, alpha_pL, alpha_dot_pL};
+}
 
-  // ===== Step 2: payload translational dynamics ===========================================
-  const Vec3 z_2L = ms.v_L - alpha_pL;                               // z_2L = p_dot_L - alpha_pL
+/// Step 2, payload translational dynamics: F_dL of Eq. (21) and the law (22). Returns F_dL
+/// (world frame).
+Vec3 payload_force(const ControllerParams& prm, const ControllerModel& mdl,
+                   const ReferenceSample& ref, const Measurement& ms, const Eigen::VectorXd& est,
+                   const PrintedPayloadTracking& pt, ControllerOutput& out) {
+  const double g = mdl.g;
+  const Vec3 e_z = Vec3::UnitZ();
+  const double delta_hat_1L = est[est::kDelta1L];
+  const double eps_L = prm.eps_L;
+  const double eps_L2 = eps_L * eps_L;
+  const Vec3 z_2L = ms.v_L - pt.alpha_pL;                            // z_2L = p_dot_L - alpha_pL
   const double z_2L_sq = z_2L.squaredNorm();
   // eta_eL (d eta_eL/d d_eL) E_L = Omega^3 (p_L - p_dL)/(Omega - d)^3 (removable form)
-  const Vec3 eta_deta_E_L = ubf::eta_deta_dd_over_d(d_eL.v, Omega_dHL.v) * value(e_L);
-  const Vec3 F_dL = mdl.m_L * g * e_z - mdl.m_L * alpha_dot_pL + prm.K_2L * z_2L  // Eq. (21)
+  const Vec3 eta_deta_E_L = ubf::eta_deta_dd_over_d(pt.d_eL, ref.Omega_dHL(0)) * pt.e_L;
+  const Vec3 F_dL = mdl.m_L * g * e_z - mdl.m_L * pt.alpha_dot_pL + prm.K_2L * z_2L  // (21)
                     + eta_deta_E_L                                                // Eq. (21)
                     + delta_hat_1L * z_2L / std::sqrt(z_2L_sq + eps_L2);          // Eq. (21)
   out.estimate_dot[est::kDelta1L] =
       prm.n_delta1L * ubf::lemma1(z_2L_sq, eps_L) - prm.sigma_delta1L * delta_hat_1L;  // Eq. (22)
   out.z_2L = z_2L;
   out.F_dL = F_dL;
+  return F_dL;
+}
 
-  // ===== Steps 3-4: payload attitude ======================================================
-  const EulerKinematics kin_L = euler_kinematics(ms.Theta_L);
-  const Vec3 M_dL = printed_payload_attitude(prm, ref, ms, est, kin_L, out);  // Eq. (27)
-  const Vec3 Theta_dL = ref.Theta_dL.col(0);
-
-  // ===== Step 5: desired cable tensions ===================================================
-  const Mat3 R_dL = rotation_zyx(Theta_dL);                          // R_dL = R(Theta_dL), (3)
+/// Step 5, desired cable tensions: t = P^+ (R_dL^T F_dL; M_dL) of Eq. (35) into ws.t,
+/// out.T_d, out.T_d_norm.
+void desired_cable_tensions(const ReferenceSample& ref, const Vec3& F_dL, const Vec3& M_dL,
+                            ControllerWorkspace& ws, ControllerOutput& out) {
+  const Mat3 R_dL = rotation_zyx(ref.Theta_dL.col(0));              // R_dL = R(Theta_dL), (3)
   Vector6d w;
   w.head<3>() = R_dL.transpose() * F_dL;                             // Eq. (35), R_dL^T F_dL
   w.tail<3>() = M_dL;                                                // Eq. (35), M_dL
-  if (ws.rank_P != 6) fail("rank(P) < 6 (Assumption 4)");
+  if (ws.rank_P != 6) set_failure(out, "rank(P) < 6 (Assumption 4)");
   // P^+ (3N x 6) seen with its fixed column count (Eigen's fixed-size kernel; the same
   // product as corrected.cc's, so that the corrected law with C5 off is this one bit for bit).
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 6>> P_pinv(ws.P_pinv.data(),
-                                                                           3 * N, 6);
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 6>> P_pinv(
+      ws.P_pinv.data(), 3 * ws.num_uavs, 6);
   ws.t.noalias() = P_pinv * w;                                       // Eq. (35)
-  for (int i = 0; i < N; ++i) {
-    out.T_d.col(i) = ws.t.segment<3>(3 * i);                         // T_di e_di, payload frame
-    out.T_d_norm[i] = out.T_d.col(i).norm();
-  }
+  store_tensions(ws, out);
+}
 
-  // ===== Step 6: UAV position kinematics (E_i, alpha_pi) ==================================
-  printed_uav_kinematics(prm, ref, ms, ws, out);                    // Eqs. (37)-(38)
+/// Step 7 for vehicle i, translational dynamics: z_2i, u_bar of Eq. (42), u_i of (41) and
+/// the laws (43), (44). Returns u_i.
+Vec3 uav_thrust_vector(const ControllerParams& prm, const ControllerModel& mdl,
+                       const Measurement& ms, const Eigen::VectorXd& est,
+                       const ControllerWorkspace& ws, const Mat3& R_L, int i,
+                       ControllerOutput& out) {
+  const double g = mdl.g;
+  const Vec3 e_z = Vec3::UnitZ();
+  const double m_i = mdl.m_i[i];
+  const double eps_i = prm.eps_i[i];
+  const double eps_i2 = eps_i * eps_i;
+  const double delta_hat_i = est[est::uav(i, est::kDeltai)];
+  const double rho_hat_mi = est[est::uav(i, est::kRhomi)];
+  const Vec3 z_2i = ms.v_i.col(i) - out.alpha_pi.col(i);             // z_2i = p_dot_i - alpha_pi
+  const double z_2i_sq = z_2i.squaredNorm();
+  const Vec3 e_i = R_L.transpose() * ms.n_i.col(i);                  // payload-frame e_i
+  const Vec3 Td_e_di = ws.t.segment<3>(3 * i);                       // T_di e_di of (35)
+  const Vec3 cable = (1.0 / m_i) * (R_L * (Td_e_di.dot(e_i) * e_i));  // (1/m_i) R_L (T_di e_di^T e_i) e_i
+  const Vec3 u_bar = ws.E.col(i) - out.alpha_dot_pi.col(i) + g * e_z + prm.K_2i[i] * z_2i  // (42)
+                     + delta_hat_i * z_2i / std::sqrt(z_2i_sq + eps_i2) + cable;  // Eq. (42)
+  const double ub2_rho2 = u_bar.squaredNorm() * rho_hat_mi * rho_hat_mi;
+  const Vec3 u_i = z_2i * ub2_rho2 / std::sqrt(z_2i_sq * ub2_rho2 + eps_i2);  // Eq. (41)
+  out.estimate_dot[est::uav(i, est::kDeltai)] =
+      prm.n_deltai[i] * ubf::lemma1(z_2i_sq, eps_i) - prm.sigma_deltai[i] * delta_hat_i;  // (43)
+  out.estimate_dot[est::uav(i, est::kRhomi)] =
+      prm.n_rhomi[i] * z_2i.dot(u_bar) - prm.sigma_rhomi[i] * rho_hat_mi;  // Eq. (44)
+  out.z_2i.col(i) = z_2i;
+  out.u_i.col(i) = u_i;
+  return u_i;
+}
 
-  // ===== Steps 7-9 per UAV ================================================================
+}  // namespace
+
+void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
+                  const ReferenceSample& ref, const Measurement& ms,
+                  const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
+  out.ok = true;
+  out.failure = "";
+  const PrintedPayloadTracking pt = payload_position_kinematics(prm, ref, ms, out);  // Step 1
+  const Vec3 F_dL = payload_force(prm, mdl, ref, ms, est, pt, out);  // Step 2, (21)-(22)
+  const EulerKinematics kin_L = euler_kinematics(ms.Theta_L);
+  const Vec3 M_dL = printed_payload_attitude(prm, ref, ms, est, kin_L, out);  // Steps 3-4, (27)
+  desired_cable_tensions(ref, F_dL, M_dL, ws, out);                  // Step 5, (35)
+  printed_uav_kinematics(prm, ref, ms, ws, out);                     // Step 6, (37)-(38)
+  // Steps 7-9 per UAV
   const Mat3 R_L = kin_L.R(ms.Theta_L.z());                          // R_L = R(Theta_L), (3)
   out.rotor_clamped = 0;
-  for (int i = 0; i < N; ++i) {
-    const double m_i = mdl.m_i[i];
-    const double eps_i = prm.eps_i[i];
-    const double eps_i2 = eps_i * eps_i;
-    const double delta_hat_i = est[est::uav(i, est::kDeltai)];
-    const double rho_hat_mi = est[est::uav(i, est::kRhomi)];
-
-    // --- Step 7: translational dynamics ---
-    const Vec3 z_2i = ms.v_i.col(i) - out.alpha_pi.col(i);           // z_2i = p_dot_i - alpha_pi
-    const double z_2i_sq = z_2i.squaredNorm();
-    const Vec3 e_i = R_L.transpose() * ms.n_i.col(i);                // payload-frame e_i
-    const Vec3 Td_e_di = ws.t.segment<3>(3 * i);                     // T_di e_di of (35)
-    const Vec3 cable = (1.0 / m_i) * (R_L * (Td_e_di.dot(e_i) * e_i));  // (1/m_i) R_L (T_di e_di^T e_i) e_i
-    const Vec3 u_bar = ws.E.col(i) - out.alpha_dot_pi.col(i) + g * e_z + prm.K_2i[i] * z_2i  // (42)
-                       + delta_hat_i * z_2i / std::sqrt(z_2i_sq + eps_i2) + cable;  // Eq. (42)
-    const double ub2_rho2 = u_bar.squaredNorm() * rho_hat_mi * rho_hat_mi;
-    const Vec3 u_i = z_2i * ub2_rho2 / std::sqrt(z_2i_sq * ub2_rho2 + eps_i2);  // Eq. (41)
-    out.estimate_dot[est::uav(i, est::kDeltai)] =
-        prm.n_deltai[i] * ubf::lemma1(z_2i_sq, eps_i) - prm.sigma_deltai[i] * delta_hat_i;  // (43)
-    out.estimate_dot[est::uav(i, est::kRhomi)] =
-        prm.n_rhomi[i] * z_2i.dot(u_bar) - prm.sigma_rhomi[i] * rho_hat_mi;  // Eq. (44)
-    out.z_2i.col(i) = z_2i;
-    out.u_i.col(i) = u_i;
-
-    // --- thrust and desired attitude, Appendix F ---
+  for (int i = 0; i < mdl.num_uavs; ++i) {
+    const Vec3 u_i = uav_thrust_vector(prm, mdl, ms, est, ws, R_L, i, out);  // Step 7
+    // Appendix F: thrust and desired attitude
     const double psi_di = ref.psi_di[clamp_index(i, ref.psi_di.size())](0);
     const ThrustAttitude ta = thrust_and_attitude(u_i, psi_di);      // Eqs. (85)-(87)
     out.F[i] = ta.F;                                                 // Eq. (85)
     const Vec3 Theta_di(ta.phi_d, ta.theta_d, psi_di);
     out.Theta_di.col(i) = Theta_di;
-
-    // --- Steps 8-9: attitude ---
-    const Vec3 tau_i = printed_uav_attitude(prm, i, Theta_di, ms, est, out);  // Eq. (58)
-
+    const Vec3 tau_i = printed_uav_attitude(prm, i, Theta_di, ms, est, out);  // Steps 8-9, (58)
     if (mdl.rotor_level) rotor_level_output(mdl, i, ta.F, tau_i, out);  // Remark 8
   }
   check_finite(out);

@@ -98,6 +98,9 @@ Vec3 printed_uav_attitude(const ControllerParams& prm, int i, const Vec3& Theta_
 void rotor_level_output(const ControllerModel& mdl, int i, double F, const Vec3& tau,
                         ControllerOutput& out);
 
+/// Step 5's diagnostics: out.T_d and out.T_d_norm from ws.t (T_di e_di of (35), payload frame).
+void store_tensions(const ControllerWorkspace& ws, ControllerOutput& out);
+
 /// Fails the step if a command or an estimate derivative is not finite.
 void check_finite(ControllerOutput& out);
 
