@@ -68,7 +68,7 @@ struct StepAtStart {
   Measurement meas;
   Eigen::VectorXd estimates;
   ControllerOutput out;
-  explicit StepAtStart(const Scenario& s) : out(s.model.num_uavs()) {
+  explicit StepAtStart(const Scenario& s) {
     const int N = s.model.num_uavs();
     known = known_parameters(s.model);
     params = s.controller;

@@ -105,7 +105,7 @@ bool Controller::IsValid(std::string* why) const {
 ControllerData::ControllerData(const Controller& c)
     : estimates(initial_estimates(c.params(), c.known(), Measurement(c.num_uavs()))),
       workspace(c.known()),
-      output(c.num_uavs(), c.estimate_count()) {}
+      output(c.params(), c.num_uavs()) {}
 
 Status ControllerData::reset(const Controller& c, const Measurement& meas0) {
   const int N = c.num_uavs();

@@ -108,7 +108,7 @@ TEST(CorrectedStep, SwitchingOneCorrectionOffChangesTheCommands) {
       resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
   const Eigen::VectorXd x = initial_estimates(on, sc.model, meas);
   ControllerWorkspace ws(sc.model);
-  ControllerOutput base(sc.N, estimate_count(on, sc.N));
+  ControllerOutput base(on, sc.N);
   controller_step(on, sc.model, ref, meas, x, ws, base);
   ASSERT_TRUE(base.ok) << base.failure;
   bool Corrections::* const sw[] = {
@@ -120,7 +120,7 @@ TEST(CorrectedStep, SwitchingOneCorrectionOffChangesTheCommands) {
     // WHEN one switch is off
     ControllerParams p = on;
     p.corrections.*member = false;
-    ControllerOutput out(sc.N, estimate_count(p, sc.N));
+    ControllerOutput out(p, sc.N);
     controller_step(p, sc.model, ref, meas, x, ws, out);
     // THEN the step differs (every switch reaches the law); C5 needs a formation's tensions,
     // which the random reference lacks, and is covered by the closed-loop ablation instead
@@ -145,8 +145,7 @@ TEST(CorrectedStep, ExactDerivativesMatchFiniteDifferences) {
     sc.fill(0.0, ref, meas);
     const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
     ControllerWorkspace ws(sc.model);
-    ControllerOutput o(sc.N, estimate_count(p, sc.N)), op(sc.N, estimate_count(p, sc.N)),
-        om(sc.N, estimate_count(p, sc.N));
+    ControllerOutput o(p, sc.N), op(p, sc.N), om(p, sc.N);
     const double t = 0.3, h = 1e-5;
     auto at = [&](double tt, ControllerOutput& out) {
       sc.fill(tt, ref, meas);
@@ -179,7 +178,7 @@ TEST(CorrectedStep, PayloadMomentOpposesTheAttitudeError) {
   sc.fill(0.0, ref, meas);
   const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
   ControllerWorkspace ws(sc.model);
-  ControllerOutput out(sc.N, estimate_count(p, sc.N));
+  ControllerOutput out(p, sc.N);
   // WHEN the step allocates the tensions
   controller_step(p, sc.model, ref, meas, x, ws, out);
   ASSERT_TRUE(out.ok) << out.failure;
@@ -203,7 +202,7 @@ TEST(CorrectedStep, ThrustIsUprightAndRoundTrips) {
     sc.fill(0.1, ref, meas);
     const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
     ControllerWorkspace ws(sc.model);
-    ControllerOutput out(sc.N, estimate_count(p, sc.N));
+    ControllerOutput out(p, sc.N);
     // WHEN stepped
     controller_step(p, sc.model, ref, meas, x, ws, out);
     if (!out.ok) continue;  // outside a barrier: no command to check
@@ -238,7 +237,7 @@ TEST(CorrectedStep, ProjectedEstimatesNeverLeaveTheirIntervals) {
         x[est::uav(i, est::kRhoJi)] = upper ? p.rho_Ji_max[i] : p.rho_Ji_min[i];
       }
       ControllerWorkspace ws(sc.model);
-      ControllerOutput out(sc.N, estimate_count(p, sc.N));
+      ControllerOutput out(p, sc.N);
       // WHEN stepped
       controller_step(p, sc.model, ref, meas, x, ws, out);
       // THEN no projected law points out of its interval (C3, C6, C8)
@@ -261,7 +260,7 @@ TEST(CorrectedStep, CommandFilterIsTheDocumentedSecondOrderSystem) {
     x[est::filter(i, est::kThetaDotF, sc.N)] = -0.2 * (i + 1);
   }
   ControllerWorkspace ws(sc.model);
-  ControllerOutput out(sc.N, estimate_count(p, sc.N));
+  ControllerOutput out(p, sc.N);
   // WHEN stepped
   controller_step(p, sc.model, ref, meas, x, ws, out);
   ASSERT_TRUE(out.ok) << out.failure;
@@ -293,7 +292,7 @@ TEST(CorrectedStep, PathFeedforwardIsTheDocumentedFilterAndTheOnlyPathRateFedFor
   const Vec3 dv(0.05, -0.03, 0.02);
   x2.segment<3>(vf) += dv;
   ControllerWorkspace ws(sc.model);
-  ControllerOutput out(sc.N, estimate_count(p, sc.N)), out2(sc.N, estimate_count(p, sc.N));
+  ControllerOutput out(p, sc.N), out2(p, sc.N);
   // WHEN stepped from both estimate vectors (differing in v_f only)
   controller_step(p, sc.model, ref, meas, x, ws, out);
   controller_step(p, sc.model, ref, meas, x2, ws, out2);
@@ -323,7 +322,7 @@ TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityEr
   const Vec3 d_L(1.5, -0.8, 0.4);
   x.segment<3>(est::disturbance_L(0, sc.N)) = d_L;
   ControllerWorkspace ws(sc.model);
-  ControllerOutput zero(sc.N, estimate_count(p, sc.N)), with(sc.N, estimate_count(p, sc.N));
+  ControllerOutput zero(p, sc.N), with(p, sc.N);
   // WHEN stepped with and without them
   controller_step(p, sc.model, ref, meas, x0, ws, zero);
   controller_step(p, sc.model, ref, meas, x, ws, with);
@@ -340,7 +339,7 @@ TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityEr
   Eigen::VectorXd x_edge = x0;
   const Vec3 outward = zero.z_2L.normalized() * (sc.model.m_L * sc.model.g);
   x_edge.segment<3>(est::disturbance_L(0, sc.N)) = outward;
-  ControllerOutput edge(sc.N, estimate_count(p, sc.N));
+  ControllerOutput edge(p, sc.N);
   controller_step(p, sc.model, ref, meas, x_edge, ws, edge);
   const Vec3 rate_edge = edge.estimate_dot.segment<3>(est::disturbance_L(0, sc.N));
   EXPECT_LE(rate_edge.dot(outward), 1e-9 * outward.norm());
@@ -359,7 +358,7 @@ TEST(CorrectedStep, AMeasuredErrorOutsideAFunnelIsHeldAtItsInnerEdgeNotAFailure)
   meas.p_L = ref.p_dL.col(0) + 1.2 * Omega * dir;
   const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
   ControllerWorkspace ws(sc.model);
-  ControllerOutput out(sc.N, estimate_count(p, sc.N));
+  ControllerOutput out(p, sc.N);
   // WHEN stepped with C13 (the default) and without it
   controller_step(p, sc.model, ref, meas, x, ws, out);
   // THEN the law is defined: every output finite, the error reported as measured, the
@@ -373,7 +372,7 @@ TEST(CorrectedStep, AMeasuredErrorOutsideAFunnelIsHeldAtItsInnerEdgeNotAFailure)
   EXPECT_LT((out.alpha_pL - Vec3(x.segment<3>(est::feedforward(est::kVf, sc.N)))).dot(dir), 0.0);
   ControllerParams off = p;
   off.corrections.funnel_projection = false;
-  ControllerOutput out_off(sc.N, estimate_count(off, sc.N));
+  ControllerOutput out_off(off, sc.N);
   controller_step(off, sc.model, ref, meas, x, ws, out_off);
   EXPECT_FALSE(out_off.ok);
   // AND inside the inner edge C13 changes nothing
@@ -405,7 +404,7 @@ TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {
   }
   const Eigen::VectorXd x = initial_estimates(on, sc.model, meas);
   ControllerWorkspace ws(sc.model);
-  ControllerOutput a(sc.N, estimate_count(on, sc.N)), b(sc.N, estimate_count(on, sc.N));
+  ControllerOutput a(on, sc.N), b(on, sc.N);
   // WHEN stepped
   controller_step(on, sc.model, ref, meas, x, ws, a);
   controller_step(off, sc.model, ref, meas, x, ws, b);
@@ -431,7 +430,7 @@ TEST(CorrectedStep, MakesNoHeapAllocation) {
   sc.fill(0.2, ref, meas);
   const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
   ControllerWorkspace ws(sc.model);
-  ControllerOutput out(sc.N, estimate_count(p, sc.N));
+  ControllerOutput out(p, sc.N);
   // WHEN stepped
   const long n = testing::count_allocations(
       [&] { controller_step(p, sc.model, ref, meas, x, ws, out); });
@@ -475,7 +474,7 @@ TEST(CorrectedStep, CompositeAdaptationMovesTheInertiaEstimateTowardsTheTruth) {
       }
     }
     ControllerWorkspace ws(sc.model);
-    ControllerOutput out(sc.N, estimate_count(p, sc.N));
+    ControllerOutput out(p, sc.N);
     // WHEN stepped with the estimate 10 x too small and 10 x too large
     controller_step(p, sc.model, ref, meas, x, ws, out);
     ASSERT_TRUE(out.ok) << out.failure;

@@ -3,8 +3,9 @@
 // the structure of Section IV of the paper (UBF backstepping, cable tensions as virtual controls,
 // the allocation (35), adaptive estimates) with the smallest set of corrections that makes it
 // meet its objectives on Section V. Each correction Ck replaces one printed equation, can
-// be switched off (ControllerParams::use_Ck = 0 runs the printed equation instead) and is
-// justified, with its ablation, in docs/paper-notes.md, "Corrected design":
+// be switched off (ControllerParams::corrections, scenario key use_Ck: 0, runs the printed
+// equation instead) and is justified, with its ablation, in docs/paper-notes.md, "Corrected
+// design":
 //
 //  C1 (41), (86)-(87): certainty-equivalence thrust u_i = rho_hat_mi u_bar_i (the law the
 //     adaptive update (44) is the gradient of), with u_i3 >= u_min m_i g and a tilt limit
