@@ -403,7 +403,8 @@ Mat3 shape_inertia(const PayloadShape& p, double m) {
   return Vec3(m * (Syy / A + h2), m * (Sxx / A + h2), m * (Sxx + Syy) / A).asDiagonal();
 }
 
-// Per-vehicle parameters left empty take the variant's defaults; then the controller's own
+// Parameters left unset (an empty per-vehicle vector, a NaN payload value: a code-built
+// ControllerParams holds no gains) take the variant's defaults; then the controller's own
 // resolution (NaN rho_hat_mi0 -> m_i, single values replicated, positivity) runs.
 std::optional<ScenarioError> check_controller(Scenario& s) {
   const int N = s.model.num_uavs();
@@ -417,7 +418,7 @@ std::optional<ScenarioError> check_controller(Scenario& s) {
   const ControllerParams defaults = default_params(s.controller.variant, N);
   std::vector<std::string> empty_keys;
   for_each_controller_param(s.controller, [&](std::string_view key, const std::vector<double>& v) {
-    if (v.empty()) empty_keys.emplace_back(key);
+    if (v.empty() || (v.size() == 1 && std::isnan(v[0]))) empty_keys.emplace_back(key);  // unset
   });
   for (const std::string& key : empty_keys)
     for_each_controller_param(defaults, [&](std::string_view k, const std::vector<double>& v) {
