@@ -41,6 +41,7 @@
 #include "cotrans/expression.h"
 #include "cotrans/random.h"
 #include "cotrans/rotation.h"
+#include "cotrans/status.h"
 
 namespace cotrans {
 
@@ -93,11 +94,7 @@ DrydenParams dryden_low_altitude(double altitude_m, double wind_speed_6m);
 
 /// The resolved turbulence parameters of a spec, or an error naming the key (relative to
 /// environment.wind.turbulence) and the fix.
-struct SpecError {
-  std::string key;
-  std::string message;
-  std::string fix;
-};
+using SpecError = Status;
 std::optional<SpecError> resolve_dryden(const TurbulenceSpec& spec, DrydenParams& out);
 
 /// One exactly discretised shaping filter: x_{k+1} = Phi x_k + chol(Q) n_k, y_k = c' x_k,

@@ -20,6 +20,7 @@
 #include "cotrans/control/simulator_bridge.h"
 #include "cotrans/events.h"
 #include "cotrans/integrate.h"
+#include "cotrans/status.h"
 #include "cotrans/model.h"
 #include "cotrans/reference.h"
 #include "cotrans/sensing.h"
@@ -97,12 +98,10 @@ struct Scenario {
   std::vector<std::string> warnings;  ///< filled by finalize_scenario (and the loader)
 };
 
-/// One problem with a scenario, named by its key path in the file format.
-struct ScenarioError {
-  std::string key;      ///< key path, e.g. "quadrotors[2].mass" (list indices from 0)
-  std::string message;  ///< what is wrong, e.g. "must be > 0 (got -1)"
-  std::string fix;      ///< what to do about it
-};
+/// One problem with a scenario: a Status (status.h) whose key is the key path in the file
+/// format ("quadrotors[2].mass", list indices from 0), its message what is wrong ("must be
+/// > 0 (got -1)") and its fix what to do about it.
+using ScenarioError = Status;
 
 /// Brings a scenario into its checked form and validates every value:
 ///  - normalises each cable_direction whose length is within 1e-3 of 1 (further off: error);

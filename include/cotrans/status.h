@@ -1,7 +1,9 @@
 #pragma once
 // One error type for the core's API: what failed (a code a program can branch on), which
-// field or input is at fault (a key a person can find: "K_2i", "estimates", "meas.p_i"),
-// and a message saying what is wrong. Success carries no strings (no allocation).
+// field or input is at fault (a key a person can find: "K_2i", "estimates", "meas.p_i",
+// "quadrotors[2].mass"), a message saying what is wrong and, where one is known, the fix.
+// Success carries no strings (no allocation). A scenario's check (ScenarioError) and the
+// wind's (SpecError) are this type under the names of their contexts.
 #include <string>
 #include <utility>
 
@@ -23,10 +25,14 @@ struct Status {
   StatusCode code = StatusCode::kOk;
   std::string key;      ///< the field at fault (empty when none applies)
   std::string message;  ///< what is wrong (empty on success)
+  std::string fix;      ///< what to do about it (may be empty)
 
   Status() = default;
-  Status(StatusCode c, std::string k, std::string m)
-      : code(c), key(std::move(k)), message(std::move(m)) {}
+  Status(StatusCode c, std::string k, std::string m, std::string f = {})
+      : code(c), key(std::move(k)), message(std::move(m)), fix(std::move(f)) {}
+  /// An invalid argument: the key, what is wrong, the fix.
+  Status(std::string k, std::string m, std::string f)
+      : Status(StatusCode::kInvalidArgument, std::move(k), std::move(m), std::move(f)) {}
   static Status Ok() { return {}; }
 
   bool ok() const { return code == StatusCode::kOk; }

@@ -740,6 +740,7 @@ void controller_step(const ControllerParams& params, const ControllerModel& mode
   if (const char* why = size_error(params, model, ref, meas, estimates, ws, out)) {
     out.ok = false;
     out.failure = why;
+    out.failure_code = StatusCode::kSizeMismatch;
     return;
   }
   switch (params.variant) {

@@ -155,11 +155,9 @@ Status controller_step(const Controller& c, ControllerData& d, double t, const M
   ControllerOutput& out = d.output;
   controller_step(c.params(), c.known(), ref, meas, d.estimates, d.workspace, out);
   if (!out.ok) {
-    // The law's own refusal: outside a barrier's domain or a non-finite intermediate.
-    const std::string_view why = out.failure;
-    const bool outside = why.find("crossed") != std::string_view::npos;
-    return {outside ? StatusCode::kOutsideConstraint : StatusCode::kNumericalFailure, "state",
-            std::string(why)};
+    // The law's own refusal: outside a barrier's domain, rank(P) < 6 or a non-finite
+    // intermediate, as the law classified it.
+    return {out.failure_code, "state", out.failure};
   }
   if (!out.F.allFinite() || !out.tau.allFinite() || !out.estimate_dot.allFinite())
     return {StatusCode::kNumericalFailure, "output", "non-finite command"};

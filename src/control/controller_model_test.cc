@@ -163,6 +163,26 @@ TEST(Controller, OwnLoopFliesExactlyAsSimulate) {
   EXPECT_GT(loop.data.steps, 0);
 }
 
+TEST(Controller, ALawRefusalCarriesItsKindNotOnlyItsText) {
+  // GIVEN the paper's team in its own loop, both variants, one good step
+  for (ControllerVariant v : {ControllerVariant::kPrinted, ControllerVariant::kCorrected}) {
+    Scenario sc = testing::load_shipped_scenario("paper.yaml");
+    sc.controller = default_params(v, sc.model.num_uavs());
+    OwnLoop loop(sc);
+    ASSERT_TRUE(loop.step(0).ok());
+    // WHEN the payload is measured farther from its reference than the funnel Omega_L
+    const double t = 1.0 / sc.simulation.control_rate;
+    ASSERT_TRUE(loop.gen.sample(t, loop.ref, nullptr, loop.clock.state_at(t)));
+    measure(sc.model, loop.x, loop.meas);
+    loop.meas.p_L = loop.ref.p_dL.col(0) + Vec3(loop.ref.Omega_dHL(0) + 1.0, 0.0, 0.0);
+    const Status st = controller_step(loop.controller, loop.data, t, loop.meas, loop.ref);
+    // THEN the status says "outside a constraint", from the law's own classification
+    EXPECT_EQ(st.code, StatusCode::kOutsideConstraint) << st.to_string();
+    EXPECT_EQ(loop.data.output.failure_code, StatusCode::kOutsideConstraint);
+    EXPECT_THAT(st.message, HasSubstr("(11)"));
+  }
+}
+
 TEST(Controller, StepAllocatesNothing) {
   // GIVEN a running loop of the paper's team
   ASSERT_TRUE(testing::allocation_counter_works());

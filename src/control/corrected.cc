@@ -238,7 +238,7 @@ PayloadTracking payload_position_kinematics(const StepContext& c, const PathFeed
   const Vec3 alpha_dot_pL = deriv(alpha_pL_D);
   out.eta_eL = ubf::upper(d_eL.v, Omega_dHL.v).eta;                  // Eq. (15)
   if (!ubf::inside_upper(d_eL.v, Omega_dHL.v))
-    set_failure(out, "payload tracking constraint (11) crossed");
+    set_failure(out, StatusCode::kOutsideConstraint, "payload tracking constraint (11) crossed");
   out.alpha_pL = alpha_pL;
   out.alpha_dot_pL = alpha_dot_pL;
   return {value(e_L), d_eL.v, alpha_pL, alpha_dot_pL};
@@ -341,7 +341,7 @@ void desired_cable_tensions(const StepContext& c, const Vec3& F_dL, const Vec3& 
   Vector6d w;
   w.head<3>() = R_dL.transpose() * F_dL;                             // Eq. (35), R_dL^T F_dL
   w.tail<3>() = M_dL;                                                // Eq. (35), M_dL
-  if (ws.rank_P != 6) set_failure(c.out, "rank(P) < 6 (Assumption 4)");
+  if (ws.rank_P != 6) set_failure(c.out, StatusCode::kFailedPrecondition, "rank(P) < 6 (Assumption 4)");
   // P (6 x 3N) and P^+ (3N x 6) seen with their fixed dimension, for Eigen's fixed-size
   // product kernels.
   const Eigen::Map<const Eigen::Matrix<double, 6, Eigen::Dynamic>> P(ws.P.data(), 6, 3 * N);
@@ -432,7 +432,7 @@ void own_tracking_laws(const StepContext& c, const PathFeedforward& ff, const Ma
     const double ratio = Om / gap;
     c.ws.E.col(i) = (ratio * ratio * ratio) * e_i;                   // ubf::eta_deta_dd_over_d
     out.eta_ei[i] = Om * d / gap;                                    // Eq. (15)
-    if (!ubf::inside_upper(d, Om)) set_failure(out, "UAV tracking constraint (12) crossed");
+    if (!ubf::inside_upper(d, Om)) set_failure(out, StatusCode::kOutsideConstraint, "UAV tracking constraint (12) crossed");
   }
 }
 
@@ -531,7 +531,7 @@ void pair_barriers(const StepContext& c) {
     out_eta[k] = eta;
     outside = outside | !ubf::inside_two_sided(d_eij.v, Omega_Hij.v, Omega_Wij.v);
   }
-  if (outside) set_failure(c.out, "inter-UAV safety constraint (13) crossed");
+  if (outside) set_failure(c.out, StatusCode::kOutsideConstraint, "inter-UAV safety constraint (13) crossed");
 }
 
 /// Pass 3: f_sep_i = sum_j h_ij n_ij (C4) and its rate added to alpha_pi, and the pair part
@@ -793,10 +793,11 @@ void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
                     const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
   out.ok = true;
   out.failure = "";
+  out.failure_code = StatusCode::kOk;
   out.barrier_clipped = 0;
   const int N = mdl.num_uavs;
   if (est.size() != est::size_corrected(N) || out.estimate_dot.size() != est.size()) {
-    set_failure(out, "estimate vector of the wrong size for the corrected variant");
+    set_failure(out, StatusCode::kSizeMismatch, "estimate vector of the wrong size for the corrected variant");
     return;
   }
   const StepContext c = make_context(prm, mdl, ref, ms, est, ws, out);

@@ -189,7 +189,7 @@ void own_tracking_terms(const ControllerParams& prm, const ReferenceSample& ref,
     out.d_ei[i] = d_ei.v;
     out.eta_ei[i] = eta_ei.v;
     if (!ubf::inside_upper(d_ei.v, Omega_dHi.v))
-      set_failure(out, "UAV tracking constraint (12) crossed");
+      set_failure(out, StatusCode::kOutsideConstraint, "UAV tracking constraint (12) crossed");
   }
 }
 
@@ -243,7 +243,7 @@ void pair_terms(const ControllerParams& prm, const ReferenceSample& ref, const M
       out.eta_eij[k] = eta.v;
       out.theta_ij[k] = pg.vt;
       if (!ubf::inside_two_sided(d_eij.v, Omega_Hij.v, Omega_Wij.v))
-        set_failure(out, "inter-UAV safety constraint (13) crossed");
+        set_failure(out, StatusCode::kOutsideConstraint, "inter-UAV safety constraint (13) crossed");
     }
   }
 }
@@ -343,7 +343,7 @@ void rotor_level_output(const ControllerModel& mdl, int i, double F, const Vec3&
 
 void check_finite(ControllerOutput& out) {
   if (!out.F.allFinite() || !out.tau.allFinite() || !out.estimate_dot.allFinite())
-    set_failure(out, "non-finite controller output");
+    set_failure(out, StatusCode::kNumericalFailure, "non-finite controller output");
 }
 
 void store_tensions(const ControllerWorkspace& ws, ControllerOutput& out) {
@@ -381,7 +381,7 @@ PrintedPayloadTracking payload_position_kinematics(const ControllerParams& prm,
   const Vec3 alpha_dot_pL = deriv(alpha_pL_D);
   const auto U_L = ubf::upper(d_eL.v, Omega_dHL.v);                  // Eq. (15), eta_eL
   if (!ubf::inside_upper(d_eL.v, Omega_dHL.v))
-    set_failure(out, "payload tracking constraint (11) crossed");
+    set_failure(out, StatusCode::kOutsideConstraint, "payload tracking constraint (11) crossed");
   out.d_eL = d_eL.v;
   out.eta_eL = U_L.eta;
   out.alpha_pL = alpha_pL;
@@ -421,7 +421,7 @@ void desired_cable_tensions(const ReferenceSample& ref, const Vec3& F_dL, const 
   Vector6d w;
   w.head<3>() = R_dL.transpose() * F_dL;                             // Eq. (35), R_dL^T F_dL
   w.tail<3>() = M_dL;                                                // Eq. (35), M_dL
-  if (ws.rank_P != 6) set_failure(out, "rank(P) < 6 (Assumption 4)");
+  if (ws.rank_P != 6) set_failure(out, StatusCode::kFailedPrecondition, "rank(P) < 6 (Assumption 4)");
   // P^+ (3N x 6) seen with its fixed column count (Eigen's fixed-size kernel; the same
   // product as corrected.cc's, so that the corrected law with C5 off is this one bit for bit).
   const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 6>> P_pinv(
@@ -468,6 +468,7 @@ void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
                   const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
   out.ok = true;
   out.failure = "";
+  out.failure_code = StatusCode::kOk;
   const PrintedPayloadTracking pt = payload_position_kinematics(prm, ref, ms, out);  // Step 1
   const Vec3 F_dL = payload_force(prm, mdl, ref, ms, est, pt, out);  // Step 2, (21)-(22)
   const EulerKinematics kin_L = euler_kinematics(ms.Theta_L);

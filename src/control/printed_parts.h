@@ -28,11 +28,12 @@ inline int clamp_index(int i, std::size_t size) {
   return std::min(i, static_cast<int>(size) - 1);
 }
 
-/// Marks the step failed with a static message (the first failure is kept).
-inline void set_failure(ControllerOutput& out, const char* why) {
+/// Marks the step failed with its kind and a static message (the first failure is kept).
+inline void set_failure(ControllerOutput& out, StatusCode code, const char* why) {
   if (out.ok) {
     out.ok = false;
     out.failure = why;
+    out.failure_code = code;
   }
 }
 

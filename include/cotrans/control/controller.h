@@ -25,6 +25,7 @@
 
 #include "cotrans/reference.h"
 #include "cotrans/rotation.h"
+#include "cotrans/status.h"
 
 namespace cotrans {
 
@@ -336,6 +337,10 @@ struct ControllerOutput {
   // --- status ---
   bool ok = true;                ///< false: outside a barrier or non-finite result
   const char* failure = "";      ///< static message when !ok
+  /// What kind of failure when !ok: kOutsideConstraint (a barrier's domain (11)-(13) left),
+  /// kSizeMismatch, kFailedPrecondition (rank(P) < 6, Assumption 4) or kNumericalFailure.
+  /// A program branches on this, never on the message.
+  StatusCode failure_code = StatusCode::kOk;
 
   // --- diagnostics: constraints ---
   double d_eL = 0.0, eta_eL = 0.0;   ///< (7), (15)
