@@ -164,10 +164,12 @@ TEST(Controller, OwnLoopFliesExactlyAsSimulate) {
 }
 
 TEST(Controller, ALawRefusalCarriesItsKindNotOnlyItsText) {
-  // GIVEN the paper's team in its own loop, both variants, one good step
+  // GIVEN the paper's team in its own loop, both variants (the corrected one without C13's
+  //       projection of a measured error onto the funnel), one good step
   for (ControllerVariant v : {ControllerVariant::kPrinted, ControllerVariant::kCorrected}) {
     Scenario sc = testing::load_shipped_scenario("paper.yaml");
     sc.controller = default_params(v, sc.model.num_uavs());
+    sc.controller.corrections.funnel_projection = false;  // C13 would hold it at the edge
     OwnLoop loop(sc);
     ASSERT_TRUE(loop.step(0).ok());
     // WHEN the payload is measured farther from its reference than the funnel Omega_L
