@@ -12,6 +12,7 @@
 
 #include "cotrans/plant.h"
 #include "lcp.h"
+#include "testing/plant_checks.h"
 
 namespace cotrans {
 namespace {
@@ -89,24 +90,9 @@ PlantInput random_input(const Model& model, std::mt19937& rng) {
   return in;
 }
 
-/// g_i'' by a central difference of g_i'(x) along x_dot (the state's flow), h = 1e-6:
-/// independent of the Delassus matrix and the free accelerations the plant builds.
-Eigen::VectorXd g_ddot_fd(const Model& model, const Eigen::VectorXd& x,
-                          const Eigen::VectorXd& x_dot) {
-  const double h = 1e-6;
-  const int N = model.num_uavs();
-  Eigen::VectorXd g(N), gp(N), gm(N);
-  cable_kinematics(model, x + h * x_dot, g, gp);
-  cable_kinematics(model, x - h * x_dot, g, gm);
-  return (gp - gm) / (2.0 * h);
-}
-
-double body_mass(const Model& m, int k) {
-  return k == 0 ? m.payload.mass : m.quadrotors[k - 1].mass;
-}
-const Mat3& body_inertia(const Model& m, int k) {
-  return k == 0 ? m.payload.inertia : m.quadrotors[k - 1].inertia;
-}
+using testing::body_inertia;
+using testing::body_mass;
+using testing::g_ddot_fd;
 
 /// Newton and Euler for the whole team: the residuals of sum m_k a_k = external forces and
 /// of dH/dt = external moments about the world origin (cable forces are internal: they pull

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "lcp.h"
+#include "testing/plant_checks.h"
 #include "testing/alloc_guard.h"  // defines the counting allocator: this file only
 
 namespace cotrans {
@@ -129,21 +130,9 @@ Hover make_hover(double alpha, double psi0, const Vec3& payload_euler) {
   return h;
 }
 
-/// g_i'' by a central difference of g_i'(x) along x_dot (the state's flow), h = 1e-6.
-Eigen::VectorXd g_ddot_fd(const Model& model, const Eigen::VectorXd& x, const Eigen::VectorXd& xd) {
-  const double h = 1e-6;
-  Eigen::VectorXd g(model.num_uavs()), gp(model.num_uavs()), gm(model.num_uavs());
-  cable_kinematics(model, x + h * xd, g, gp);
-  cable_kinematics(model, x - h * xd, g, gm);
-  return (gp - gm) / (2.0 * h);
-}
-
-double body_mass(const Model& m, int k) {
-  return k == 0 ? m.payload.mass : m.quadrotors[k - 1].mass;
-}
-const Mat3& body_inertia(const Model& m, int k) {
-  return k == 0 ? m.payload.inertia : m.quadrotors[k - 1].inertia;
-}
+using testing::body_inertia;
+using testing::body_mass;
+using testing::g_ddot_fd;
 
 // ---------------------------------------------------------------- tests
 

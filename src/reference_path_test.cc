@@ -120,15 +120,7 @@ TEST(WaypointPath, CreateRejectsBadDataNamingTheEntry) {
 // Through the generator
 // ---------------------------------------------------------------------------------------
 
-FormationGeometry section_v_geometry() {
-  FormationGeometry g;
-  const Eigen::Matrix3Xd r = testing::section_v_r_i();
-  for (int i = 0; i < 4; ++i) g.r_i.push_back(r.col(i));
-  g.l_i = {2.5, 2.5, 2.5, 2.5};
-  g.m_L = 2.0;
-  g.g = 9.81;
-  return g;
-}
+using testing::section_v_geometry;
 
 ReferenceGenerator make(const ReferenceSpec& spec) {
   std::string error;

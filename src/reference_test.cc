@@ -17,16 +17,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-// Section V: four UAVs, cables 2.5 m, attachment points r_1..r_4.
-FormationGeometry section_v_geometry() {
-  FormationGeometry g;
-  const Eigen::Matrix3Xd r = testing::section_v_r_i();
-  for (int i = 0; i < 4; ++i) g.r_i.push_back(r.col(i));
-  g.l_i = {2.5, 2.5, 2.5, 2.5};
-  g.m_L = 2.0;
-  g.g = 9.81;
-  return g;
-}
+using testing::section_v_geometry;
 
 ReferenceSpec section_v_spec() {
   ReferenceSpec s;

@@ -791,9 +791,7 @@ void uav_loops(const StepContext& c, const Mat3& R_L, int i) {
 void corrected_step(const ControllerParams& prm, const ControllerModel& mdl,
                     const ReferenceSample& ref, const Measurement& ms,
                     const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
-  out.ok = true;
-  out.failure = "";
-  out.failure_code = StatusCode::kOk;
+  begin_step(out);
   out.barrier_clipped = 0;
   const int N = mdl.num_uavs;
   if (est.size() != est::size_corrected(N) || out.estimate_dot.size() != est.size()) {

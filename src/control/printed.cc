@@ -466,9 +466,7 @@ Vec3 uav_thrust_vector(const ControllerParams& prm, const ControllerModel& mdl,
 void printed_step(const ControllerParams& prm, const ControllerModel& mdl,
                   const ReferenceSample& ref, const Measurement& ms,
                   const Eigen::VectorXd& est, ControllerWorkspace& ws, ControllerOutput& out) {
-  out.ok = true;
-  out.failure = "";
-  out.failure_code = StatusCode::kOk;
+  begin_step(out);
   const PrintedPayloadTracking pt = payload_position_kinematics(prm, ref, ms, out);  // Step 1
   const Vec3 F_dL = payload_force(prm, mdl, ref, ms, est, pt, out);  // Step 2, (21)-(22)
   const EulerKinematics kin_L = euler_kinematics(ms.Theta_L);

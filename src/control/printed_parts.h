@@ -28,6 +28,13 @@ inline int clamp_index(int i, std::size_t size) {
   return std::min(i, static_cast<int>(size) - 1);
 }
 
+/// Starts a step: no failure yet.
+inline void begin_step(ControllerOutput& out) {
+  out.ok = true;
+  out.failure = "";
+  out.failure_code = StatusCode::kOk;
+}
+
 /// Marks the step failed with its kind and a static message (the first failure is kept).
 inline void set_failure(ControllerOutput& out, StatusCode code, const char* why) {
   if (out.ok) {
