@@ -130,8 +130,6 @@ Hover make_hover(double alpha, double psi0, const Vec3& payload_euler) {
   return h;
 }
 
-using testing::body_inertia;
-using testing::body_mass;
 using testing::g_ddot_fd;
 
 // ---------------------------------------------------------------- tests
@@ -204,29 +202,8 @@ TEST(Plant, NewtonAndEulerForTheWholeSystem) {
         const PlantInput in = random_input(model, rng);
         plant_derivative(model, s, in, ws, out);
         ASSERT_TRUE(out.lcp_ok);
-        Vec3 force = Vec3::Zero(), force_ext = Vec3::Zero();
-        Vec3 H_dot = Vec3::Zero(), moment_ext = Vec3::Zero();
-        double scale = 0.0;
-        for (int k = 0; k <= N; ++k) {
-          const BodyView b = body(s.x, k);
-          const double m = body_mass(model, k);
-          const Mat3& J = body_inertia(model, k);
-          const Vec3 a = out.x_dot.segment<3>(13 * k + 3);
-          const Vec3 w_dot = out.x_dot.segment<3>(13 * k + 10);
-          const Mat3 R = b.R();
-          force += m * a;
-          H_dot += m * b.p.cross(a) + R * (J * w_dot + b.w.cross(J * b.w));
-          Vec3 f = m * model.gravity * Vec3::UnitZ();
-          if (k > 0) {
-            f -= out.thrust_applied[k - 1] * R.col(2);
-            moment_ext += R * out.torque_applied.col(k - 1);
-          }
-          force_ext += f;
-          moment_ext += b.p.cross(f);
-          scale += m * a.norm() * (1.0 + b.p.norm());
-        }
-        EXPECT_LT((force - force_ext).norm(), 1e-10 * scale) << "N " << N << " trial " << trial;
-        EXPECT_LT((H_dot - moment_ext).norm(), 1e-10 * scale) << "N " << N << " trial " << trial;
+        EXPECT_LE(testing::whole_team_residual(model, s, out), 1e-12)
+            << "N " << N << " trial " << trial;
         for (int i = 0; i < N; ++i) {
           EXPECT_GE(out.tension[i], 0.0);
           EXPECT_GE(out.thrust_applied[i], 0.0);
