@@ -115,6 +115,7 @@ const VectorKey kVectorCorrected[] = {
     {"lambda_Ji", &ControllerParams::lambda_Ji, true, kNotUsed, 20.0},
     {"y0_Ji", &ControllerParams::y0_Ji, true, kNotUsed, 1.0},
     {"omega_Ii", &ControllerParams::omega_Ii, true, kNotUsed, kDerived},
+    {"omega_sw_i", &ControllerParams::omega_sw_i, true, kNotUsed, kDerived},
 };
 /// Switches of the corrections, 1 = on, 0 = the printed equation (Corrections holds their
 /// default: on).
@@ -133,6 +134,7 @@ constexpr SwitchKey kSwitches[] = {
     {"use_C12", &Corrections::steady_force_estimates},
     {"use_C13", &Corrections::funnel_projection},
     {"use_C14", &Corrections::leaning_formation},
+    {"use_C15", &Corrections::swing_washout},
 };
 constexpr ScalarKey kScalarEstimates[] = {
     {"delta_hat_1L0", &ControllerParams::delta_hat_1L0, false, 0.0, 0.0},
@@ -316,7 +318,7 @@ void derive_mass_scaled_gains(Derivation& d) {
   d.scalar(p.n_delta1L, "n_delta1L", 0.125 * model.m_L);
 }
 
-/// Rates of C12's estimates, C14's lean filter and C9's swing damping.
+/// Rates of C12's estimates, C14's lean filter, C9's swing damping and C15's washout.
 void derive_rates(Derivation& d) {
   ControllerParams& p = d.p;
   const ControllerModel& model = d.model;
@@ -340,6 +342,11 @@ void derive_rates(Derivation& d) {
     d.scalar(p.omega_lean, "omega_lean", 0.5 * std::sqrt(g / model.l_i.maxCoeff()));
   // C9, swing damping: zeta = k_sw sqrt(g / l) / 2 = 1/2.
   d.vector(p.k_sw_i, "k_sw_i", [&](int i) { return std::sqrt(model.l_i[i] / g); });
+  // C15: the washout hands the cable-direction difference over to C14 at C14's own
+  // bandwidth, half the pendulum frequency: slower differences are the lean's to take up
+  // (a steady force), faster ones are swing (the damping keeps a phase lead of atan(1/2)
+  // = 27 deg at the pendulum frequency).
+  d.vector(p.omega_sw_i, "omega_sw_i", [&](int i) { return 0.5 * std::sqrt(g / model.l_i[i]); });
 }
 
 }  // namespace
@@ -571,6 +578,9 @@ std::vector<std::string> estimate_names(const ControllerParams& params, int num_
         names.push_back(std::string("d") + a + "_hat_" + std::to_string(i));
     for (const char* a : {"x", "y", "z"}) names.push_back(std::string("f") + a + "_lean");
     for (const char* a : {"x", "y", "z"}) names.push_back(std::string("f") + a + "_dot_lean");
+    for (int i = 1; i <= num_uavs; ++i)
+      for (const char* a : {"x", "y", "z"})
+        names.push_back(std::string("n") + a + "_mean_" + std::to_string(i));
   }
   return names;
 }

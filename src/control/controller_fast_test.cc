@@ -222,13 +222,20 @@ TEST(ControllerFast, ExactRatesAreTheTimeDerivativesOfTheKinematicLaws) {
     const double t0 = 0.5, h = 1e-3;
     ControllerWorkspace ws(pb.sc.model);
     ControllerOutput out(pb.p, N);
+    // C15: the washout state m_i moves at its rate at t0 (m_i(t) = m_i + m_i' (t - t0)).
+    const int sm = corrected ? est::swing_mean(0, 0, N) : 0;
+    Eigen::VectorXd mean_rate = Eigen::VectorXd::Zero(3 * N);
     auto at = [&](double t) -> const ControllerOutput& {
       pb.sc.fill(t, pb.ref, pb.meas);
       Eigen::VectorXd x = x0;  // C11: v_f(t) = v_f + a_f (t - t0), a_f held
-      if (corrected) x.segment<3>(vf) += (t - t0) * x0.segment<3>(est::feedforward(est::kAf, N));
+      if (corrected) {
+        x.segment<3>(vf) += (t - t0) * x0.segment<3>(est::feedforward(est::kAf, N));
+        x.segment(sm, 3 * N) += (t - t0) * mean_rate;
+      }
       controller_step(pb.p, pb.sc.model, pb.ref, pb.meas, x, ws, out);
       return out;
     };
+    if (corrected) mean_rate = at(t0).estimate_dot.segment(sm, 3 * N);
     const ControllerOutput o = at(t0);
     ASSERT_TRUE(o.ok) << label << ": " << o.failure;
     const Vec3 fd_L = fd4([&](double t) -> Vec3 { return at(t).alpha_pL; }, t0, h);

@@ -150,7 +150,7 @@ inline Scenario random_scenario(std::mt19937& rng, double err_scale = 0.3) {
   return sc;
 }
 
-/// Every switch of Corrections, C1 ... C14 in order.
+/// Every switch of Corrections, C1 ... C15 in order.
 inline constexpr bool Corrections::*kEveryCorrection[] = {
     &Corrections::certainty_equivalence_thrust,  &Corrections::weighted_barrier_cross_terms,
     &Corrections::projected_mass_estimate,       &Corrections::superposed_kinematic_laws,
@@ -158,7 +158,8 @@ inline constexpr bool Corrections::*kEveryCorrection[] = {
     &Corrections::speed_caps,                    &Corrections::certainty_equivalence_payload_torque,
     &Corrections::swing_damping,                 &Corrections::composite_inertia_adaptation,
     &Corrections::filtered_path_feedforward,     &Corrections::steady_force_estimates,
-    &Corrections::funnel_projection,             &Corrections::leaning_formation};
+    &Corrections::funnel_projection,             &Corrections::leaning_formation,
+    &Corrections::swing_washout};
 
 /// The printed variant's parameters `printed` run as the corrected variant: the same value
 /// of every key the two share, and the corrected design's own settings (which the printed

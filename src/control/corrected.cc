@@ -1,5 +1,5 @@
 // The corrected design (docs/paper-notes.md, "Corrected design"): Section IV's structure with the
-// corrections C1-C14 listed in include/cotrans/control/corrected.h and justified in
+// corrections C1-C15 listed in include/cotrans/control/corrected.h and justified in
 // docs/paper-notes.md, "Corrected design". Every line that keeps a printed equation cites it; every
 // line that replaces one names the correction. With a correction off (Corrections; scenario key
 // use_Ck: 0) the printed equation runs instead (the printed pieces are shared with printed.cc
@@ -368,7 +368,10 @@ void desired_cable_tensions(const StepContext& c, const Vec3& F_dL, const Vec3& 
 /// a_i = p_L + R_L r_i) and its exact rate from measured velocities
 /// (a_i' = v_L + R_L (w_L x r_i)); moving the UAV at k_sw g (n_i - e_di) places it
 /// at -k_sw times the swing velocity, which damps the pendulum mode of the payload
-/// on its cables (zeta ~ k_sw sqrt(g / l_i) / 2). Adds the term and its rate.
+/// on its cables (zeta ~ k_sw sqrt(g / l_i) / 2). C15: the difference less its low-pass
+/// m_i (m_i' = omega_sw (n_i - e_di - m_i), state in the estimate vector), so a steady
+/// difference decays instead of driving the vehicle at a steady speed. Adds the term and
+/// its exact rate; writes m_i's law (at rest with C15 off).
 void add_swing_damping(const StepContext& c, const Mat3& R_L, int i, Vec3& alpha,
                        Vec3& alpha_dot) {
   const Measurement& ms = c.ms;
@@ -380,8 +383,20 @@ void add_swing_damping(const StepContext& c, const Mat3& R_L, int i, Vec3& alpha
   const Vec3 n_dot_i = (c_dot_i - n_i * (n_i.dot(c_dot_i))) * inv_c;
   const auto& e_di = c.ref.e_di[static_cast<std::size_t>(i)];
   const double k_sw_g = c.prm.k_sw_i[i] * c.g;
-  alpha += (n_i - e_di.col(0)) * k_sw_g;                             // C9
-  alpha_dot += (n_dot_i - e_di.col(1)) * k_sw_g;
+  Vec3 swing = n_i - e_di.col(0);
+  Vec3 swing_dot = n_dot_i - e_di.col(1);
+  const int k = est::swing_mean(i, 0, c.N);
+  if (c.prm.corrections.swing_washout) {
+    const Vec3 washed = swing - c.est.segment<3>(k);                 // C15
+    const Vec3 mean_dot = c.prm.omega_sw_i[i] * washed;
+    c.out.estimate_dot.segment<3>(k) = mean_dot;
+    swing = washed;
+    swing_dot -= mean_dot;
+  } else {
+    c.out.estimate_dot.segment<3>(k).setZero();
+  }
+  alpha += swing * k_sw_g;                                           // C9
+  alpha_dot += swing_dot * k_sw_g;
 }
 
 /// Step 6 with C4, own tracking: alpha_pi = p_dot_di + e_i g_i (the whole p_dot_di fed
@@ -424,7 +439,10 @@ void own_tracking_laws(const StepContext& c, const PathFeedforward& ff, const Ma
     const Vec3 p_ddot_di_ff = P_di.col(2) - ref.p_dL.col(2) + ff.a_ff;
     Vec3 alpha = e_i * gain.v + p_dot_di_ff;                         // C4, replaces (38)
     Vec3 alpha_dot = e_dot_i * gain.v + e_i * gain.d + p_ddot_di_ff;
-    if (c.C9) add_swing_damping(c, R_L, i, alpha, alpha_dot);        // C9
+    if (c.C9)
+      add_swing_damping(c, R_L, i, alpha, alpha_dot);                // C9, C15
+    else
+      c.out.estimate_dot.segment<3>(est::swing_mean(i, 0, c.N)).setZero();
     out.alpha_pi.col(i) = alpha;
     out.alpha_dot_pi.col(i) = alpha_dot;
     // Own part of E_i (37): eta (d eta / d d) e / d, the gradient of eta_ei^2 / 2.

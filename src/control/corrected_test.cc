@@ -417,6 +417,53 @@ TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {
   }
 }
 
+TEST(CorrectedStep, SwingWashoutRemovesASteadyCableDifferenceFromTheDamping) {
+  // GIVEN the displaced payload of the test above (every cable off its desired direction)
+  std::mt19937 rng(13);
+  testing::Scenario sc = testing::random_scenario(rng);
+  ControllerParams on = resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  ControllerParams plain = on;
+  plain.corrections.swing_washout = false;
+  ControllerParams off = on;
+  off.corrections.swing_damping = false;
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  const Vec3 dx(0.2, -0.1, 0.0);
+  sc.L.p0 += dx;
+  sc.fill(0.0, ref, meas);
+  for (int i = 0; i < sc.N; ++i) {
+    const Vec3 a = meas.p_L - dx + rotation_zyx(sc.Theta_L) * sc.model.r_i.col(i) - meas.p_i.col(i);
+    ref.e_di[i].setZero();
+    ref.e_di[i].col(0) = a.normalized();
+  }
+  const Eigen::VectorXd x0 = initial_estimates(on, sc.model, meas);
+  // AND a washout state that has settled on that difference
+  Eigen::VectorXd x_settled = x0;
+  for (int i = 0; i < sc.N; ++i)
+    x_settled.segment<3>(est::swing_mean(i, 0, sc.N)) = meas.n_i.col(i) - ref.e_di[i].col(0);
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput fresh(on, sc.N), settled(on, sc.N), without(on, sc.N), none(on, sc.N);
+  // WHEN stepped with C15 from rest and settled, without C15, and without C9
+  controller_step(on, sc.model, ref, meas, x0, ws, fresh);
+  controller_step(on, sc.model, ref, meas, x_settled, ws, settled);
+  controller_step(plain, sc.model, ref, meas, x0, ws, without);
+  controller_step(off, sc.model, ref, meas, x0, ws, none);
+  for (int i = 0; i < sc.N; ++i) {
+    const Vec3 diff = meas.n_i.col(i) - ref.e_di[i].col(0);
+    const Eigen::Index k = est::swing_mean(i, 0, sc.N);
+    // THEN from rest the damping is C9's own, and the state moves towards the difference
+    EXPECT_LT((fresh.alpha_pi.col(i) - without.alpha_pi.col(i)).norm(), 1e-12);
+    EXPECT_LT((fresh.estimate_dot.segment<3>(k) - on.omega_sw_i[i] * diff).norm(), 1e-12);
+    // AND once settled the steady difference no longer moves the vehicle, nor the state
+    EXPECT_LT((settled.alpha_pi.col(i) - none.alpha_pi.col(i)).norm(), 1e-12);
+    EXPECT_LT(settled.estimate_dot.segment<3>(k).norm(), 1e-12);
+    // AND without C15 (or C9) the state rests
+    EXPECT_EQ(without.estimate_dot.segment<3>(k).norm(), 0.0);
+    EXPECT_EQ(none.estimate_dot.segment<3>(k).norm(), 0.0);
+    EXPECT_GT(diff.norm(), 1e-3);
+  }
+}
+
 TEST(CorrectedStep, MakesNoHeapAllocation) {
   // GIVEN a sized workspace and output and a random state
   ASSERT_TRUE(testing::allocation_counter_works());

@@ -40,7 +40,7 @@ enum class ControllerVariant {
 /// The corrections of the corrected design (docs/paper-notes.md, "Corrected design"; listed
 /// with the equation each replaces in corrected.h), one switch each: true (the default) runs
 /// the correction, false the printed equation it replaces (the ablation study). The
-/// scenario keys use_C1 ... use_C14 (values 1 = on, 0 = off) map onto them one to one; the
+/// scenario keys use_C1 ... use_C15 (values 1 = on, 0 = off) map onto them one to one; the
 /// printed variant ignores them.
 struct Corrections {
   bool certainty_equivalence_thrust = true;  ///< C1: certainty-equivalence thrust u_i = rho_hat_mi u_bar_i, u_i3 > 0, atan2
@@ -57,6 +57,7 @@ struct Corrections {
   bool steady_force_estimates = true;        ///< C12: adaptive steady-force estimates on payload and vehicles in (21), (42)
   bool funnel_projection = true;             ///< C13: measured errors outside a funnel projected onto its inner edge in (15)
   bool leaning_formation = true;             ///< C14: the balanced formation leans into C12's payload estimate (needs C12)
+  bool swing_washout = true;                 ///< C15: C9 acts on the swing only: a steady cable lean washed out of (38) (needs C9)
 };
 
 /// Every gain of Section IV under its Section IV name. Per-vehicle gains are vectors of
@@ -163,6 +164,10 @@ struct ControllerParams {
   /// omega_lean (formation_load()), so the cables, not a standing error, carry a steady
   /// force. Needs C12; the lookahead rule ignores it.
   double omega_lean = kNotSet;       ///< C14: bandwidth of that filter [rad/s]
+  /// C15: C9's swing damping acts on n_i - e_di minus its own low-pass at omega_sw_i (a
+  /// washout), so a steady difference (a cable held off its formation direction by a force
+  /// the lean has not yet taken up) is not turned into a steady drift of the vehicle.
+  std::vector<double> omega_sw_i;    ///< C15: corner of the washout [rad/s]
 
   /// Keys whose values resolve_controller_params derived from the known model (the
   /// corrected defaults that scale with the team: docs/paper-notes.md, "Scale-free
@@ -293,7 +298,10 @@ inline constexpr int disturbance_i(int i, int a, int num_uavs) {
 /// force f (x, y, z) [N], k = 3..5 its rate.
 inline constexpr int kLeanF = 0, kLeanFDot = 3;
 inline constexpr int lean(int k, int num_uavs) { return disturbance_i(num_uavs, 0, num_uavs) + k; }
-inline constexpr int size_corrected(int num_uavs) { return lean(6, num_uavs); }
+/// Then C15's washout state (docs/paper-notes.md, C15): swing_mean(i, a) the low-passed
+/// n_i - e_di of vehicle i (a = x, y, z; world frame, dimensionless).
+inline constexpr int swing_mean(int i, int a, int num_uavs) { return lean(6, num_uavs) + 3 * i + a; }
+inline constexpr int size_corrected(int num_uavs) { return swing_mean(num_uavs, 0, num_uavs); }
 }  // namespace est
 /// Names for logging, in layout order: delta_hat_1L, rho_hat_JL, zeta_hat_L, delta_hat_2L,
 /// then per vehicle (1-based) delta_hat_1, rho_hat_m1, rho_hat_J1, zeta_hat_1, ...

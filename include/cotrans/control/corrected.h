@@ -43,6 +43,8 @@
 //     projected onto that inner edge, so the law stays defined under sensing noise.
 //  C14 (35) via the reference, not in the paper: the balanced formation leans into C12's
 //     filtered payload estimate (formation_load()), so the cables carry a steady force.
+//  C15 (38) via C9, not in the paper: C9's cable-direction difference less its own low-pass
+//     (a washout at omega_sw_i), so a steady difference does not drive a vehicle's drift.
 //  The C7 caps also bound the velocity feedback K_2 z_2 of (21), (42) at a_max.
 #include <Eigen/Core>
 
@@ -52,7 +54,7 @@ namespace cotrans {
 
 /// The corrected law. Same contract as controller_step; estimates in the
 /// est::size_corrected layout (the printed estimates, the command filters, C11's filter,
-/// C12's estimates, C14's filter).
+/// C12's estimates, C14's filter, C15's washout).
 void corrected_step(const ControllerParams& params, const ControllerModel& model,
                     const ReferenceSample& ref, const Measurement& meas,
                     const Eigen::VectorXd& estimates, ControllerWorkspace& ws,
