@@ -512,8 +512,10 @@ void fly(ClosedLoop& l, Stepper& stepper, const SimulateOptions& options) {
     if (!l.prepare_instant(t)) break;
     const PlantOutput* po = stepper.control_at(t);
     if (!po) break;
-    const bool saturated = sim::sample_statistics(l.sum, l.model, l.control, l.meas, *po, t,
-                                                  l.tail_start);
+    // The true state at t against the reference the controller was given at t.
+    const Ratios truth = l.monitor.evaluate(l.state, l.track.ref());
+    const bool saturated = sim::sample_statistics(l.sum, l.model, l.control, l.meas, truth, *po,
+                                                  t, l.tail_start);
     if (k % l.out_every == 0) l.log_row(*po);
     if (k == l.n_control) {
       l.sum.completed = true;

@@ -1,13 +1,16 @@
 // Closed-loop tests of the disturbed world: model mismatch (controller.known), sensing in
 // the loop (true and measured columns, transparency when ideal, reproducibility from the
-// seed), failures (a broken cable, a thrust loss), and every disturbance at once (finite,
+// seed, the summary's true-state errors beside the measured ones),
+// failures (a broken cable, a thrust loss), and every disturbance at once (finite,
 // deterministic, no allocation per control period, the wind reaching a plant behind
 // actuators).
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "cotrans/simulate.h"
@@ -128,6 +131,86 @@ TEST(SensingInTheLoop, ConstraintsAreJudgedOnTheTrueState) {
   EXPECT_GT(std::abs(measured_d - true_d), 0.1);
   EXPECT_GT(true_d, 0.1);  // the bias did steer the true payload away
   EXPECT_GE(sum.payload.worst_ratio, last[sink.col("deL")] / last[sink.col("OmegaL")]);
+}
+
+void expect_same_tail(const TailStats& a, const TailStats& b, const char* what) {
+  EXPECT_NEAR(a.final_value, b.final_value, 1e-12) << what;
+  EXPECT_NEAR(a.max, b.max, 1e-12) << what;
+  ASSERT_EQ(a.last_10s_max.has_value(), b.last_10s_max.has_value()) << what;
+  if (a.last_10s_max) {
+    EXPECT_NEAR(*a.last_10s_max, *b.last_10s_max, 1e-12) << what;
+  }
+}
+
+TEST(TrueStateErrors, WithoutSensingTheyAreTheMeasuredOnes) {
+  // GIVEN flights without a sensing block: the printed law (ZOH and continuous) and the
+  // corrected one, whose formation leans (C14: the reference is re-sampled at every control
+  // instant), over more than 10 s so that the tail is a part of the flight
+  Scenario printed = short_run();
+  Scenario continuous = printed;
+  continuous.simulation.mode = ControlMode::kContinuous;
+  Scenario corrected = load_shipped_scenario("paper.yaml");
+  corrected.duration = 12.0;
+  for (const Scenario* s : {&printed, &continuous, &corrected}) {
+    SCOPED_TRACE(s == &printed ? "printed" : s == &continuous ? "continuous" : "corrected");
+    ASSERT_FALSE(s->sensing.enabled());
+    // WHEN simulated
+    const Summary sum = simulate(*s, nullptr);
+    ASSERT_FALSE(sum.numerical_failure) << *sum.numerical_failure;
+    ASSERT_TRUE(sum.completed);
+    // THEN the true-state tracking errors equal the controller's to 1e-12
+    expect_same_tail(sum.true_d_eL, sum.d_eL, "d_eL");
+    expect_same_tail(sum.true_d_ei, sum.d_ei, "d_ei");
+    expect_same_tail(sum.true_d_eij_abs, sum.d_eij_abs, "d_eij_abs");
+    EXPECT_GT(sum.true_d_eL.max, 0.0);
+    EXPECT_GT(sum.true_d_eij_abs.max, 0.0);
+  }
+}
+
+TEST(TrueStateErrors, WithSensingNoiseTheyAreTheTrueStatesNotTheMeasured) {
+  // GIVEN the hover team with noisy position sensing, a row at every control instant
+  Scenario s = load_shipped_scenario("example-hover.yaml");
+  s.duration = 12.0;
+  s.sensing.payload.position.sigma = 0.02;
+  s.sensing.vehicles.position.sigma = 0.02;
+  s.simulation.output_rate = s.simulation.control_rate;
+  // WHEN simulated
+  MemorySink sink;
+  const Summary sum = simulate(s, &sink);
+  ASSERT_FALSE(sum.numerical_failure) << *sum.numerical_failure;
+  ASSERT_TRUE(sum.completed && sum.constraints_held);
+  // THEN the true-state statistics are those of the true-state constraint columns the run is
+  // judged on (deL, dei, dei_j: the plant state against the reference), over every control
+  // instant and over the last 10 s
+  const int N = 4;
+  TailStats L, ui, pair;
+  const double tail_start = s.duration - 10.0;
+  for (const auto& r : sink.rows()) {
+    double d_i = 0.0, d_ij = 0.0;
+    for (int i = 1; i <= N; ++i) {
+      d_i = std::max(d_i, r[sink.col("de" + std::to_string(i))]);
+      for (int j = i + 1; j <= N; ++j)
+        d_ij = std::max(d_ij, std::abs(r[sink.col(fmt::format("de{}_{}", i, j))]));
+    }
+    const double v[3] = {r[sink.col("deL")], d_i, d_ij};
+    TailStats* t[3] = {&L, &ui, &pair};
+    for (int k = 0; k < 3; ++k) {
+      t[k]->final_value = v[k];
+      t[k]->max = std::max(t[k]->max, v[k]);
+      if (r[0] >= tail_start) t[k]->last_10s_max = std::max(t[k]->last_10s_max.value_or(0.0), v[k]);
+    }
+    // (and the monitor, which judged each of these states, saw at least these ratios)
+    EXPECT_LE(r[sink.col("deL")] / r[sink.col("OmegaL")], sum.payload.worst_ratio + 1e-12);
+  }
+  ASSERT_EQ(sink.rows().size(), static_cast<std::size_t>(std::lround(s.duration * s.simulation.control_rate)) + 1);
+  expect_same_tail(sum.true_d_eL, L, "d_eL");
+  expect_same_tail(sum.true_d_ei, ui, "d_ei");
+  expect_same_tail(sum.true_d_eij_abs, pair, "d_eij_abs");
+  // AND the measured ones, noisy, are not these (2 cm of noise on every position)
+  ASSERT_TRUE(sum.d_eL.last_10s_max && sum.true_d_eL.last_10s_max);
+  EXPECT_GT(std::abs(*sum.d_eL.last_10s_max - *sum.true_d_eL.last_10s_max), 1e-3);
+  EXPECT_GT(std::abs(*sum.d_ei.last_10s_max - *sum.true_d_ei.last_10s_max), 1e-3);
+  EXPECT_GT(std::abs(*sum.d_eij_abs.last_10s_max - *sum.true_d_eij_abs.last_10s_max), 1e-3);
 }
 
 TEST(Events, BrokenCableStaysSlackAndIsRecorded) {

@@ -26,11 +26,13 @@ Ratios constraint_ratios(const Model& model, const Eigen::VectorXd& x, const Ref
   const int N = model.num_uavs();
   Ratios r;
   const auto L = body(x, 0);
-  r.payload = (L.p - ref.p_dL.col(0)).norm() / ref.Omega_dHL(0);       // (7), (11)
+  r.d_eL = (L.p - ref.p_dL.col(0)).norm();                             // (7)
+  r.payload = r.d_eL / ref.Omega_dHL(0);                                // (11)
   for (int i = 0; i < N; ++i) {
     p.col(i) = body(x, i + 1).p;
     if (!dropped.empty() && dropped[i]) continue;
     const double d = (p.col(i) - ref.p_di[i].col(0)).norm();            // (8)
+    r.d_ei_max = std::max(r.d_ei_max, d);
     const double ratio = d / ref.Omega_dHi(0);                          // (12)
     if (ratio > r.uav || r.uav_index < 0) { r.uav = ratio; r.uav_index = i; }
   }
@@ -41,6 +43,7 @@ Ratios constraint_ratios(const Model& model, const Eigen::VectorXd& x, const Ref
       const double d_ij = (p.col(i) - p.col(j)).norm();                              // (10)
       const double th = (ref.p_di[i].col(0) - ref.p_di[j].col(0)).norm();            // (9)
       const double d_eij = d_ij - th;
+      r.d_eij_abs_max = std::max(r.d_eij_abs_max, std::abs(d_eij));
       const double ratio = std::max(d_eij * inv_H, -d_eij * inv_W);                 // (13)
       if (ratio > r.separation || r.pair_i < 0) { r.separation = ratio; r.pair_i = i; r.pair_j = j; }
     }
@@ -132,6 +135,10 @@ void ConstraintMonitor::observe(const State& st, const PlantOutput& po,
   if (!with_tension) return;
   for (int i = 0; i < model_.num_uavs(); ++i)
     if (st.taut[i]) min_tension_ = std::min(min_tension_, po.tension[i]);
+}
+
+Ratios ConstraintMonitor::evaluate(const State& st, const ReferenceSample& ref) {
+  return constraint_ratios(model_, st.x, ref, p_uav_, dropped_);
 }
 
 bool ConstraintMonitor::near_bound() const {
@@ -455,13 +462,16 @@ double attitude_error_norm(const Vec3& z) {
 }  // namespace
 
 bool sample_statistics(Summary& sum, const Model& model, const ControllerOutput& control,
-                       const Measurement& meas, const PlantOutput& po, double t,
-                       double tail_start) {
+                       const Measurement& meas, const Ratios& truth, const PlantOutput& po,
+                       double t, double tail_start) {
   const int N = model.num_uavs();
   update_tail(sum.d_eL, control.d_eL, t, tail_start);
   update_tail(sum.d_ei, control.d_ei.maxCoeff(), t, tail_start);
   update_tail(sum.d_eij_abs, control.d_eij.size() ? control.d_eij.cwiseAbs().maxCoeff() : 0.0,
               t, tail_start);
+  update_tail(sum.true_d_eL, truth.d_eL, t, tail_start);
+  update_tail(sum.true_d_ei, truth.d_ei_max, t, tail_start);
+  update_tail(sum.true_d_eij_abs, truth.d_eij_abs_max, t, tail_start);
   update_tail(sum.payload_attitude_error, attitude_error_norm(control.z_3L), t, tail_start);
   double worst_att = 0.0;
   for (int i = 0; i < N; ++i)

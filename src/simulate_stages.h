@@ -39,6 +39,9 @@ constexpr double kBoundaryBand = 1e-6;
 struct Ratios {
   double payload = 0.0, uav = 0.0, separation = 0.0;
   int uav_index = -1, pair_i = -1, pair_j = -1;
+  /// The errors the ratios are made of: d_eL (7), the largest d_ei (8) and the largest
+  /// |d_eij| (13) over the judged vehicles and pairs (0 when there are none).
+  double d_eL = 0.0, d_ei_max = 0.0, d_eij_abs_max = 0.0;
   double worst() const;
   /// The family of worst() (payload before UAV before separation on a tie).
   ConstraintFamily worst_family() const;
@@ -103,6 +106,12 @@ class ConstraintMonitor {
   /// control instant, whose zero inputs give no flight tensions).
   void observe(const State& st, const PlantOutput& po, const ReferenceSample& ref,
                bool with_tension = true);
+  /// The state st against ref as observe() evaluates it (constraint_ratios, the dropped
+  /// vehicles left out), recording nothing: the true-state errors of the statistics at a
+  /// control instant, against the reference the controller was given there. (Not the last
+  /// observe() at that time: C14 re-samples the reference at each control instant with the
+  /// new estimates' load, and events due there drop vehicles after it.)
+  Ratios evaluate(const State& st, const ReferenceSample& ref);
   /// A constraint was crossed (or a step collapse recorded as a crossing).
   bool crossed() const { return crossed_; }
   /// The last observed state lies within kBoundaryBand of a bound.
@@ -232,10 +241,11 @@ class WindTracker {
 };
 
 /// Statistics at a control instant t, the same in both modes: from the controller output
-/// and the measurement of the evaluation at the state logged at t, and the plant output po
+/// and the measurement of the evaluation at the state logged at t, the true state's errors
+/// there (ConstraintMonitor::evaluate against the same reference) and the plant output po
 /// there. Returns whether some thrust command lies outside [0, F_Mi].
 bool sample_statistics(Summary& sum, const Model& model, const ControllerOutput& control,
-                       const Measurement& meas, const PlantOutput& po, double t,
-                       double tail_start);
+                       const Measurement& meas, const Ratios& truth, const PlantOutput& po,
+                       double t, double tail_start);
 
 }  // namespace cotrans::sim

@@ -1,8 +1,10 @@
 // The stages of simulate() on their own: the trajectory log table (names and values from
 // one table), the constraint monitor (worst ratios, the first crossing, a step collapse)
-// and the flight's failures (when an event acts, the team law's view of a freed vehicle).
+// and the flight's failures (when an event acts, the team law's view of a freed vehicle);
+// the true-state errors the monitor evaluates and the statistics of a control instant.
 #include "simulate_stages.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -11,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "cotrans/control/controller.h"
+#include "cotrans/control/simulator_bridge.h"
 #include "cotrans/rotation.h"
 #include "testing/closed_loop.h"
 
@@ -246,6 +249,75 @@ TEST(ConstraintMonitor, AStepCollapseAtTheBoundIsItsCrossing) {
   Summary sum;
   monitor.report(sum);
   EXPECT_EQ(sum.min_tension, 0.0);  // no tension was recorded
+}
+
+TEST(ConstraintMonitor, EvaluateGivesTheErrorsItsRatiosAreMadeOfAndRecordsNothing) {
+  // GIVEN bounds of 2 (payload), 3 (UAV), 4 (pair upper) and 5 (pair lower), the payload
+  // 0.5 m off along x, vehicle 2 0.9 m off along z and vehicle 3 0.3 m off along y
+  MonitorFixture f;
+  f.ref.Omega_dHL.setConstant(2.0);
+  f.ref.Omega_dHi.setConstant(3.0);
+  f.ref.Omega_Hij.setConstant(4.0);
+  f.ref.Omega_Wij.setConstant(5.0);
+  f.payload_at(0.5, 0.25);
+  f.st.x[kBodyStateSize * 2 + 2] += 0.9;
+  f.st.x[kBodyStateSize * 3 + 1] += 0.3;
+  ConstraintMonitor monitor(f.s.model, f.dropped);
+  // WHEN evaluated
+  const Ratios r = monitor.evaluate(f.st, f.ref);
+  // THEN the errors are the true distances, each ratio is its error over its bound...
+  EXPECT_NEAR(r.d_eL, 0.5, 1e-12);
+  EXPECT_NEAR(r.d_ei_max, 0.9, 1e-12);
+  EXPECT_EQ(r.uav_index, 1);
+  EXPECT_NEAR(r.payload, r.d_eL / 2.0, 1e-15);
+  EXPECT_NEAR(r.uav, r.d_ei_max / 3.0, 1e-15);
+  double pair = 0.0;  // the largest |d_ij - vartheta_ij| over the pairs, computed here
+  for (int i = 0; i < f.N; ++i)
+    for (int j = i + 1; j < f.N; ++j)
+      pair = std::max(pair, std::abs((body(f.st.x, i + 1).p - body(f.st.x, j + 1).p).norm() -
+                                     (f.ref.p_di[i].col(0) - f.ref.p_di[j].col(0)).norm()));
+  EXPECT_GT(pair, 0.1);
+  EXPECT_NEAR(r.d_eij_abs_max, pair, 1e-12);
+  // ... and nothing was recorded; observing the same state gives the same ratios
+  EXPECT_EQ(monitor.stats(ConstraintFamily::kPayload).worst_ratio, 0.0);
+  EXPECT_EQ(monitor.stats(ConstraintFamily::kUav).worst_ratio, 0.0);
+  EXPECT_FALSE(monitor.near_bound());
+  monitor.observe(f.st, f.po, f.ref);
+  EXPECT_EQ(monitor.stats(ConstraintFamily::kPayload).worst_ratio, r.payload);
+  EXPECT_EQ(monitor.stats(ConstraintFamily::kUav).worst_ratio, r.uav);
+  EXPECT_EQ(monitor.stats(ConstraintFamily::kSeparation).worst_ratio, r.separation);
+  // AND a dropped vehicle is left out of the errors as out of the ratios
+  f.dropped.assign(f.N, 0);
+  f.dropped[1] = 1;
+  const Ratios without = ConstraintMonitor(f.s.model, f.dropped).evaluate(f.st, f.ref);
+  EXPECT_NEAR(without.d_ei_max, 0.3, 1e-12);
+  EXPECT_EQ(without.uav_index, 2);
+}
+
+TEST(SampleStatistics, TrueStateErrorsAreKeptBesideTheMeasured) {
+  // GIVEN a controller output that measured d_eL 0.1, and a true state
+  // whose errors are 0.2, 0.3 and 0.4
+  MonitorFixture f;
+  ControllerOutput control(f.N, estimate_count(default_params(ControllerVariant::kCorrected, f.N), f.N));
+  Measurement meas(f.N);
+  measure(f.s.model, f.st, meas);
+  control.d_eL = 0.1;
+  Ratios truth;
+  truth.d_eL = 0.2;
+  truth.d_ei_max = 0.3;
+  truth.d_eij_abs_max = 0.4;
+  Summary sum;
+  // WHEN sampled at t = 1 (before the tail) and t = 3 (in it)
+  sample_statistics(sum, f.s.model, control, meas, truth, f.po, 1.0, 2.0);
+  truth.d_eL = 0.15;
+  sample_statistics(sum, f.s.model, control, meas, truth, f.po, 3.0, 2.0);
+  // THEN the true-state errors are kept beside the measured ones
+  EXPECT_EQ(sum.d_eL.max, 0.1);
+  EXPECT_EQ(sum.true_d_eL.max, 0.2);
+  EXPECT_EQ(sum.true_d_eL.final_value, 0.15);
+  EXPECT_EQ(sum.true_d_eL.last_10s_max.value_or(-1.0), 0.15);
+  EXPECT_EQ(sum.true_d_ei.max, 0.3);
+  EXPECT_EQ(sum.true_d_eij_abs.last_10s_max.value_or(-1.0), 0.4);
 }
 
 TEST(FlightEvents, ABreakActsAtTheFirstControlInstantAndFreesItsVehicle) {

@@ -104,6 +104,11 @@ void print_summary(const Summary& s, const Scenario& sc, const std::string& dir)
   std::printf("  last-10-s max: d_eL %s m, d_ei %s m, |d_eij| %s m, attitude errors %s / %s rad\n",
               tail(s.d_eL).c_str(), tail(s.d_ei).c_str(), tail(s.d_eij_abs).c_str(),
               tail(s.payload_attitude_error).c_str(), tail(s.uav_attitude_error).c_str());
+  // The line above is the controller's (measured) view; with sensing on the true state's
+  // errors differ, and they are what the constraints are judged on.
+  std::printf("  last-10-s max (true state): d_eL %s m, d_ei %s m, |d_eij| %s m\n",
+              tail(s.true_d_eL).c_str(), tail(s.true_d_ei).c_str(),
+              tail(s.true_d_eij_abs).c_str());
   std::printf("  thrust: max commanded %.2f N, max applied %.2f N, saturated %.3f s; "
               "min tension %.3f N; slack events %ld; deadlocks %ld\n",
               s.max_commanded_thrust, s.max_applied_thrust, s.time_saturated, s.min_tension,

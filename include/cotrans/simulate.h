@@ -78,7 +78,16 @@ struct Summary {
   bool completed = false;           ///< reached the scenario's duration
   std::optional<Violation> first_violation;
   FamilyStats payload, uav, separation;
+  /// What the controller measured, at the control instants: d_eL (7), the largest d_ei (8),
+  /// the largest |d_eij| (13) and the attitude errors. With sensing on these are the noisy
+  /// measurement's errors, which may exceed a funnel the true state keeps.
   TailStats d_eL, d_ei, d_eij_abs, payload_attitude_error, uav_attitude_error;
+  /// The same tracking errors of the true plant state, at the same control instants and
+  /// against the same reference sample: ||p_L - p_dL||, the largest ||p_i - p_di|| and the
+  /// largest |d_ij - vartheta_ij|, evaluated as the constraint monitor evaluates (11)-(13)
+  /// (a vehicle whose cable broke is left out, as the monitor leaves it out). Without sensing
+  /// they equal d_eL, d_ei, d_eij_abs.
+  TailStats true_d_eL, true_d_ei, true_d_eij_abs;
   double max_commanded_thrust = 0.0, max_applied_thrust = 0.0, min_commanded_thrust = 0.0;
   double time_saturated = 0.0;      ///< total vehicle-seconds with a thrust clamped (any UAV)
   double min_tension = 0.0;         ///< min over taut cables and integration steps [N]

@@ -48,6 +48,11 @@ json summary_to_json(const Summary& s, const Scenario& scenario, bool include_wa
                  {"d_eij_abs", tail_json(s.d_eij_abs)},
                  {"payload_attitude", tail_json(s.payload_attitude_error)},
                  {"uav_attitude", tail_json(s.uav_attitude_error)}};
+  // The same tracking errors of the true plant state (errors.* are the controller's measured
+  // view; with sensing noise the two differ).
+  j["true_state_errors"] = {{"d_eL", tail_json(s.true_d_eL)},
+                            {"d_ei", tail_json(s.true_d_ei)},
+                            {"d_eij_abs", tail_json(s.true_d_eij_abs)}};
   j["thrust"] = {{"max_commanded", s.max_commanded_thrust},
                  {"min_commanded", s.min_commanded_thrust},
                  {"max_applied", s.max_applied_thrust},
