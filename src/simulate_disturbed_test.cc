@@ -1,6 +1,6 @@
 // Closed-loop tests of the disturbed world: model mismatch (controller.known), sensing in
 // the loop (true and measured columns, transparency when ideal, reproducibility from the
-// seed, the summary's true-state errors beside the measured ones),
+// seed, the summary's true-state errors beside the measured ones, C13's projections counted),
 // failures (a broken cable, a thrust loss), and every disturbance at once (finite,
 // deterministic, no allocation per control period, the wind reaching a plant behind
 // actuators).
@@ -211,6 +211,33 @@ TEST(TrueStateErrors, WithSensingNoiseTheyAreTheTrueStatesNotTheMeasured) {
   EXPECT_GT(std::abs(*sum.d_eL.last_10s_max - *sum.true_d_eL.last_10s_max), 1e-3);
   EXPECT_GT(std::abs(*sum.d_ei.last_10s_max - *sum.true_d_ei.last_10s_max), 1e-3);
   EXPECT_GT(std::abs(*sum.d_eij_abs.last_10s_max - *sum.true_d_eij_abs.last_10s_max), 1e-3);
+}
+
+TEST(BarrierClipped, CountedWhenAMeasuredErrorReachesAFunnelsInnerEdge) {
+  // GIVEN the hover team (corrected law, C13 on) in a tight payload funnel (0.3 m narrowing
+  // to 0.15 m), without sensing errors and with 6 cm of noise on the payload position
+  Scenario clean = load_shipped_scenario("example-hover.yaml");
+  clean.duration = 2.0;
+  clean.constraints.payload = {0.3, 0.15, 2.0};
+  Scenario noisy = clean;
+  noisy.sensing.payload.position.sigma = 0.06;
+  // WHEN both fly
+  const Summary a = simulate(clean, nullptr), b = simulate(noisy, nullptr);
+  ASSERT_FALSE(a.numerical_failure) << *a.numerical_failure;
+  ASSERT_FALSE(b.numerical_failure) << *b.numerical_failure;
+  // THEN the clean flight never projected, and the noisy one did: at some control samples,
+  // at least one projection each, the first at a sample inside the flight
+  EXPECT_EQ(a.barrier_clipped_samples, 0);
+  EXPECT_EQ(a.barrier_clipped_projections, 0);
+  EXPECT_FALSE(a.barrier_clipped_first_time);
+  EXPECT_GT(b.barrier_clipped_samples, 0);
+  EXPECT_LE(b.barrier_clipped_samples, b.control_steps);
+  EXPECT_GE(b.barrier_clipped_projections, b.barrier_clipped_samples);
+  ASSERT_TRUE(b.barrier_clipped_first_time);
+  EXPECT_GE(*b.barrier_clipped_first_time, 0.0);
+  EXPECT_LE(*b.barrier_clipped_first_time, b.simulated_time);
+  // AND the measured payload error did reach the inner edge, (1 - margin) of the funnel
+  EXPECT_GE(b.d_eL.max, 0.95 * clean.constraints.payload.end);
 }
 
 TEST(Events, BrokenCableStaysSlackAndIsRecorded) {

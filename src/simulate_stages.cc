@@ -494,6 +494,11 @@ bool sample_statistics(Summary& sum, const Model& model, const ControllerOutput&
     if (!sum.attitude_assumption_first_time) sum.attitude_assumption_first_time = t;
   }
   sum.rotor_clamped += control.rotor_clamped;
+  if (control.barrier_clipped > 0) {  // C13 projected some measured error at this sample
+    ++sum.barrier_clipped_samples;
+    sum.barrier_clipped_projections += control.barrier_clipped;
+    if (!sum.barrier_clipped_first_time) sum.barrier_clipped_first_time = t;
+  }
   return saturated;
 }
 

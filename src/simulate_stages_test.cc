@@ -294,21 +294,23 @@ TEST(ConstraintMonitor, EvaluateGivesTheErrorsItsRatiosAreMadeOfAndRecordsNothin
   EXPECT_EQ(without.uav_index, 2);
 }
 
-TEST(SampleStatistics, TrueStateErrorsAreKeptBesideTheMeasured) {
-  // GIVEN a controller output that measured d_eL 0.1, and a true state
+TEST(SampleStatistics, TrueStateErrorsAndFunnelProjectionsAreCounted) {
+  // GIVEN a controller output that measured d_eL 0.1 and projected twice, and a true state
   // whose errors are 0.2, 0.3 and 0.4
   MonitorFixture f;
   ControllerOutput control(f.N, estimate_count(default_params(ControllerVariant::kCorrected, f.N), f.N));
   Measurement meas(f.N);
   measure(f.s.model, f.st, meas);
   control.d_eL = 0.1;
+  control.barrier_clipped = 2;
   Ratios truth;
   truth.d_eL = 0.2;
   truth.d_ei_max = 0.3;
   truth.d_eij_abs_max = 0.4;
   Summary sum;
-  // WHEN sampled at t = 1 (before the tail) and t = 3 (in it)
+  // WHEN sampled at t = 1 (before the tail) and t = 3 (in it, with no projection there)
   sample_statistics(sum, f.s.model, control, meas, truth, f.po, 1.0, 2.0);
+  control.barrier_clipped = 0;
   truth.d_eL = 0.15;
   sample_statistics(sum, f.s.model, control, meas, truth, f.po, 3.0, 2.0);
   // THEN the true-state errors are kept beside the measured ones
@@ -318,6 +320,10 @@ TEST(SampleStatistics, TrueStateErrorsAreKeptBesideTheMeasured) {
   EXPECT_EQ(sum.true_d_eL.last_10s_max.value_or(-1.0), 0.15);
   EXPECT_EQ(sum.true_d_ei.max, 0.3);
   EXPECT_EQ(sum.true_d_eij_abs.last_10s_max.value_or(-1.0), 0.4);
+  // AND the projections: one sample, two projections, first at t = 1
+  EXPECT_EQ(sum.barrier_clipped_samples, 1);
+  EXPECT_EQ(sum.barrier_clipped_projections, 2);
+  EXPECT_EQ(sum.barrier_clipped_first_time.value_or(-1.0), 1.0);
 }
 
 TEST(FlightEvents, ABreakActsAtTheFirstControlInstantAndFreesItsVehicle) {

@@ -283,6 +283,31 @@ TEST_F(Cli, MissingScenarioFileExits2) {
   EXPECT_THAT(r.err, HasSubstr("no such file"));
 }
 
+TEST_F(Cli, RunPrintsTheTrueStateTailAndFunnelProjectionsOnlyWhenThereAreSome) {
+  // GIVEN the hover example as shipped, and with a tight payload funnel and 6 cm of noise on
+  // the payload's measured position (the corrected law projects it onto the funnel's edge)
+  const std::string noisy = slurp(kHover) +
+                            "\nconstraints:\n  payload: {start: 0.3, end: 0.15, rate: 2}\n"
+                            "sensing:\n  payload: {position: 0.06}\n";
+  // WHEN both are run
+  const Result plain = run(fmt::format("run '{}' --summary-only --out a", kHover));
+  const Result clipped =
+      run(fmt::format("run '{}' --summary-only --out b", write("noisy.yaml", noisy).string()));
+  // THEN both print the true state's last-10-s errors after the measured ones, and only the
+  // noisy one the projections
+  ASSERT_EQ(plain.status, 0) << plain.err;
+  ASSERT_EQ(clipped.status, 0) << clipped.err;
+  for (const Result* r : {&plain, &clipped}) {
+    const auto measured = r->out.find("last-10-s max: d_eL");
+    const auto truth = r->out.find("last-10-s max (true state): d_eL");
+    ASSERT_NE(measured, std::string::npos) << r->out;
+    ASSERT_NE(truth, std::string::npos) << r->out;
+    EXPECT_LT(measured, truth);
+  }
+  EXPECT_THAT(plain.out, ::testing::Not(HasSubstr("funnel projection")));
+  EXPECT_THAT(clipped.out, HasSubstr("funnel projection (C13): measured errors projected at "));
+}
+
 TEST_F(Cli, ReplayRoundTripOnTheHoverExample) {
   // GIVEN the shipped hover example and its inputs (hover until 1 s, then a step to 16 N)
   const fs::path out = dir_ / "sub" / "states.csv";

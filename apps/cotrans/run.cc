@@ -109,6 +109,11 @@ void print_summary(const Summary& s, const Scenario& sc, const std::string& dir)
   std::printf("  last-10-s max (true state): d_eL %s m, d_ei %s m, |d_eij| %s m\n",
               tail(s.true_d_eL).c_str(), tail(s.true_d_ei).c_str(),
               tail(s.true_d_eij_abs).c_str());
+  if (s.barrier_clipped_samples > 0)
+    std::printf("  funnel projection (C13): measured errors projected at %ld control samples "
+                "(%ld projections), first at t = %.3f s\n",
+                s.barrier_clipped_samples, s.barrier_clipped_projections,
+                s.barrier_clipped_first_time.value_or(0.0));
   std::printf("  thrust: max commanded %.2f N, max applied %.2f N, saturated %.3f s; "
               "min tension %.3f N; slack events %ld; deadlocks %ld\n",
               s.max_commanded_thrust, s.max_applied_thrust, s.time_saturated, s.min_tension,

@@ -98,6 +98,13 @@ struct Summary {
   /// Gamma of eq. (4) is singular there), and the first such time.
   long attitude_assumption_samples = 0;
   std::optional<double> attitude_assumption_first_time;
+  /// C13 (corrected variant): control samples at which the controller projected some measured
+  /// error onto a funnel's inner edge (ControllerOutput::barrier_clipped > 0), the sum of those
+  /// projections over the samples (one per payload, vehicle or pair error projected), and the
+  /// first such time. Always 0 for the printed variant.
+  long barrier_clipped_samples = 0;
+  long barrier_clipped_projections = 0;
+  std::optional<double> barrier_clipped_first_time;
   double simulated_time = 0.0, wall_time = 0.0;
   long control_steps = 0, integration_steps = 0;
   std::optional<WindSummary> wind;  ///< set when environment.wind is on

@@ -66,6 +66,11 @@ json summary_to_json(const Summary& s, const Scenario& scenario, bool include_wa
       {"samples_outside", s.attitude_assumption_samples},
       {"first_time", s.attitude_assumption_first_time ? json(*s.attitude_assumption_first_time)
                                                       : json(nullptr)}};
+  j["barrier_clipped"] = {
+      {"samples", s.barrier_clipped_samples},
+      {"projections", s.barrier_clipped_projections},
+      {"first_time", s.barrier_clipped_first_time ? json(*s.barrier_clipped_first_time)
+                                                  : json(nullptr)}};
   if (s.wind) {
     const WindSummary& w = *s.wind;
     j["wind"] = {{"mean", {w.mean.x(), w.mean.y(), w.mean.z()}},
