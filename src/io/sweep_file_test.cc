@@ -1,11 +1,13 @@
 // Sweep files: checking (errors name file, key, line before any flight), draws that depend
 // only on (seed, member, key), factors applied at their key paths, derived keys, members'
-// rows and the summary's statistics.
+// rows (the measured and the true-state tail side by side) and the summary's statistics.
 #include "io/sweep_file.h"
 
 #include <cmath>
 #include <filesystem>
 #include <set>
+#include <string>
+#include <utility>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -291,6 +293,38 @@ TEST(SweepMembers, GivenARefusedAndAHeldMember_WhenRun_ThenRowsAndSummaryCountTh
   ASSERT_EQ(s["by_factor"][0]["bins"].size(), 2u);  // one bin per grid value
   EXPECT_EQ(s["worst_members"][0]["member"], 1);    // the refused one first
   EXPECT_THAT(s["worst_members"][0]["command"].get<std::string>(), HasSubstr("--member 1"));
+}
+
+TEST(SweepMembers, GivenAFlownMember_WhenItsRowIsWritten_ThenTheTrueStateTailSitsBesideTheMeasured) {
+  // GIVEN test-short flown as a member, and a refused member (the payload 20 m off)
+  SweepPlan p;
+  ASSERT_FALSE(load("count: 1\nfactors:\n  initial.offset[0]: {grid: [0, 20]}\n", p));
+  const MemberRow held = run_member(p, 0), refused = run_member(p, 1);
+  ASSERT_TRUE(held.summary);
+  // WHEN their rows are written and read back
+  const std::string csv = members_csv_header(p) + format_member_row(p, held) + format_member_row(p, refused);
+  MembersTable t;
+  ASSERT_FALSE(parse_members_csv(csv, "m.csv", t));
+  ASSERT_EQ(t.rows.size(), 2u);
+  // THEN the true-state columns follow the measured ones and hold the summary's true-state
+  // last-10-s maxima (round trip), empty for the refused member
+  const int measured = t.find("last10_d_eij"), truth = t.find("last10_true_d_eL");
+  ASSERT_GE(measured, 0);
+  EXPECT_EQ(truth, measured + 1);
+  const Summary& s = *held.summary;
+  const std::pair<const char*, const TailStats*> cols[] = {{"last10_true_d_eL", &s.true_d_eL},
+                                                           {"last10_true_d_ei", &s.true_d_ei},
+                                                           {"last10_true_d_eij", &s.true_d_eij_abs}};
+  for (const auto& [name, tail] : cols) {
+    const int c = t.find(name);
+    ASSERT_GE(c, 0) << name;
+    ASSERT_TRUE(tail->last_10s_max) << name;
+    EXPECT_EQ(std::stod(t.rows[0][static_cast<std::size_t>(c)]), *tail->last_10s_max) << name;
+    EXPECT_EQ(t.rows[1][static_cast<std::size_t>(c)], "") << name;
+  }
+  // (no sensing in test-short: the true state's equal the measured ones)
+  EXPECT_NEAR(std::stod(t.rows[0][static_cast<std::size_t>(t.find("last10_true_d_eL"))]),
+              std::stod(t.rows[0][static_cast<std::size_t>(t.find("last10_d_eL"))]), 1e-12);
 }
 
 }  // namespace

@@ -22,8 +22,9 @@ using json = nlohmann::ordered_json;
 // The columns after the factors, before wall_time (docs/sweep.md lists their meaning).
 const std::vector<std::string> kOutcomeColumns = {
     "first_violation_time", "first_violation_family", "worst_ratio_payload", "worst_ratio_uav",
-    "worst_ratio_separation", "last10_d_eL", "last10_d_ei", "last10_d_eij", "min_tension",
-    "slack_events", "max_thrust", "time_saturated", "simulated_time"};
+    "worst_ratio_separation", "last10_d_eL", "last10_d_ei", "last10_d_eij", "last10_true_d_eL",
+    "last10_true_d_ei", "last10_true_d_eij", "min_tension", "slack_events", "max_thrust",
+    "time_saturated", "simulated_time"};
 
 std::string num(double v) { return fmt::format("{:.17g}", v); }
 std::string opt(const std::optional<double>& v) { return v ? num(*v) : std::string(); }
@@ -111,6 +112,8 @@ std::string format_member_row(const SweepPlan& plan, const MemberRow& row) {
     cells.push_back(v ? family_name(v->family) : "");
     for (const FamilyStats* f : {&s->payload, &s->uav, &s->separation}) cells.push_back(num(f->worst_ratio));
     for (const TailStats* t : {&s->d_eL, &s->d_ei, &s->d_eij_abs}) cells.push_back(opt(t->last_10s_max));
+    for (const TailStats* t : {&s->true_d_eL, &s->true_d_ei, &s->true_d_eij_abs})
+      cells.push_back(opt(t->last_10s_max));
     cells.push_back(num(s->min_tension));
     cells.push_back(std::to_string(s->slack_events));
     cells.push_back(num(s->max_commanded_thrust));
