@@ -143,14 +143,21 @@ TEST(CorrectedStep, ExactDerivativesMatchFiniteDifferences) {
     ReferenceSample ref(sc.N);
     Measurement meas(sc.N);
     sc.fill(0.0, ref, meas);
-    const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+    const Eigen::VectorXd x0 = initial_estimates(p, sc.model, meas);
     ControllerWorkspace ws(sc.model);
     ControllerOutput o(p, sc.N), op(p, sc.N), om(p, sc.N);
     const double t = 0.3, h = 1e-5;
+    // C15's washout state moves along at its rate at t
+    const int sm = est::swing_mean(0, 0, sc.N);
+    Eigen::VectorXd mean_rate = Eigen::VectorXd::Zero(3 * sc.N);
     auto at = [&](double tt, ControllerOutput& out) {
       sc.fill(tt, ref, meas);
+      Eigen::VectorXd x = x0;
+      x.segment(sm, 3 * sc.N) += (tt - t) * mean_rate;
       controller_step(p, sc.model, ref, meas, x, ws, out);
     };
+    at(t, o);
+    mean_rate = o.estimate_dot.segment(sm, 3 * sc.N);
     // WHEN alpha_pL and alpha_pi are differentiated along time by central differences
     at(t, o);
     at(t + h, op);
@@ -345,7 +352,7 @@ TEST(CorrectedStep, SteadyForceEstimatesEnterTheForceLawsAndAdaptByTheVelocityEr
   EXPECT_LE(rate_edge.dot(outward), 1e-9 * outward.norm());
   // AND with C12 off the estimates change no command and stay where they are
   expect_switched_off_ignores(p, &Corrections::steady_force_estimates, sc, ref, meas, x0, x, zero, with);
-  const int from = est::disturbance_L(0, sc.N), count = est::size_corrected(sc.N) - from;
+  const int from = est::disturbance_L(0, sc.N), count = est::swing_mean(0, 0, sc.N) - from;
   EXPECT_EQ(with.estimate_dot.segment(from, count), Eigen::VectorXd::Zero(count));
 }
 
