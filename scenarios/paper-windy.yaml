@@ -6,8 +6,11 @@
 # 0.06 m^2, rotor drag 0.3 N s/m), and realistic sensing: positions sigma 2 cm, velocities
 # 5 cm/s, attitudes 0.01 rad, body rates 0.02 rad/s, payload and vehicles alike, all 10 ms
 # old. The random streams come from disturbance_seed (default 0). Everything else is
-# paper.yaml exactly. Keys: docs/scenario.md (environment, sensing); its verdict:
-# docs/robustness.md.
+# paper.yaml exactly but the formation's spread, 0.6 instead of 0.3: cables spread wider
+# hold the payload stiffer against gusts, and 0.6 is the widest at which Section V's lowest
+# attachment point keeps its cable's vertical load under a leaning formation (docs/
+# robustness.md, "The formation in wind"). Keys: docs/scenario.md (environment, sensing);
+# its verdict: docs/robustness.md.
 #
 gravity: 9.81
 duration: 40
@@ -51,7 +54,8 @@ reference:
   # The balanced formation: cable directions from the allocation of the reference
   # wrench plus an internal force spreading the cables (docs/paper-notes.md), built from the
   # path low-passed at 2 rad/s so that the 0.01 sin(25 t) term does not swing the cables.
-  formation: {rule: balanced, spread: 0.3, filter_bandwidth: 2, filter_order: 4}
+  # Spread 0.6 for wind (paper.yaml: 0.3): see the header.
+  formation: {rule: balanced, spread: 0.6, filter_bandwidth: 2, filter_order: 4}
 
 constraints:                         # Omega(t) = (start - end) exp(-rate t) + end
   payload:          {start: 7.8, end: 0.2, rate: 0.4}     # Omega_dHL
