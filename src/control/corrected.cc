@@ -149,8 +149,8 @@ double composite_inertia_rate(const ControllerParams& prm, int i, int N, const V
 }
 
 /// What every step of one corrected_step reads, and the output it writes: the inputs, the
-/// corrections under their labels C1-C13 (Corrections; C14 is read where it acts) and C13's
-/// inner edge. Built once per step; holds references only (no allocation).
+/// corrections under their labels C1-C13 (Corrections; C14 and C15 are read where they
+/// act) and C13's inner edge. Built once per step; holds references only (no allocation).
 struct StepContext {
   const ControllerParams& prm;
   const ControllerModel& mdl;
