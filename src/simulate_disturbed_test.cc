@@ -118,18 +118,24 @@ TEST(SensingInTheLoop, ConstraintsAreJudgedOnTheTrueState) {
   const Summary sum = simulate(s, &sink);
   ASSERT_FALSE(sum.numerical_failure);
   // THEN the logged deL is the true payload's distance from its reference, not the measured
-  //      one (0.5 m apart along x), and the summary's payload ratio follows the true deL
-  const auto& last = sink.rows().back();
-  auto error_of = [&](const char* x, const char* y, const char* z) {
-    return Vec3(last[sink.col(x)] - last[sink.col("xdL")], last[sink.col(y)] - last[sink.col("ydL")],
-                last[sink.col(z)] - last[sink.col("zdL")]).norm();
+  //      one (0.5 m apart along x) -- checked at the row where the two distances differ
+  //      most -- and the summary's payload ratio follows the true deL
+  auto error_of = [&](const std::vector<double>& row, const char* x, const char* y,
+                      const char* z) {
+    return Vec3(row[sink.col(x)] - row[sink.col("xdL")], row[sink.col(y)] - row[sink.col("ydL")],
+                row[sink.col(z)] - row[sink.col("zdL")]).norm();
   };
-  const double true_d = error_of("xL", "yL", "zL");
-  const double measured_d = error_of("xL_meas", "yL_meas", "zL_meas");
+  const auto& last = sink.rows().back();
   EXPECT_NEAR(last[sink.col("xL_meas")] - last[sink.col("xL")], 0.5, 1e-12);
-  EXPECT_NEAR(last[sink.col("deL")], true_d, 1e-12);
-  EXPECT_GT(std::abs(measured_d - true_d), 0.1);
-  EXPECT_GT(true_d, 0.1);  // the bias did steer the true payload away
+  double widest = 0.0;
+  for (const auto& row : sink.rows()) {
+    const double true_d = error_of(row, "xL", "yL", "zL");
+    const double measured_d = error_of(row, "xL_meas", "yL_meas", "zL_meas");
+    EXPECT_NEAR(row[sink.col("deL")], true_d, 1e-12);
+    widest = std::max(widest, std::abs(measured_d - true_d));
+  }
+  EXPECT_GT(widest, 0.1);  // the two distances do differ, so the check above can tell them apart
+  EXPECT_GT(error_of(last, "xL", "yL", "zL"), 0.1);  // the bias did steer the true payload away
   EXPECT_GE(sum.payload.worst_ratio, last[sink.col("deL")] / last[sink.col("OmegaL")]);
 }
 
