@@ -391,16 +391,22 @@ TEST(CorrectedStep, AMeasuredErrorOutsideAFunnelIsHeldAtItsInnerEdgeNotAFailure)
   EXPECT_EQ(out.barrier_clipped, 0);
 }
 
-TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {
-  // GIVEN a state, stepped with and without C9, and the payload displaced by +dx
-  std::mt19937 rng(13);
+/// A state whose payload is displaced by dx from where the desired cable directions were
+/// measured: every cable off its formation direction by the same displacement (the swing
+/// tests of C9 and C15).
+struct SwingCase {
+  testing::Scenario sc;
+  ControllerParams on;
+  ReferenceSample ref;
+  Measurement meas;
+};
+SwingCase displaced_payload(unsigned seed, const Vec3& dx) {
+  std::mt19937 rng(seed);
   testing::Scenario sc = testing::random_scenario(rng);
-  ControllerParams on = resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
-  ControllerParams off = on;
-  off.corrections.swing_damping = false;
+  const ControllerParams on =
+      resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
   ReferenceSample ref(sc.N);
   Measurement meas(sc.N);
-  const Vec3 dx(0.2, -0.1, 0.0);
   sc.L.p0 += dx;
   sc.fill(0.0, ref, meas);
   // the desired cable directions: the measured ones before the displacement
@@ -409,6 +415,15 @@ TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {
     ref.e_di[i].setZero();
     ref.e_di[i].col(0) = a.normalized();
   }
+  return {sc, on, ref, meas};
+}
+
+TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {
+  // GIVEN a state, stepped with and without C9, and the payload displaced by +dx
+  const Vec3 dx(0.2, -0.1, 0.0);
+  auto [sc, on, ref, meas] = displaced_payload(13, dx);
+  ControllerParams off = on;
+  off.corrections.swing_damping = false;
   const Eigen::VectorXd x = initial_estimates(on, sc.model, meas);
   ControllerWorkspace ws(sc.model);
   ControllerOutput a(on, sc.N), b(on, sc.N);
@@ -426,23 +441,11 @@ TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {
 
 TEST(CorrectedStep, SwingWashoutRemovesASteadyCableDifferenceFromTheDamping) {
   // GIVEN the displaced payload of the test above (every cable off its desired direction)
-  std::mt19937 rng(13);
-  testing::Scenario sc = testing::random_scenario(rng);
-  ControllerParams on = resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+  auto [sc, on, ref, meas] = displaced_payload(13, Vec3(0.2, -0.1, 0.0));
   ControllerParams plain = on;
   plain.corrections.swing_washout = false;
   ControllerParams off = on;
   off.corrections.swing_damping = false;
-  ReferenceSample ref(sc.N);
-  Measurement meas(sc.N);
-  const Vec3 dx(0.2, -0.1, 0.0);
-  sc.L.p0 += dx;
-  sc.fill(0.0, ref, meas);
-  for (int i = 0; i < sc.N; ++i) {
-    const Vec3 a = meas.p_L - dx + rotation_zyx(sc.Theta_L) * sc.model.r_i.col(i) - meas.p_i.col(i);
-    ref.e_di[i].setZero();
-    ref.e_di[i].col(0) = a.normalized();
-  }
   const Eigen::VectorXd x0 = initial_estimates(on, sc.model, meas);
   // AND a washout state that has settled on that difference
   Eigen::VectorXd x_settled = x0;
