@@ -6,7 +6,7 @@ seen from Python; docs/python.md describes the API with a walk-through.
     import cotrans
     sc = cotrans.Scenario.builtin("paper")
     r = cotrans.run(sc)
-    r.summary["constraints"]["held"], r.trajectory["t"]
+    r.summary["constraints_held"], r.trajectory["t"]
 """
 from ._cotrans import git_commit, version as __version__  # noqa: F401
 from ._scenario import Scenario, ScenarioError, ScenarioWarning, init  # noqa: F401
