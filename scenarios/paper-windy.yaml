@@ -7,9 +7,9 @@
 # 5 cm/s, attitudes 0.01 rad, body rates 0.02 rad/s, payload and vehicles alike, all 10 ms
 # old. The random streams come from disturbance_seed (default 0). Everything else is
 # paper.yaml exactly but the formation's spread, 0.6 instead of 0.3: cables spread wider
-# hold the payload stiffer against gusts, and 0.6 is the widest at which Section V's lowest
-# attachment point keeps its cable's vertical load under a leaning formation (docs/
-# robustness.md, "The formation in wind"). Keys: docs/scenario.md (environment, sensing);
+# hold the payload stiffer against gusts, and of 0.3, 0.6, 0.8 and 1.0 it is the widest at
+# which no member up to 6 m/s had Section V's lowest cable asked to go horizontal by the
+# leaning formation (docs/robustness.md, "The formation in wind"). Keys: docs/scenario.md (environment, sensing);
 # its verdict: docs/robustness.md.
 #
 gravity: 9.81
