@@ -15,6 +15,7 @@
 #include <numbers>
 #include <string>
 
+#include <Eigen/SVD>
 #include <fmt/format.h>
 
 #include "cotrans/control/allocation.h"
@@ -579,6 +580,22 @@ ReferenceFilter::Start ReferenceFilter::initial_state(double t0, double* x,
   return Start::kMatched;
 }
 
+// The orthogonal projection of u (3N, cable by cable) onto the internal forces with no
+// vertical component: the null space of P stacked with the rows that read each cable's z
+// (an SVD's right singular vectors beyond its rank span it).
+static Eigen::VectorXd horizontal_internal_projection(const Eigen::MatrixXd& P,
+                                                      const Eigen::VectorXd& u) {
+  const Eigen::Index n = P.cols(), N = n / 3;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(P.rows() + N, n);
+  A.topRows(P.rows()) = P;
+  for (Eigen::Index i = 0; i < N; ++i) A(P.rows() + i, 3 * i + 2) = 1.0;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+  svd.setThreshold(1e-10);
+  const Eigen::Index rank = svd.rank();
+  const auto V_null = svd.matrixV().rightCols(n - rank);
+  return V_null * (V_null.transpose() * u);
+}
+
 // ---------------------------------------------------------------------------------------
 // ReferenceGenerator
 // ---------------------------------------------------------------------------------------
@@ -616,7 +633,9 @@ std::string ReferenceGenerator::prepare_balanced() {
   for (int i = 0; i < N; ++i) pinv_i_[static_cast<size_t>(i)] = pinv.middleRows<3>(3 * i);
 
   // Internal force: every cable pushed along the inward horizontal direction of its
-  // attachment point (the UAV then sits outward), projected onto null(P).
+  // attachment point (the UAV then sits outward), projected onto null(P), or with
+  // internal_force: horizontal onto its part with no vertical component (docs/paper-notes.md,
+  // "The formation's internal force"), which moves no weight between the cables.
   const Vec3 centroid = r.rowwise().mean();
   Eigen::VectorXd u = Eigen::VectorXd::Zero(3 * N);
   for (int i = 0; i < N; ++i) {
@@ -624,13 +643,19 @@ std::string ReferenceGenerator::prepare_balanced() {
     h.z() = 0.0;
     if (h.norm() > 1e-9) u.segment<3>(3 * i) = -h.normalized();
   }
-  const Eigen::VectorXd Pi_u = u - pinv * (alloc.P * u);  // (I - P^T (P P^T)^-1 P) u
+  const bool horizontal = f.internal_force == FormationSpec::InternalForce::kHorizontal;
+  const Eigen::VectorXd Pi_u = horizontal ? horizontal_internal_projection(alloc.P, u)
+                                          : Eigen::VectorXd(u - pinv * (alloc.P * u));  // (I - P^+ P) u
   t_int_ = Eigen::VectorXd::Zero(3 * N);
   if (f.spread > 0.0) {
     const double norm = Pi_u.norm();
     if (!(norm > 1e-6 * std::sqrt(static_cast<double>(N)))) {
-      return "reference.formation.spread: the attachment points leave no outward internal "
-             "force in the null space of P; set spread: 0";
+      return horizontal
+                 ? "reference.formation.internal_force: the attachment points leave no outward "
+                   "horizontal internal force in the null space of P; use internal_force: "
+                   "projected or set spread: 0"
+                 : "reference.formation.spread: the attachment points leave no outward internal "
+                   "force in the null space of P; set spread: 0";
     }
     // RMS per cable = spread m_L g / N.
     t_int_ = (f.spread * geo.m_L * geo.g / N * std::sqrt(static_cast<double>(N)) / norm) * Pi_u;

@@ -631,6 +631,51 @@ TEST(BalancedFormation, InternalForceIsInTheNullSpaceWithTheRequestedSize) {
   }
 }
 
+TEST(BalancedFormation, HorizontalInternalForceMovesNoWeightBetweenTheCables) {
+  // GIVEN Section V's irregular team (attachment points at several heights) hovering with
+  //       a wide spread, 1.5, whose projected internal force takes more vertical load off
+  //       cable 3 than the payload's weight gives it
+  const FormationGeometry geo = section_v_geometry();
+  Eigen::Matrix3Xd r(3, 4);
+  for (int i = 0; i < 4; ++i) r.col(i) = geo.r_i[static_cast<size_t>(i)];
+  const Matrix6Xd P = allocation_matrix(r);
+  ReferenceSpec spec;
+  spec.payload_position = {"0", "0", "-2"};
+  ReferenceSpec horizontal = balanced(spec, 1.5);
+  horizontal.formation.internal_force = FormationSpec::InternalForce::kHorizontal;
+  const ReferenceGenerator projected = make(balanced(spec, 1.5), geo);
+  const ReferenceGenerator level = make(horizontal, geo);
+  const ReferenceGenerator none = make(balanced(spec, 0.0), geo);
+  // WHEN each is sampled
+  ReferenceSample s_p = projected.make_sample(), s_h = level.make_sample();
+  ReferenceFault fault;
+  // THEN the projected formation is refused (cable 3 would hang above its UAV), naming the cable
+  EXPECT_FALSE(projected.sample(0.0, s_p, &fault));
+  EXPECT_EQ(fault.signal, ReferenceFault::Signal::kFormationCable);
+  EXPECT_EQ(fault.index, 2);
+  // AND the horizontal one is not: its internal force changes no wrench, has no vertical
+  //     part and the requested RMS size, so every cable keeps the vertical load it has
+  //     without a spread, and the team spreads outward on the whole (with attachment
+  //     points at several heights the moment balance can pull a single UAV inward)
+  ASSERT_TRUE(level.sample(0.0, s_h, &fault)) << level.describe(fault);
+  const Eigen::VectorXd& t = level.internal_force();
+  EXPECT_LT((P * t).norm(), 1e-12);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(t[3 * i + 2], 0.0, 1e-12) << "cable " << i;
+  EXPECT_NEAR(t.norm() / std::sqrt(4.0), 1.5 * 2.0 * 9.81 / 4, 1e-12);
+  const ReferenceSample s0 = sample_ok(none, 0.0);
+  const Vec3 c = r.rowwise().mean();
+  double outward = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    const double vertical = s_h.T_ref[ui](0) * s_h.e_di[ui](2, 0);
+    const double vertical0 = s0.T_ref[ui](0) * s0.e_di[ui](2, 0);
+    EXPECT_NEAR(vertical, vertical0, 1e-9) << "cable " << i;
+    const Vec3 h = Vec3(r(0, i) - c.x(), r(1, i) - c.y(), 0).normalized();
+    outward += (s_h.p_di[ui].col(0) - s0.p_di[ui].col(0)).dot(h) / 4.0;
+  }
+  EXPECT_GT(outward, 0.5);
+}
+
 TEST(BalancedFormation, LeansIntoASteadyLoadWithExactDerivatives) {
   // GIVEN the balanced rule on balanced_attitude_spec's path with a moving attitude reference
   //       and a nominal inertia, and a steady load f(t) = f0 + f1 (t - t0) + f2 (t - t0)^2 / 2

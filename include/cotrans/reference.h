@@ -90,6 +90,16 @@ struct FormationSpec {
   /// hover a symmetric team's cables lean atan(spread) from vertical. The default 0.5
   /// (26.6 deg) is justified in docs/paper-notes.md, "Balanced formation".
   double spread = 0.5;
+  /// Balanced rule: which internal forces the spread is drawn from (docs/paper-notes.md,
+  /// "The formation's internal force"). kProjected (the default): u projected onto all of
+  /// null(P), as above; at attachment points of different heights the result has vertical
+  /// parts, which move weight between the cables. kHorizontal: u projected onto the
+  /// internal forces with no vertical component, so every cable keeps the vertical load of
+  /// the wrench alone and a steady load the formation leans into cannot turn a cable
+  /// horizontal through the spread (they span at least 2N - 5 dimensions; a team whose u
+  /// has no part in them is refused at set-up, naming the key).
+  enum class InternalForce { kProjected, kHorizontal };
+  InternalForce internal_force = InternalForce::kProjected;
   /// Balanced rule: the nominal payload inertia J_n [kg m^2] (payload frame) used for the
   /// moment M_ref the attitude reference needs. The team does not know J_L (Assumption 3),
   /// so the default is zero: M_ref = 0, the attitude loop supplies the moment by feedback.
