@@ -6,10 +6,13 @@
 # 0.06 m^2, rotor drag 0.3 N s/m), and realistic sensing: positions sigma 2 cm, velocities
 # 5 cm/s, attitudes 0.01 rad, body rates 0.02 rad/s, payload and vehicles alike, all 10 ms
 # old. The random streams come from disturbance_seed (default 0). Everything else is
-# paper.yaml exactly but the formation's spread, 0.6 instead of 0.3: cables spread wider
-# hold the payload stiffer against gusts, and of 0.3, 0.6, 0.8 and 1.0 it is the widest at
-# which no member up to 6 m/s had Section V's lowest cable asked to go horizontal by the
-# leaning formation (docs/robustness.md, "The formation in wind"). Keys: docs/scenario.md (environment, sensing);
+# paper.yaml exactly but the formation: spread 1.2 instead of 0.3, drawn from the horizontal
+# internal forces (internal_force: horizontal). Cables spread wider hold the payload stiffer
+# against gusts; a horizontal internal force moves no weight between the cables, so the
+# leaning formation (C14) cannot take Section V's lowest cable to the horizontal, which
+# stopped 36 of paper-disturbed's 1000 members with spread 0.6 and the projected internal
+# force (docs/robustness.md, "A spread that moves no weight"). Keys: docs/scenario.md
+# (environment, sensing, formation);
 # its verdict: docs/robustness.md.
 #
 gravity: 9.81
@@ -54,8 +57,10 @@ reference:
   # The balanced formation: cable directions from the allocation of the reference
   # wrench plus an internal force spreading the cables (docs/paper-notes.md), built from the
   # path low-passed at 2 rad/s so that the 0.01 sin(25 t) term does not swing the cables.
-  # Spread 0.6 for wind (paper.yaml: 0.3): see the header.
-  formation: {rule: balanced, spread: 0.6, filter_bandwidth: 2, filter_order: 4}
+  # Spread 1.2, horizontal internal force, for wind (paper.yaml: 0.3, projected): see the
+  # header.
+  formation: {rule: balanced, spread: 1.2, internal_force: horizontal, filter_bandwidth: 2,
+              filter_order: 4}
 
 constraints:                         # Omega(t) = (start - end) exp(-rate t) + end
   payload:          {start: 7.8, end: 0.2, rate: 0.4}     # Omega_dHL

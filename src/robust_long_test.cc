@@ -204,12 +204,14 @@ TEST(RobustClosedLoop, SteadyWindIsCarriedByTheForceEstimatesAndALeaningFormatio
   // GIVEN Section V in scenarios/paper-windy.yaml's 3 m/s mean wind, its turbulence and
   //       sensing errors removed: a steady drag of ~2.6 N on the payload box and ~1.3 N on
   //       each vehicle that the controller is not told about
-  //       (and in Section V's formation, spread 0.3: paper-windy flies 0.6, which holds the
-  //       payload stiffer, docs/robustness.md, "The formation in wind")
+  //       (and in Section V's formation, spread 0.3, projected: paper-windy flies 1.2 with the
+  //       horizontal internal force, which holds the payload stiffer, docs/robustness.md,
+  //       "A spread that moves no weight")
   Scenario with = testing::load_shipped_scenario("paper-windy.yaml");
   with.environment.wind.turbulence.reset();
   with.sensing = SensingSpec{};
   with.reference.formation.spread = 0.3;
+  with.reference.formation.internal_force = FormationSpec::InternalForce::kProjected;
   ASSERT_FALSE(finalize_scenario(with));
   Scenario without = with, upright = with;
   without.controller.corrections.steady_force_estimates = false;  // use_C12: 0
