@@ -598,6 +598,22 @@ TEST(BalancedFormation, AllocationReproducesTheReferenceWrenchAtRandomTimes) {
   }
 }
 
+// Section V's irregular team (attachment points at several heights) hovering at
+// p_dL = (0, 0, -2): its geometry, the attachment points r_i as columns and P of (14).
+struct HoveringTeam {
+  FormationGeometry geo;
+  Eigen::Matrix3Xd r;
+  Matrix6Xd P;
+  ReferenceSpec spec;
+};
+HoveringTeam hovering_section_v_team() {
+  HoveringTeam t{section_v_geometry(), Eigen::Matrix3Xd(3, 4), Matrix6Xd(), ReferenceSpec{}};
+  for (int i = 0; i < 4; ++i) t.r.col(i) = t.geo.r_i[static_cast<size_t>(i)];
+  t.P = allocation_matrix(t.r);
+  t.spec.payload_position = {"0", "0", "-2"};
+  return t;
+}
+
 TEST(BalancedFormation, InternalForceIsInTheNullSpaceWithTheRequestedSize) {
   // GIVEN Section V's irregular team (attachment points at several heights) and spreads
   //       0.25 and 0.5
@@ -605,12 +621,7 @@ TEST(BalancedFormation, InternalForceIsInTheNullSpaceWithTheRequestedSize) {
   // THEN the internal force changes no net wrench (P t_int = 0), its RMS size per cable is
   //      spread m_L g / N, it scales linearly with spread, and at hover it moves every UAV
   //      horizontally outward of its attachment point (seen from the attachment centroid).
-  const FormationGeometry geo = section_v_geometry();
-  Eigen::Matrix3Xd r(3, 4);
-  for (int i = 0; i < 4; ++i) r.col(i) = geo.r_i[static_cast<size_t>(i)];
-  const Matrix6Xd P = allocation_matrix(r);
-  ReferenceSpec spec;
-  spec.payload_position = {"0", "0", "-2"};
+  const auto [geo, r, P, spec] = hovering_section_v_team();
   const ReferenceGenerator g25 = make(balanced(spec, 0.25), geo);
   const ReferenceGenerator g50 = make(balanced(spec, 0.5), geo);
   const Eigen::VectorXd& t25 = g25.internal_force();
@@ -635,12 +646,7 @@ TEST(BalancedFormation, HorizontalInternalForceMovesNoWeightBetweenTheCables) {
   // GIVEN Section V's irregular team (attachment points at several heights) hovering with
   //       a wide spread, 1.5, whose projected internal force takes more vertical load off
   //       cable 3 than the payload's weight gives it
-  const FormationGeometry geo = section_v_geometry();
-  Eigen::Matrix3Xd r(3, 4);
-  for (int i = 0; i < 4; ++i) r.col(i) = geo.r_i[static_cast<size_t>(i)];
-  const Matrix6Xd P = allocation_matrix(r);
-  ReferenceSpec spec;
-  spec.payload_position = {"0", "0", "-2"};
+  const auto [geo, r, P, spec] = hovering_section_v_team();
   ReferenceSpec horizontal = balanced(spec, 1.5);
   horizontal.formation.internal_force = FormationSpec::InternalForce::kHorizontal;
   const ReferenceGenerator projected = make(balanced(spec, 1.5), geo);
