@@ -11,7 +11,8 @@
 # against gusts; a horizontal internal force moves no weight between the cables, so the
 # leaning formation (C14) cannot take Section V's lowest cable to the horizontal, which
 # stopped 36 of paper-disturbed's 1000 members with spread 0.6 and the projected internal
-# force (docs/robustness.md, "A spread that moves no weight"). Keys: docs/scenario.md
+# force (docs/robustness.md, "A spread that moves no weight"). The payload's velocity gain
+# K_2L is twice the default (the controller section). Keys: docs/scenario.md
 # (environment, sensing, formation);
 # its verdict: docs/robustness.md.
 #
@@ -69,8 +70,13 @@ constraints:                         # Omega(t) = (start - end) exp(-rate t) + e
   separation_lower: {start: 1.8, end: 0.1, rate: 0.15}    # Omega_Wij
 
 controller:
-  variant: corrected                 # every gain at the corrected variant's defaults
+  variant: corrected                 # every other gain at the corrected variant's defaults
                                      # (docs/scenario.md, docs/paper-notes.md)
+  K_2L: 12                           # 6 m_L: the payload's velocity loop at the vehicles'
+                                     # rate K_2i = 6 1/s instead of the default 3 m_L, to
+                                     # reject gusts; it needs the tension margin of this
+                                     # file's spread (with Section V's spread 0.3 a cable
+                                     # goes slack in the start): docs/robustness.md
 
 # Drawing only. The paper's Figure 5 shows two cylinders that the N-shaped path bends around
 # but gives no coordinates: these are placed beside the path, on the inner side of its two

@@ -77,5 +77,67 @@ TEST(Allocation, MinimumNormSolutionSolvesAndIsShortest) {
   }
 }
 
+/// sum_i |t_i . u_i|^2 + beta |t_i - (t_i . u_i) u_i|^2, C16's cost.
+double along_cable_cost(const Eigen::VectorXd& t, const Eigen::Matrix3Xd& u, double beta) {
+  double cost = 0.0;
+  for (Eigen::Index i = 0; i < u.cols(); ++i) {
+    const Vec3 t_i = t.segment<3>(3 * i);
+    const double along = t_i.dot(u.col(i));
+    cost += along * along + beta * (t_i - along * u.col(i)).squaredNorm();
+  }
+  return cost;
+}
+
+/// The force across each cable, summed over the cables.
+double across_cable_norm(const Eigen::VectorXd& t, const Eigen::Matrix3Xd& u) {
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < u.cols(); ++i) {
+    const Vec3 t_i = t.segment<3>(3 * i);
+    sum += (t_i - t_i.dot(u.col(i)) * u.col(i)).squaredNorm();
+  }
+  return std::sqrt(sum);
+}
+
+TEST(Allocation, AlongCableSolutionSolvesAndIsTheCheapestInItsWeights) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> G(0.0, 1.0);
+  for (int N : {3, 4, 7}) {
+    // GIVEN random attachment points, random cable directions (mostly downward, as hanging
+    // cables are) and random wrenches
+    Eigen::Matrix3Xd r(3, N), u(3, N);
+    for (int k = 0; k < r.size(); ++k) r.data()[k] = 0.5 * G(rng);
+    for (int i = 0; i < N; ++i) u.col(i) = Vec3(0.4 * G(rng), 0.4 * G(rng), 1.0).normalized();
+    const Allocation alloc(r);
+    ASSERT_EQ(alloc.rank, 6);
+    const Eigen::MatrixXd B = null_space_basis(alloc.P);
+    for (int trial = 0; trial < 20; ++trial) {
+      Vector6d w;
+      for (int k = 0; k < 6; ++k) w[k] = 10.0 * G(rng);
+      // WHEN it is allocated with beta = 1, 30 and 1000
+      Eigen::VectorXd t_min(3 * N), t_1(3 * N), t_30(3 * N), t_1000(3 * N);
+      min_norm_allocation(alloc, w, t_min);
+      along_cable_allocation(r, u, 1.0, w, t_1);
+      along_cable_allocation(r, u, 30.0, w, t_30);
+      along_cable_allocation(r, u, 1000.0, w, t_1000);
+      // THEN beta = 1 is the minimum-norm solution (35),
+      EXPECT_LT((t_1 - t_min).norm(), 1e-10 * (1 + t_min.norm()));
+      // every solution has the wrench w,
+      for (const Eigen::VectorXd* t : {&t_30, &t_1000})
+        EXPECT_LT((alloc.P * *t - w).norm(), 1e-9 * (1 + w.norm()));
+      // no other solution t + B c costs less in the weights (the optimum),
+      for (int k = 0; k < 5; ++k) {
+        Eigen::VectorXd c(B.cols());
+        for (Eigen::Index j = 0; j < c.size(); ++j) c[j] = 0.1 * G(rng);
+        EXPECT_GT(along_cable_cost(t_30 + B * c, u, 30.0), along_cable_cost(t_30, u, 30.0));
+      }
+      // AND a heavier weight asks the cables for less force across themselves
+      const double across_min = across_cable_norm(t_min, u);
+      const double across_30 = across_cable_norm(t_30, u);
+      EXPECT_LT(across_30, across_min + 1e-12);
+      EXPECT_LT(across_cable_norm(t_1000, u), across_30 + 1e-12);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace cotrans

@@ -95,6 +95,9 @@ constexpr ScalarKey kScalarCorrected[] = {
     {"omega_IL", &ControllerParams::omega_IL, true, kNotUsed, kDerived},
     {"barrier_margin", &ControllerParams::barrier_margin, true, kNotUsed, 0.05},
     {"omega_lean", &ControllerParams::omega_lean, true, kNotUsed, kDerived},
+    // C16: a force across a cable costs 30 times one along it (the ablation's plateau,
+    // docs/paper-notes.md, C16).
+    {"beta_across", &ControllerParams::beta_across, true, kNotUsed, 30.0},
 };
 // Not constexpr for C3's bound 1/(1 - tanh^2 1) alone (tanh is not constexpr in C++17).
 const VectorKey kVectorCorrected[] = {
@@ -135,6 +138,7 @@ constexpr SwitchKey kSwitches[] = {
     {"use_C13", &Corrections::funnel_projection},
     {"use_C14", &Corrections::leaning_formation},
     {"use_C15", &Corrections::swing_washout},
+    {"use_C16", &Corrections::along_cable_allocation},
 };
 constexpr ScalarKey kScalarEstimates[] = {
     {"delta_hat_1L0", &ControllerParams::delta_hat_1L0, false, 0.0, 0.0},
@@ -684,6 +688,7 @@ ControllerWorkspace::ControllerWorkspace(const ControllerModel& model)
       bracket(Eigen::VectorXd::Zero(model.num_uavs)),
       bracket_dot(Eigen::VectorXd::Zero(model.num_uavs)),
       t_ref(Eigen::VectorXd::Zero(3 * model.num_uavs)),
+      u_ref(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
       f_sep(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
       f_sep_dot(Eigen::Matrix3Xd::Zero(3, model.num_uavs)),
       pair_n(Eigen::Matrix3Xd::Zero(3, num_pairs(model.num_uavs))),

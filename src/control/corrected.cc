@@ -331,7 +331,7 @@ Vec3 ce_payload_attitude(const StepContext& c, const EulerKinematics& kin_L) {
 }
 
 /// Step 5, desired cable tensions: the wrench (R_dL^T F_dL, M_dL) of Eq. (35) allocated by
-/// P^+, with C5 around the formation's tensions t_ref. Writes ws.t, out.T_d, out.T_d_norm.
+/// P^+, with C5 around the formation's tensions t_ref and C16's weighting along the cables. Writes ws.t, out.T_d, out.T_d_norm.
 void desired_cable_tensions(const StepContext& c, const Vec3& F_dL, const Vec3& M_dL) {
   const int N = c.N;
   ControllerWorkspace& ws = c.ws;
@@ -356,7 +356,15 @@ void desired_cable_tensions(const StepContext& c, const Vec3& F_dL, const Vec3& 
     Vector6d w_ref;
     w_ref.noalias() = P * ws.t_ref;
     const Vector6d dw = w - w_ref;
-    ws.t.noalias() = P_pinv * dw;
+    if (c.prm.corrections.along_cable_allocation) {
+      // C16: the same wrench, with as little force across each formation cable as it
+      // allows (across costs beta_across times along).
+      for (int i = 0; i < N; ++i)
+        ws.u_ref.col(i) = R_dL_T * ref.e_di[static_cast<std::size_t>(i)].col(0);
+      along_cable_allocation(c.mdl.r_i, ws.u_ref, c.prm.beta_across, dw, ws.t);
+    } else {
+      ws.t.noalias() = P_pinv * dw;
+    }
     ws.t += ws.t_ref;
   } else {
     ws.t.noalias() = P_pinv * w;                                     // Eq. (35)

@@ -32,6 +32,16 @@ struct Allocation {
 void min_norm_allocation(const Allocation& alloc, const Vector6d& w,
                          Eigen::Ref<Eigen::VectorXd> t);
 
+/// C16 of the corrected design (docs/paper-notes.md, C16): the solution of P t = w that
+/// minimises sum_i |t_i . u_i|^2 + beta |t_i - (t_i . u_i) u_i|^2, i.e. the one that asks
+/// each cable for as little force across its direction u_i (unit, payload frame; one column
+/// per cable) as the wrench allows. With W_i^-1 = u_i u_i^T + (I - u_i u_i^T) / beta:
+///   t_i = W_i^-1 P_i^T y,   (sum_i P_i W_i^-1 P_i^T) y = w,   P_i = [I; S(r_i)].
+/// beta = 1 is the minimum-norm solution (35); beta > 0. t must have size 3N. No
+/// allocation (fixed-size 6 x 6 solve).
+void along_cable_allocation(const Eigen::Matrix3Xd& r_i, const Eigen::Matrix3Xd& u_i,
+                            double beta, const Vector6d& w, Eigen::Ref<Eigen::VectorXd> t);
+
 /// The matrix P^T (P P^T)^{-1} (3N x 6) itself, for precomputation.
 Eigen::MatrixXd min_norm_pseudo_inverse(const Allocation& alloc);
 

@@ -40,7 +40,7 @@ enum class ControllerVariant {
 /// The corrections of the corrected design (docs/paper-notes.md, "Corrected design"; listed
 /// with the equation each replaces in corrected.h), one switch each: true (the default) runs
 /// the correction, false the printed equation it replaces (the ablation study). The
-/// scenario keys use_C1 ... use_C15 (values 1 = on, 0 = off) map onto them one to one; the
+/// scenario keys use_C1 ... use_C16 (values 1 = on, 0 = off) map onto them one to one; the
 /// printed variant ignores them.
 struct Corrections {
   bool certainty_equivalence_thrust = true;  ///< C1: certainty-equivalence thrust u_i = rho_hat_mi u_bar_i, u_i3 > 0, atan2
@@ -58,6 +58,7 @@ struct Corrections {
   bool funnel_projection = true;             ///< C13: measured errors outside a funnel projected onto its inner edge in (15)
   bool leaning_formation = true;             ///< C14: the balanced formation leans into C12's payload estimate (needs C12)
   bool swing_washout = true;                 ///< C15: C9 acts on the swing only: a steady cable lean washed out of (38) (needs C9)
+  bool along_cable_allocation = true;        ///< C16: (35)'s correction of C5 asks each cable for force along its formation direction first (needs C5)
 };
 
 /// Every gain of Section IV under its Section IV name. Per-vehicle gains are vectors of
@@ -168,6 +169,11 @@ struct ControllerParams {
   /// washout), so a steady difference (a cable held off its formation direction by a force
   /// the lean has not yet taken up) is not turned into a steady drift of the vehicle.
   std::vector<double> omega_sw_i;    ///< C15: corner of the washout [rad/s]
+  /// C16: C5's correction P^+ (w - P t_ref) is allocated with a force across a cable's
+  /// formation direction e_di costing beta_across times one along it, so the payload's
+  /// feedback is carried by tension differences (delivered at once) rather than by forces
+  /// across the cables (delivered only as the vehicles move). 1 is the minimum norm.
+  double beta_across = kNotSet;      ///< C16: weight of across-cable force [1]
 
   /// Keys whose values resolve_controller_params derived from the known model (the
   /// corrected defaults that scale with the team: docs/paper-notes.md, "Scale-free
@@ -406,6 +412,7 @@ struct ControllerWorkspace {
   Eigen::Matrix3Xd E, E_dot;           ///< E_i and its time derivative (3 x N)
   Eigen::VectorXd bracket, bracket_dot;  ///< bracket of (38) and its derivative (N)
   Eigen::VectorXd t_ref;               ///< corrected: the formation's tensions (3N)
+  Eigen::Matrix3Xd u_ref;              ///< corrected, C16: the formation's cable directions, payload frame (3 x N)
   Eigen::Matrix3Xd f_sep, f_sep_dot;   ///< corrected: separation terms of alpha_pi (3 x N)
   /// corrected, per pair k = pair_index(i, j, N): n_ij and its rate (3 x N(N-1)/2), and
   /// the pair's scalars, one column each (N(N-1)/2 x 8, implementation-defined).

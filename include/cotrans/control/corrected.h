@@ -45,6 +45,9 @@
 //     filtered payload estimate (formation_load()), so the cables carry a steady force.
 //  C15 (38) via C9, not in the paper: C9's cable-direction difference less its own low-pass
 //     (a washout at omega_sw_i), so a steady difference does not drive a vehicle's drift.
+//  C16 (35) via C5, not in the paper: C5's correction allocated with a force across a
+//     formation cable costing beta_across times one along it, so the payload's feedback
+//     becomes tension differences, which the vehicles deliver at once.
 //  The C7 caps also bound the velocity feedback K_2 z_2 of (21), (42) at a_max.
 #include <Eigen/Core>
 
