@@ -1,5 +1,5 @@
 // The corrected design (docs/paper-notes.md, "Corrected design"): Section IV's structure with the
-// corrections C1-C15 listed in include/cotrans/control/corrected.h and justified in
+// corrections C1-C16 listed in include/cotrans/control/corrected.h and justified in
 // docs/paper-notes.md, "Corrected design". Every line that keeps a printed equation cites it; every
 // line that replaces one names the correction. With a correction off (Corrections; scenario key
 // use_Ck: 0) the printed equation runs instead (the printed pieces are shared with printed.cc

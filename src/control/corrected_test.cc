@@ -474,6 +474,39 @@ TEST(CorrectedStep, SwingWashoutRemovesASteadyCableDifferenceFromTheDamping) {
   }
 }
 
+TEST(CorrectedStep, AlongCableAllocationKeepsTheWrenchAndAsksLessAcrossTheCables) {
+  // GIVEN the displaced payload of the tests above (its loop asks for a sideways force),
+  // stepped with C16 and without (C5's minimum-norm correction)
+  auto [sc, on, ref, meas] = displaced_payload(13, Vec3(0.2, -0.1, 0.0));
+  ControllerParams off = on;
+  off.corrections.along_cable_allocation = false;
+  const Eigen::VectorXd x = initial_estimates(on, sc.model, meas);
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput a(on, sc.N), b(on, sc.N);
+  // WHEN stepped
+  controller_step(on, sc.model, ref, meas, x, ws, a);
+  controller_step(off, sc.model, ref, meas, x, ws, b);
+  ASSERT_TRUE(a.ok && b.ok) << a.failure << b.failure;
+  // THEN both deliver the same wrench to the payload,
+  const Mat3 R_dL_T = rotation_zyx(ref.Theta_dL.col(0)).transpose();
+  Vec3 dF = Vec3::Zero(), dM = Vec3::Zero();
+  double across_a = 0.0, across_b = 0.0;
+  for (int i = 0; i < sc.N; ++i) {
+    const Vec3 d = a.T_d.col(i) - b.T_d.col(i);
+    dF += d;
+    dM += sc.model.r_i.col(i).cross(d);
+    const Vec3 u = R_dL_T * ref.e_di[i].col(0);
+    across_a += (a.T_d.col(i) - a.T_d.col(i).dot(u) * u).squaredNorm();
+    across_b += (b.T_d.col(i) - b.T_d.col(i).dot(u) * u).squaredNorm();
+  }
+  EXPECT_LT(dF.norm(), 1e-9);
+  EXPECT_LT(dM.norm(), 1e-9);
+  // AND C16 asks the cables for less force across their formation directions
+  EXPECT_LT(across_a, 0.5 * across_b);
+  // AND the two differ (the switch reaches the law)
+  EXPECT_GT((a.T_d - b.T_d).norm(), 1e-3);
+}
+
 TEST(CorrectedStep, MakesNoHeapAllocation) {
   // GIVEN a sized workspace and output and a random state
   ASSERT_TRUE(testing::allocation_counter_works());
