@@ -183,20 +183,28 @@ TEST(RobustClosedLoop, FastReferenceTermDoesNotPumpALightPayloadsTorsionalMode) 
   ASSERT_FALSE(err) << err->to_string();
   with.model.payload.inertia *= 0.134;
   ASSERT_FALSE(finalize_scenario(with));
-  Scenario without = with;
-  without.controller.corrections.filtered_path_feedforward = false;  // use_C11: 0
-  // WHEN flown with C11 (the path's rates fed forward through the 10 rad/s filter) and
-  //      without it (the reference's own rates fed forward)
-  MemorySink sink_with, sink_without;
+  Scenario only_C16 = with;
+  only_C16.controller.corrections.filtered_path_feedforward = false;  // use_C11: 0
+  Scenario without = only_C16;
+  without.controller.corrections.along_cable_allocation = false;  // use_C16: 0
+  // WHEN flown with C11 (the path's rates fed forward through the 10 rad/s filter), without
+  //      it (the reference's own rates fed forward) but with C16 (the payload's feedback
+  //      along the cables), and without either
+  MemorySink sink_with, sink_only_C16, sink_without;
   fly("light payload, fast term, C11", with, sink_with);
+  const Summary r_C16 = simulate(only_C16, &sink_only_C16, {});
   const Summary r = simulate(without, &sink_without, {});
-  // THEN with C11 every objective holds and the yaw settles; without it the yaw mode is
-  //      pumped into a sustained oscillation: the mechanism is real
+  // THEN with C11 every objective holds and the yaw settles; without C11 and C16 the yaw mode
+  //      is pumped into a sustained oscillation (the mechanism is real); C16 alone also keeps
+  //      it from growing (measured when C16 was introduced: docs/ablation.md, without C11)
   const double pp_with = yaw_error_peak_to_peak(sink_with, 10.0);
+  const double pp_C16 = yaw_error_peak_to_peak(sink_only_C16, 10.0);
   const double pp_without = yaw_error_peak_to_peak(sink_without, 10.0);
-  std::cout << "[fast-term] yaw p-p after 10 s: with C11 " << pp_with << " rad, without "
-            << pp_without << " rad (held without C11: " << r.constraints_held << ")\n";
+  std::cout << "[fast-term] yaw p-p after 10 s: with C11 " << pp_with << " rad, C16 alone "
+            << pp_C16 << " rad (held: " << r_C16.constraints_held << "), neither "
+            << pp_without << " rad (held: " << r.constraints_held << ")\n";
   EXPECT_LT(pp_with, 0.02);
+  EXPECT_LT(pp_C16, 0.02);
   EXPECT_GT(pp_without, 0.2);
 }
 
@@ -204,7 +212,7 @@ TEST(RobustClosedLoop, SteadyWindIsCarriedByTheForceEstimatesAndALeaningFormatio
   // GIVEN Section V in scenarios/paper-windy.yaml's 3 m/s mean wind, its turbulence and
   //       sensing errors removed: a steady drag of ~2.6 N on the payload box and ~1.3 N on
   //       each vehicle that the controller is not told about
-  //       (and in Section V's formation, spread 0.3, projected: paper-windy flies 1.2 with the
+  //       (in Section V's formation, spread 0.3, projected: paper-windy flies 1.2 with the
   //       horizontal internal force, which holds the payload stiffer, docs/robustness.md,
   //       "A spread that moves no weight")
   Scenario with = testing::load_shipped_scenario("paper-windy.yaml");
@@ -212,6 +220,10 @@ TEST(RobustClosedLoop, SteadyWindIsCarriedByTheForceEstimatesAndALeaningFormatio
   with.sensing = SensingSpec{};
   with.reference.formation.spread = 0.3;
   with.reference.formation.internal_force = FormationSpec::InternalForce::kProjected;
+  // AND the default payload gain (paper-windy doubles it for gusts, which needs its wider
+  //     spread's tension margin: docs/paper-notes.md, C16): K_2L 3 m_L, omega_IL its sixth
+  with.controller.K_2L = 3.0 * with.model.payload.mass;
+  with.controller.omega_IL = with.controller.K_2L / with.model.payload.mass / 6.0;
   ASSERT_FALSE(finalize_scenario(with));
   Scenario without = with, upright = with;
   without.controller.corrections.steady_force_estimates = false;  // use_C12: 0

@@ -282,7 +282,7 @@ TEST(ControllerParams, CorrectionSwitchesAreBooleansUnderTheirScenarioKeys) {
   // WHEN use_C7 and use_C14 are set to 0 by key
   ASSERT_TRUE(set_controller_param(p, "use_C7", {0.0}, 4, &err)) << err;
   ASSERT_TRUE(set_controller_param(p, "use_C14", {0.0}, 4, &err)) << err;
-  // THEN exactly those switches are off, and the keys read back as 0 / 1 in order C1..C15
+  // THEN exactly those switches are off, and the keys read back as 0 / 1 in order C1..C16
   EXPECT_FALSE(p.corrections.speed_caps);
   EXPECT_FALSE(p.corrections.leaning_formation);
   EXPECT_TRUE(p.corrections.swing_damping);
@@ -294,8 +294,8 @@ TEST(ControllerParams, CorrectionSwitchesAreBooleansUnderTheirScenarioKeys) {
       values.push_back(v.at(0));
     }
   });
-  ASSERT_EQ(keys.size(), 15u);
-  for (int k = 0; k < 15; ++k) {
+  ASSERT_EQ(keys.size(), 16u);
+  for (int k = 0; k < 16; ++k) {
     EXPECT_EQ(keys[k], "use_C" + std::to_string(k + 1));
     EXPECT_EQ(values[k], k == 6 || k == 13 ? 0.0 : 1.0) << keys[k];
   }
