@@ -418,18 +418,28 @@ SwingCase displaced_payload(unsigned seed, const Vec3& dx) {
   return {sc, on, ref, meas};
 }
 
+/// The case stepped once with its parameters (a) and once with one correction off (b).
+struct OnOff {
+  ControllerOutput a, b;
+};
+OnOff step_with_and_without(const SwingCase& c, bool Corrections::*correction) {
+  ControllerParams off = c.on;
+  off.corrections.*correction = false;
+  const Eigen::VectorXd x = initial_estimates(c.on, c.sc.model, c.meas);
+  ControllerWorkspace ws(c.sc.model);
+  OnOff r{ControllerOutput(c.on, c.sc.N), ControllerOutput(c.on, c.sc.N)};
+  controller_step(c.on, c.sc.model, c.ref, c.meas, x, ws, r.a);
+  controller_step(off, c.sc.model, c.ref, c.meas, x, ws, r.b);
+  return r;
+}
+
 TEST(CorrectedStep, SwingDampingMovesTheUavOverItsSwingingPayload) {
   // GIVEN a state, stepped with and without C9, and the payload displaced by +dx
   const Vec3 dx(0.2, -0.1, 0.0);
-  auto [sc, on, ref, meas] = displaced_payload(13, dx);
-  ControllerParams off = on;
-  off.corrections.swing_damping = false;
-  const Eigen::VectorXd x = initial_estimates(on, sc.model, meas);
-  ControllerWorkspace ws(sc.model);
-  ControllerOutput a(on, sc.N), b(on, sc.N);
+  const SwingCase c = displaced_payload(13, dx);
+  const auto& [sc, on, ref, meas] = c;
   // WHEN stepped
-  controller_step(on, sc.model, ref, meas, x, ws, a);
-  controller_step(off, sc.model, ref, meas, x, ws, b);
+  const auto [a, b] = step_with_and_without(c, &Corrections::swing_damping);
   // THEN C9 adds k_sw g (n_i - e_di) to alpha_pi, which points along the displacement
   for (int i = 0; i < sc.N; ++i) {
     const Vec3 d = a.alpha_pi.col(i) - b.alpha_pi.col(i);
@@ -477,15 +487,10 @@ TEST(CorrectedStep, SwingWashoutRemovesASteadyCableDifferenceFromTheDamping) {
 TEST(CorrectedStep, AlongCableAllocationKeepsTheWrenchAndAsksLessAcrossTheCables) {
   // GIVEN the displaced payload of the tests above (its loop asks for a sideways force),
   // stepped with C16 and without (C5's minimum-norm correction)
-  auto [sc, on, ref, meas] = displaced_payload(13, Vec3(0.2, -0.1, 0.0));
-  ControllerParams off = on;
-  off.corrections.along_cable_allocation = false;
-  const Eigen::VectorXd x = initial_estimates(on, sc.model, meas);
-  ControllerWorkspace ws(sc.model);
-  ControllerOutput a(on, sc.N), b(on, sc.N);
+  const SwingCase c = displaced_payload(13, Vec3(0.2, -0.1, 0.0));
+  const auto& [sc, on, ref, meas] = c;
   // WHEN stepped
-  controller_step(on, sc.model, ref, meas, x, ws, a);
-  controller_step(off, sc.model, ref, meas, x, ws, b);
+  const auto [a, b] = step_with_and_without(c, &Corrections::along_cable_allocation);
   ASSERT_TRUE(a.ok && b.ok) << a.failure << b.failure;
   // THEN both deliver the same wrench to the payload,
   const Mat3 R_dL_T = rotation_zyx(ref.Theta_dL.col(0)).transpose();
