@@ -36,41 +36,29 @@ void min_norm_allocation(const Allocation& alloc, const Vector6d& w,
   t.noalias() = alloc.P.transpose() * y;     // Eq. (35), P^T (...)
 }
 
-namespace {
-/// W_i^-1 = u u^T + (I - u u^T) / beta: the inverse of cable i's weight.
-Eigen::Matrix3d inverse_cable_weight(const Eigen::Vector3d& u, double beta) {
-  const double inv_beta = 1.0 / beta;
-  Eigen::Matrix3d W_inv = (1.0 - inv_beta) * (u * u.transpose());
-  W_inv.diagonal().array() += inv_beta;
-  return W_inv;
-}
-
-/// W_i^-1 P_i^T (3 x 6), P_i = [I; S(r_i)] the block of (14), so P_i^T = [I, S(r_i)^T].
-Eigen::Matrix<double, 3, 6> weighted_block_transpose(const Eigen::Matrix3d& W_inv,
-                                                     const Eigen::Vector3d& r) {
-  Eigen::Matrix<double, 3, 6> B;
-  B.leftCols<3>() = W_inv;
-  B.rightCols<3>() = W_inv * skew(r).transpose();
-  return B;
-}
-}  // namespace
-
 void along_cable_allocation(const Eigen::Matrix3Xd& r_i, const Eigen::Matrix3Xd& u_i,
                             double beta, const Vector6d& w, Eigen::Ref<Eigen::VectorXd> t) {
   const Eigen::Index N = r_i.cols();
-  // C16: A = sum_i P_i W_i^-1 P_i^T (6 x 6, symmetric positive definite when rank P = 6).
+  const double inv_beta = 1.0 / beta;
+  // C16: A = sum_i P_i W_i^-1 P_i^T with W_i^-1 = u u^T + (I - u u^T) / beta, i.e.
+  // A = sum_i (P_i P_i^T / beta + (1 - 1/beta) q_i q_i^T), q_i = P_i u_i = (u_i, r_i x u_i)
+  // the wrench of a unit tension along cable i (P_i = [I; S(r_i)], the block of (14)).
   Matrix6d A = Matrix6d::Zero();
   for (Eigen::Index i = 0; i < N; ++i) {
-    const Eigen::Matrix<double, 3, 6> B =
-        weighted_block_transpose(inverse_cable_weight(u_i.col(i), beta), r_i.col(i));
-    A.topRows<3>().noalias() += B;                          // I W^-1 P_i^T
-    A.bottomRows<3>().noalias() += skew(r_i.col(i)) * B;    // S(r_i) W^-1 P_i^T
+    Eigen::Matrix<double, 6, 3> P_i;
+    P_i.topRows<3>().setIdentity();                          // Eq. (14), I_3
+    P_i.bottomRows<3>() = skew(r_i.col(i));                  // Eq. (14), S(r_i)
+    const Vector6d q_i = P_i * u_i.col(i);
+    A.noalias() += inv_beta * (P_i * P_i.transpose());
+    A.noalias() += (1.0 - inv_beta) * (q_i * q_i.transpose());
   }
   const Vector6d y = A.llt().solve(w);
-  // C16: t_i = W_i^-1 P_i^T y.
-  for (Eigen::Index i = 0; i < N; ++i)
-    t.segment<3>(3 * i).noalias() =
-        weighted_block_transpose(inverse_cable_weight(u_i.col(i), beta), r_i.col(i)) * y;
+  // C16: t_i = W_i^-1 P_i^T y, with P_i^T y = y_F + S(r_i)^T y_M = y_F + y_M x r_i.
+  for (Eigen::Index i = 0; i < N; ++i) {
+    const Eigen::Vector3d u = u_i.col(i);
+    const Eigen::Vector3d v = y.head<3>() + y.tail<3>().cross(r_i.col(i));
+    t.segment<3>(3 * i) = inv_beta * v + (1.0 - inv_beta) * u.dot(v) * u;
+  }
 }
 
 Eigen::MatrixXd min_norm_pseudo_inverse(const Allocation& alloc) {

@@ -331,7 +331,8 @@ Vec3 ce_payload_attitude(const StepContext& c, const EulerKinematics& kin_L) {
 }
 
 /// Step 5, desired cable tensions: the wrench (R_dL^T F_dL, M_dL) of Eq. (35) allocated by
-/// P^+, with C5 around the formation's tensions t_ref and C16's weighting along the cables. Writes ws.t, out.T_d, out.T_d_norm.
+/// P^+, with C5 around the formation's tensions t_ref and C16's weighting along the
+/// cables. Writes ws.t, out.T_d, out.T_d_norm.
 void desired_cable_tensions(const StepContext& c, const Vec3& F_dL, const Vec3& M_dL) {
   const int N = c.N;
   ControllerWorkspace& ws = c.ws;
