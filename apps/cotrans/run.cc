@@ -172,13 +172,14 @@ int run_scenario(const Scenario& sc, const RunOptions& opt, const std::vector<Ex
   // 2. The output folder.
   const fs::path dir = opt.out.empty() ? fs::path("out") / sc.name : fs::path(opt.out);
   std::string werr;
-  const std::optional<std::string> tmp_name = io::make_run_temp_folder(dir.string(), opt.force, &werr);
+  std::optional<io::RemoveOnSignal> tmp_on_signal;  // SIGINT/SIGTERM: no .DIR.tmp-PID left
+  const std::optional<std::string> tmp_name =
+      io::make_run_temp_folder(dir.string(), opt.force, &werr, &tmp_on_signal);
   if (!tmp_name) {
     std::fprintf(stderr, "cotrans run: %s\n", werr.c_str());
     return kExitBadInput;
   }
   const fs::path tmp(*tmp_name);
-  io::RemoveOnSignal tmp_on_signal(tmp.string());  // SIGINT/SIGTERM: no .DIR.tmp-PID left
 
   // 3. The simulation.
   CsvSink csv((tmp / "trajectory.csv").string());
@@ -217,7 +218,7 @@ int run_scenario(const Scenario& sc, const RunOptions& opt, const std::vector<Ex
     std::fprintf(stderr, "cotrans run: %s\n", werr.c_str());
     return kExitNumericalFailure;
   }
-  tmp_on_signal.release();
+  tmp_on_signal->release();
   if (!opt.quiet) print_summary(sum, sc, dir.string());
   // Failures are said on stderr whatever --quiet says (the summary above is stdout).
   if (sum.numerical_failure)

@@ -16,7 +16,8 @@ namespace cotrans::io {
 namespace fs = std::filesystem;
 
 std::optional<std::string> make_run_temp_folder(const std::string& dir_name, bool force,
-                                                std::string* error) {
+                                                std::string* error,
+                                                std::optional<RemoveOnSignal>* on_signal) {
   const fs::path dir(dir_name);
   std::error_code ec;
   if (fs::exists(dir, ec) && !force) {
@@ -27,6 +28,7 @@ std::optional<std::string> make_run_temp_folder(const std::string& dir_name, boo
   const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
   fs::create_directories(parent, ec);
   const fs::path tmp = parent / fmt::format(".{}.tmp-{}", dir.filename().string(), ::getpid());
+  if (on_signal) on_signal->emplace(tmp.string());  // armed before the folder exists
   fs::remove_all(tmp, ec);
   if (!fs::create_directory(tmp, ec)) {
     *error = fmt::format("cannot create {}: {}", tmp.string(), ec.message());

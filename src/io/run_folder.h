@@ -14,14 +14,18 @@
 
 #include "cotrans/scenario.h"
 #include "cotrans/simulate.h"
+#include "io/signal_cleanup.h"
 
 namespace cotrans::io {
 
 /// Checks the target and creates the temporary folder "<parent>/.<name>.tmp-<pid>" beside it.
 /// Returns the temporary folder, or nothing with the reason in *error (the target exists and
-/// !force, or the folder cannot be created).
-std::optional<std::string> make_run_temp_folder(const std::string& dir, bool force,
-                                                std::string* error);
+/// !force, or the folder cannot be created). With `on_signal`, the folder is registered for
+/// removal on SIGINT/SIGTERM/SIGHUP before it is created (so a signal in between leaves
+/// nothing behind); it stays registered while *on_signal lives.
+std::optional<std::string> make_run_temp_folder(
+    const std::string& dir, bool force, std::string* error,
+    std::optional<RemoveOnSignal>* on_signal = nullptr);
 
 struct RunFilesOptions {
   bool summary_only = false;  ///< summary.json only
