@@ -117,6 +117,9 @@ const VectorKey kVectorCorrected[] = {
     {"gamma_Ji", &ControllerParams::gamma_Ji, true, kNotUsed, 5.0},
     {"lambda_Ji", &ControllerParams::lambda_Ji, true, kNotUsed, 20.0},
     {"y0_Ji", &ControllerParams::y0_Ji, true, kNotUsed, 1.0},
+    // C10: C6's gradient normalised by 1 + |a_r|^2 / a0^2; Section V's attitude loop stays
+    // below 30 rad/s^2 after its first second, a tumble asks 10^2-10^3 (docs/paper-notes.md, C10).
+    {"a0_Ji", &ControllerParams::a0_Ji, true, kNotUsed, 30.0},
     {"omega_Ii", &ControllerParams::omega_Ii, true, kNotUsed, kDerived},
     {"omega_sw_i", &ControllerParams::omega_sw_i, true, kNotUsed, kDerived},
 };

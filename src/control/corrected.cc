@@ -773,6 +773,9 @@ Vec3 ce_uav_attitude(const StepContext& c, int i, const AttitudeCommand& cmd) {
   const Vec3 tau_i = a.tau;                                          // C6, replaces (58)
   double rho_dot = prm.n_rhoJi[i] * a.rho_dot_gradient;              // C6, replaces (60)
   if (c.C10) {
+    // C10: C6's gradient normalised by m^2 = 1 + |a_r|^2 / a0^2, so a tumble's reference
+    // acceleration cannot carry the estimate (and with it the loop's gain) away.
+    rho_dot /= 1.0 + a.a_r.squaredNorm() / (prm.a0_Ji[i] * prm.a0_Ji[i]);
     rho_dot += composite_inertia_rate(prm, i, c.N, c.ms.w_i.col(i), tau_i, rho_hat_Ji, est,
                                       out.estimate_dot);             // C10
     // C10: the relative rate |rho_dot| / rho bounded by 2 gamma_Ji, so that neither a

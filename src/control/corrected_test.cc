@@ -596,3 +596,48 @@ TEST(CorrectedStep, CompositeAdaptationMovesTheInertiaEstimateTowardsTheTruth) {
 
 }  // namespace
 }  // namespace cotrans
+
+namespace cotrans {
+namespace {
+
+TEST(CorrectedStep, CompositeAdaptationNormalisesTheGradientByTheReferenceAcceleration) {
+  // GIVEN a random state with C10's prediction-error term silent (its filtered angular
+  //       acceleration y = lambda (w - w_f) is zero) and its rate bound out of reach
+  std::mt19937 rng(37);
+  const testing::Scenario sc = testing::random_scenario(rng);
+  ReferenceSample ref(sc.N);
+  Measurement meas(sc.N);
+  sc.fill(0.2, ref, meas);
+  auto gradient_rates = [&](double a0) {
+    ControllerParams p = default_params(ControllerVariant::kCorrected, sc.N);
+    p.gamma_Ji.assign(static_cast<std::size_t>(sc.N), 1e9);
+    p.a0_Ji.assign(static_cast<std::size_t>(sc.N), a0);
+    p = resolved(p, sc.model);
+    Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
+    for (int i = 0; i < sc.N; ++i)
+      for (int a = 0; a < 3; ++a) x[est::filter(i, est::kWf + a, sc.N)] = meas.w_i(a, i);
+    ControllerWorkspace ws(sc.model);
+    ControllerOutput out(p, sc.N);
+    controller_step(p, sc.model, ref, meas, x, ws, out);
+    EXPECT_TRUE(out.ok) << out.failure;
+    Eigen::VectorXd r(sc.N);
+    for (int i = 0; i < sc.N; ++i) r[i] = out.estimate_dot[est::uav(i, est::kRhoJi)];
+    return r;
+  };
+  // WHEN C6's gradient is taken unnormalised (a0 -> infinity) and with a0 = 1 rad/s^2,
+  //      which gives each vehicle's |a_r|^2 = g_inf / g_1 - 1
+  const Eigen::VectorXd g_inf = gradient_rates(1e150), g_1 = gradient_rates(1.0);
+  for (int i = 0; i < sc.N; ++i) {
+    ASSERT_GT(std::abs(g_inf[i]), 1e-12) << "vehicle " << i << " is not excited";
+    const double a_r_sq = g_inf[i] / g_1[i] - 1.0;
+    // THEN the normalisation only shrinks the rate, never turns it ...
+    EXPECT_GT(a_r_sq, 0.0) << "vehicle " << i;
+    // ... AND a0 = |a_r| halves it, a0 = 3 |a_r| takes a tenth off it: 1 / (1 + |a_r|^2 / a0^2)
+    const double a_r = std::sqrt(a_r_sq);
+    EXPECT_NEAR(gradient_rates(a_r)[i], 0.5 * g_inf[i], 1e-9 * std::abs(g_inf[i])) << i;
+    EXPECT_NEAR(gradient_rates(3.0 * a_r)[i], 0.9 * g_inf[i], 1e-9 * std::abs(g_inf[i])) << i;
+  }
+}
+
+}  // namespace
+}  // namespace cotrans

@@ -147,6 +147,7 @@ struct ControllerParams {
   std::vector<double> gamma_Ji;      ///< C10: prediction-error adaptation rate [1/s]
   std::vector<double> lambda_Ji;     ///< C10: regressor filter bandwidth [rad/s]
   std::vector<double> y0_Ji;         ///< C10: excitation floor of the normalisation [rad/s^2]
+  std::vector<double> a0_Ji;         ///< C10: a_r that halves C6's gradient [rad/s^2]
   /// C11: the payload path's velocity and acceleration are fed forward (18), (21), (38), (42)
   /// through a critically damped second-order filter, so reference content faster than the
   /// team's loops is not turned into tension swings (the errors keep the true reference).
