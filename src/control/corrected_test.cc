@@ -603,11 +603,9 @@ namespace {
 TEST(CorrectedStep, CompositeAdaptationNormalisesTheGradientByTheReferenceAcceleration) {
   // GIVEN a random state with C10's prediction-error term silent (its filtered angular
   //       acceleration y = lambda (w - w_f) is zero) and its rate bound out of reach
-  std::mt19937 rng(37);
-  const testing::Scenario sc = testing::random_scenario(rng);
-  ReferenceSample ref(sc.N);
-  Measurement meas(sc.N);
-  sc.fill(0.2, ref, meas);
+  const CorrectedCase c = corrected_case(37, 0.2);
+  const testing::Scenario& sc = c.sc;
+  const Measurement& meas = c.meas;
   auto gradient_rates = [&](double a0) {
     ControllerParams p = default_params(ControllerVariant::kCorrected, sc.N);
     p.gamma_Ji.assign(static_cast<std::size_t>(sc.N), 1e9);
@@ -618,7 +616,7 @@ TEST(CorrectedStep, CompositeAdaptationNormalisesTheGradientByTheReferenceAccele
       for (int a = 0; a < 3; ++a) x[est::filter(i, est::kWf + a, sc.N)] = meas.w_i(a, i);
     ControllerWorkspace ws(sc.model);
     ControllerOutput out(p, sc.N);
-    controller_step(p, sc.model, ref, meas, x, ws, out);
+    controller_step(p, sc.model, c.ref, meas, x, ws, out);
     EXPECT_TRUE(out.ok) << out.failure;
     Eigen::VectorXd r(sc.N);
     for (int i = 0; i < sc.N; ++i) r[i] = out.estimate_dot[est::uav(i, est::kRhoJi)];
