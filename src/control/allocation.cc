@@ -36,20 +36,19 @@ void min_norm_allocation(const Allocation& alloc, const Vector6d& w,
   t.noalias() = alloc.P.transpose() * y;     // Eq. (35), P^T (...)
 }
 
-void along_cable_allocation(const Eigen::Matrix3Xd& r_i, const Eigen::Matrix3Xd& u_i,
-                            double beta, const Vector6d& w, Eigen::Ref<Eigen::VectorXd> t) {
+void along_cable_allocation(const Matrix6d& PPt, const Eigen::Matrix3Xd& r_i,
+                            const Eigen::Matrix3Xd& u_i, double beta, const Vector6d& w,
+                            Eigen::Ref<Eigen::VectorXd> t) {
   const Eigen::Index N = r_i.cols();
   const double inv_beta = 1.0 / beta;
   // C16: A = sum_i P_i W_i^-1 P_i^T with W_i^-1 = u u^T + (I - u u^T) / beta, i.e.
-  // A = sum_i (P_i P_i^T / beta + (1 - 1/beta) q_i q_i^T), q_i = P_i u_i = (u_i, r_i x u_i)
-  // the wrench of a unit tension along cable i (P_i = [I; S(r_i)], the block of (14)).
-  Matrix6d A = Matrix6d::Zero();
+  // A = P P^T / beta + (1 - 1/beta) sum_i q_i q_i^T, q_i = P_i u_i = (u_i, r_i x u_i) the
+  // wrench of a unit tension along cable i (P_i = [I; S(r_i)], the block of (14)).
+  Matrix6d A = inv_beta * PPt;
   for (Eigen::Index i = 0; i < N; ++i) {
-    Eigen::Matrix<double, 6, 3> P_i;
-    P_i.topRows<3>().setIdentity();                          // Eq. (14), I_3
-    P_i.bottomRows<3>() = skew(r_i.col(i));                  // Eq. (14), S(r_i)
-    const Vector6d q_i = P_i * u_i.col(i);
-    A.noalias() += inv_beta * (P_i * P_i.transpose());
+    Vector6d q_i;
+    q_i.head<3>() = u_i.col(i);
+    q_i.tail<3>() = r_i.col(i).cross(u_i.col(i));             // Eq. (14), S(r_i) u_i
     A.noalias() += (1.0 - inv_beta) * (q_i * q_i.transpose());
   }
   const Vector6d y = A.llt().solve(w);

@@ -109,6 +109,7 @@ TEST(Allocation, AlongCableSolutionSolvesAndIsTheCheapestInItsWeights) {
     for (int i = 0; i < N; ++i) u.col(i) = Vec3(0.4 * G(rng), 0.4 * G(rng), 1.0).normalized();
     const Allocation alloc(r);
     ASSERT_EQ(alloc.rank, 6);
+    const Matrix6d PPt = alloc.P * alloc.P.transpose();
     const Eigen::MatrixXd B = null_space_basis(alloc.P);
     for (int trial = 0; trial < 20; ++trial) {
       Vector6d w;
@@ -116,9 +117,9 @@ TEST(Allocation, AlongCableSolutionSolvesAndIsTheCheapestInItsWeights) {
       // WHEN it is allocated with beta = 1, 30 and 1000
       Eigen::VectorXd t_min(3 * N), t_1(3 * N), t_30(3 * N), t_1000(3 * N);
       min_norm_allocation(alloc, w, t_min);
-      along_cable_allocation(r, u, 1.0, w, t_1);
-      along_cable_allocation(r, u, 30.0, w, t_30);
-      along_cable_allocation(r, u, 1000.0, w, t_1000);
+      along_cable_allocation(PPt, r, u, 1.0, w, t_1);
+      along_cable_allocation(PPt, r, u, 30.0, w, t_30);
+      along_cable_allocation(PPt, r, u, 1000.0, w, t_1000);
       // THEN beta = 1 is the minimum-norm solution (35),
       EXPECT_LT((t_1 - t_min).norm(), 1e-10 * (1 + t_min.norm()));
       // every solution has the wrench w,

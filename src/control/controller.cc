@@ -118,7 +118,7 @@ const VectorKey kVectorCorrected[] = {
     {"lambda_Ji", &ControllerParams::lambda_Ji, true, kNotUsed, 20.0},
     {"y0_Ji", &ControllerParams::y0_Ji, true, kNotUsed, 1.0},
     // C10: C6's gradient normalised by 1 + |a_r|^2 / a0^2; Section V's attitude loop stays
-    // below 30 rad/s^2 after its first second, a tumble asks 10^2-10^3 (docs/paper-notes.md, C10).
+    // below 20 rad/s^2 after its first second, a tumble asks 10^2-10^3 (docs/paper-notes.md, C10).
     {"a0_Ji", &ControllerParams::a0_Ji, true, kNotUsed, 30.0},
     {"omega_Ii", &ControllerParams::omega_Ii, true, kNotUsed, kDerived},
     {"omega_sw_i", &ControllerParams::omega_sw_i, true, kNotUsed, kDerived},
@@ -701,6 +701,7 @@ ControllerWorkspace::ControllerWorkspace(const ControllerModel& model)
       tan_tilt_max(Eigen::VectorXd::Zero(model.num_uavs)) {
   const Allocation alloc(model.r_i);
   P = alloc.P;
+  PPt = alloc.P * alloc.P.transpose();
   rank_P = alloc.rank;
   // Eq. (35): P^T (P P^T)^{-1}, constant because r_i is; computed once here.
   P_pinv = rank_P == 6 ? min_norm_pseudo_inverse(alloc)

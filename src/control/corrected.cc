@@ -351,18 +351,18 @@ void desired_cable_tensions(const StepContext& c, const Vec3& F_dL, const Vec3& 
   if (c.C5) {
     // C5: around the formation's tensions t_ref (payload frame): t = t_ref + P^+ (w - P t_ref),
     // the wrench of (35) with the formation's internal force.
-    for (int i = 0; i < N; ++i)
-      ws.t_ref.segment<3>(3 * i) = ref.T_ref[static_cast<std::size_t>(i)](0) *
-                                   (R_dL_T * ref.e_di[static_cast<std::size_t>(i)].col(0));
+    for (int i = 0; i < N; ++i) {
+      const std::size_t ui = static_cast<std::size_t>(i);
+      ws.u_ref.col(i) = R_dL_T * ref.e_di[ui].col(0);                // e_di, payload frame
+      ws.t_ref.segment<3>(3 * i) = ref.T_ref[ui](0) * ws.u_ref.col(i);
+    }
     Vector6d w_ref;
     w_ref.noalias() = P * ws.t_ref;
     const Vector6d dw = w - w_ref;
     if (c.prm.corrections.along_cable_allocation) {
       // C16: the same wrench, with as little force across each formation cable as it
       // allows (across costs beta_across times along).
-      for (int i = 0; i < N; ++i)
-        ws.u_ref.col(i) = R_dL_T * ref.e_di[static_cast<std::size_t>(i)].col(0);
-      along_cable_allocation(c.mdl.r_i, ws.u_ref, c.prm.beta_across, dw, ws.t);
+      along_cable_allocation(ws.PPt, c.mdl.r_i, ws.u_ref, c.prm.beta_across, dw, ws.t);
     } else {
       ws.t.noalias() = P_pinv * dw;
     }

@@ -38,9 +38,11 @@ void min_norm_allocation(const Allocation& alloc, const Vector6d& w,
 /// per cable) as the wrench allows. With W_i^-1 = u_i u_i^T + (I - u_i u_i^T) / beta:
 ///   t_i = W_i^-1 P_i^T y,   (sum_i P_i W_i^-1 P_i^T) y = w,   P_i = [I; S(r_i)].
 /// beta = 1 is the minimum-norm solution (35); beta > 0. t must have size 3N. No
-/// allocation (fixed-size 6 x 6 solve).
-void along_cable_allocation(const Eigen::Matrix3Xd& r_i, const Eigen::Matrix3Xd& u_i,
-                            double beta, const Vector6d& w, Eigen::Ref<Eigen::VectorXd> t);
+/// allocation (fixed-size 6 x 6 solve). PPt is P P^T for these r_i (constant: build it once),
+/// so that sum_i P_i W_i^-1 P_i^T = P P^T / beta + (1 - 1/beta) sum_i q_i q_i^T, q_i = P_i u_i.
+void along_cable_allocation(const Matrix6d& PPt, const Eigen::Matrix3Xd& r_i,
+                            const Eigen::Matrix3Xd& u_i, double beta, const Vector6d& w,
+                            Eigen::Ref<Eigen::VectorXd> t);
 
 /// The matrix P^T (P P^T)^{-1} (3N x 6) itself, for precomputation.
 Eigen::MatrixXd min_norm_pseudo_inverse(const Allocation& alloc);

@@ -408,12 +408,13 @@ struct ControllerWorkspace {
   int rank_P = 0;                      ///< rank of P (14); Assumption 4 needs 6
   Eigen::MatrixXd P;                   ///< (14), 6 x 3N
   Eigen::MatrixXd P_pinv;              ///< P^T (P P^T)^{-1} of (35), 3N x 6
+  Eigen::Matrix<double, 6, 6> PPt = Eigen::Matrix<double, 6, 6>::Zero();  ///< P P^T of (35) (C16)
   Eigen::VectorXd t;                   ///< stacked T_di e_di (3N)
   // Pair scratch (implementation-defined): per pair value/derivative of contributions.
   Eigen::Matrix3Xd E, E_dot;           ///< E_i and its time derivative (3 x N)
   Eigen::VectorXd bracket, bracket_dot;  ///< bracket of (38) and its derivative (N)
   Eigen::VectorXd t_ref;               ///< corrected: the formation's tensions (3N)
-  Eigen::Matrix3Xd u_ref;              ///< corrected, C16: the formation's cable directions, payload frame (3 x N)
+  Eigen::Matrix3Xd u_ref;              ///< corrected, C5 and C16: the formation's cable directions, payload frame (3 x N)
   Eigen::Matrix3Xd f_sep, f_sep_dot;   ///< corrected: separation terms of alpha_pi (3 x N)
   /// corrected, per pair k = pair_index(i, j, N): n_ij and its rate (3 x N(N-1)/2), and
   /// the pair's scalars, one column each (N(N-1)/2 x 8, implementation-defined).
