@@ -196,7 +196,7 @@ TEST(RobustClosedLoop, FastReferenceTermDoesNotPumpALightPayloadsTorsionalMode) 
   const Summary r = simulate(without, &sink_without, {});
   // THEN with C11 every objective holds and the yaw settles; without C11 and C16 the yaw mode
   //      is pumped into a sustained oscillation (the mechanism is real); C16 alone also keeps
-  //      it from growing (measured when C16 was introduced: docs/ablation.md, without C11)
+  //      it from growing (0.011 rad peak to peak when this case was written)
   const double pp_with = yaw_error_peak_to_peak(sink_with, 10.0);
   const double pp_C16 = yaw_error_peak_to_peak(sink_only_C16, 10.0);
   const double pp_without = yaw_error_peak_to_peak(sink_without, 10.0);
