@@ -81,7 +81,10 @@ struct RunResult {
  private:
   bool write_folder(const std::string& dir, bool force, bool figures,
                     std::vector<std::string>* notes, std::string* error) const {
-    const auto tmp = io::make_run_temp_folder(dir, force, error);
+    // SIGTERM/SIGHUP (and SIGINT where the host left it at its default) while writing
+    // remove the temporary folder, as for `cotrans run`.
+    std::optional<io::RemoveOnSignal> tmp_on_signal;
+    const auto tmp = io::make_run_temp_folder(dir, force, error, &tmp_on_signal);
     if (!tmp) return false;
     io::RunFilesOptions files;
     files.summary_only = summary_only;
@@ -91,6 +94,7 @@ struct RunResult {
                     io::move_run_folder(*tmp, dir, error);
     std::error_code ec;
     if (!ok) std::filesystem::remove_all(*tmp, ec);
+    tmp_on_signal->release();
     return ok;
   }
 };

@@ -1,6 +1,10 @@
 """cotrans.run: the flight `cotrans run` flies, its files, and its log as numpy columns."""
 import filecmp
 import json
+import os
+import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -115,3 +119,28 @@ def test_given_a_start_outside_a_constraint_when_run_then_it_is_refused_before_f
 def test_given_a_path_when_run_then_it_is_loaded(short_scenario):
     r = cotrans.run(short_scenario, summary_only=True)
     assert r.summary["scenario_name"] == "test-short"
+
+
+WRITE_AFTER_FLIGHT = """
+import sys, cotrans
+r = cotrans.run(cotrans.Scenario.builtin("paper"))
+r.write(sys.argv[1], figures=False)
+"""
+
+
+def test_given_a_write_when_the_process_is_stopped_by_sigterm_then_no_temporary_folder_is_left(
+        tmp_path):
+    # GIVEN a Python process that flies Section V and writes its folder (~1 s of writing)
+    proc = subprocess.Popen([sys.executable, "-c", WRITE_AFTER_FLIGHT, str(tmp_path / "o")],
+                            env=os.environ.copy(), stderr=subprocess.DEVNULL)
+    # WHEN SIGTERM reaches it while the temporary folder .o.tmp-PID exists
+    deadline = time.monotonic() + 120
+    while not any(p.name.startswith(".o.tmp-") for p in tmp_path.iterdir()):
+        assert proc.poll() is None, "the process ended before it began writing"
+        assert time.monotonic() < deadline, "no temporary folder appeared"
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGTERM)
+    status = proc.wait(timeout=60)
+    # THEN it died of the signal and left nothing: no temporary folder, no half-written target
+    assert status == -signal.SIGTERM
+    assert list(tmp_path.iterdir()) == []
