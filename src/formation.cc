@@ -266,6 +266,12 @@ bool survey_formation(const Scenario& s, FormationSurvey& out, std::string* erro
   });
 }
 
+double vehicle_clearance(double uav_mass) { return 0.6 * std::cbrt(uav_mass / 1.0); }
+
+double clearance_of(const TeamSpec& spec) {
+  return spec.clearance.value_or(vehicle_clearance(spec.uav_mass));
+}
+
 bool choose_funnels(const TeamSpec& spec, const FormationSurvey& survey, ConstraintSpec& out,
                     std::string* error) {
   const double e0 = spec.initial_offset.norm();
@@ -273,16 +279,17 @@ bool choose_funnels(const TeamSpec& spec, const FormationSurvey& survey, Constra
   out.payload = tracking;                                     // Omega_dHL of (11)
   out.uav = tracking;                                         // Omega_dHi of (12)
   out.separation_upper = {1.0, spec.separation_end, 0.1};     // Omega_Hij of (13)
-  const double room = survey.min_distance - spec.clearance;   // what Omega_Wij may use
+  const double clearance = clearance_of(spec);
+  const double room = survey.min_distance - clearance;  // what Omega_Wij may use
   if (!(room >= spec.separation_end)) {
     if (error) {
       *error = fmt::format(
           "the formation puts quadrotors {} and {} only {:.3f} m apart at t = {:.2f} s, which "
-          "leaves {:.3f} m above the clearance {} m for the lower separation funnel, less than "
+          "leaves {:.3f} m above the clearance {:.3g} m for the lower separation funnel, less than "
           "its final bound {} m; raise formation.spread, enlarge the payload or use fewer "
           "vehicles",
           survey.min_pair_i + 1, survey.min_pair_j + 1, survey.min_distance,
-          survey.min_distance_time, room, spec.clearance, spec.separation_end);
+          survey.min_distance_time, room, clearance, spec.separation_end);
     }
     return false;
   }

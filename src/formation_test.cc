@@ -277,6 +277,7 @@ TEST(GenerateScenario, EveryTeamSizeStartsInsideEveryConstraint) {
       EXPECT_DOUBLE_EQ(s.constraints.separation_upper.rate, 0.1);
       EXPECT_DOUBLE_EQ(s.constraints.separation_lower.start, std::min(1.0, survey.min_distance - 0.6));
       EXPECT_GE(survey.min_distance - s.constraints.separation_lower.start, 0.6 - 1e-12);
+      EXPECT_DOUBLE_EQ(clearance_of(team(N, shape)), 0.6);  // Section V's 1 kg vehicle
       EXPECT_GT(survey.min_tension, 0.0);
       EXPECT_LT(survey.max_thrust_ratio, 0.5);
     }
@@ -309,6 +310,30 @@ TEST(GenerateScenario, CrowdedTeamIsRefusedWithTheReason) {
   EXPECT_THAT(error, HasSubstr("raise formation.spread"));
   EXPECT_FALSE(generate_scenario(team(2), &error).has_value());
   EXPECT_THAT(error, HasSubstr("N >= 3"));
+}
+
+TEST(GenerateScenario, TheClearanceScalesWithTheVehiclesSize) {
+  // GIVEN eight vehicles on 0.4 m cables round the default box, whose formation puts two of
+  //       them ~0.7 m apart
+  TeamSpec heavy = team(8), light = team(8), told = team(8);
+  for (TeamSpec* t : {&heavy, &light, &told}) t->cable_length = 0.4;
+  light.uav_mass = told.uav_mass = 0.03;  // Crazyflie size
+  told.clearance = 0.6;
+  // WHEN generated with the default clearance
+  std::string error;
+  // THEN 1 kg vehicles are refused (0.6 m clearance plus the 0.2 m funnel end do not fit),
+  //      30 g ones are not: their clearance is 0.6 m (0.03)^(1/3) = 0.186 m, and the lower
+  //      separation funnel keeps exactly that distance; a clearance given still wins.
+  EXPECT_FALSE(generate_scenario(heavy, &error).has_value());
+  EXPECT_THAT(error, HasSubstr("above the clearance 0.6 m"));
+  EXPECT_NEAR(clearance_of(light), 0.18643, 1e-5);
+  EXPECT_NEAR(vehicle_clearance(5.0), 1.026, 1e-3);
+  const Scenario s = generate_ok(light);
+  FormationSurvey survey;
+  ASSERT_TRUE(survey_formation(s, survey, &error)) << error;
+  EXPECT_LT(survey.min_distance, 0.8);
+  EXPECT_NEAR(survey.min_distance - s.constraints.separation_lower.start, clearance_of(light), 1e-12);
+  EXPECT_FALSE(generate_scenario(told, &error).has_value());
 }
 
 TEST(GenerateScenario, DefaultSpreadSeparatesTheTeamTheCablesAloneWouldCrowd) {

@@ -110,7 +110,7 @@ void YamlText::header(const TeamSpec& spec, const FormationSurvey& survey) {
   line("#  - funnels: tracking start 1 m (+ twice any initial offset), end 0.2 m, rate 0.4 1/s;");
   line("#    separation upper start 1 m, end 0.2 m, rate 0.1 1/s; separation lower start");
   line(fmt::format("#    min(1 m, closest distance - clearance {} m), end 0.2 m, rate 0.15 1/s, so two",
-                   num(spec.clearance)));
+                   num(clearance_of(spec))));
   line("#    UAVs on the lower edge of their funnel stay at least the clearance apart.");
 }
 

@@ -70,9 +70,19 @@ struct TeamSpec {
   double tracking_end = 0.2;    ///< final bound of Omega_dHL, Omega_dHi [m] (Section V)
   double separation_end = 0.2;  ///< final bound of Omega_Hij, Omega_Wij [m]
   /// Smallest distance two UAVs may come to: the lower separation funnel keeps
-  /// vartheta_ij(t) - Omega_Wij(t) >= clearance along the whole reference [m].
-  double clearance = 0.6;
+  /// vartheta_ij(t) - Omega_Wij(t) >= clearance along the whole reference [m]. Unset:
+  /// vehicle_clearance(uav_mass).
+  std::optional<double> clearance;
 };
+
+/// The clearance of two vehicles of mass m_i [kg]: 0.6 m for Section V's 1 kg vehicle (two
+/// ~0.25 m vehicle radii and 0.1 m), scaled with the vehicle's size by geometric similarity,
+/// 0.6 m (m_i / 1 kg)^(1/3), as the generator scales the inertia by (m_i / 1 kg)^(5/3):
+/// 0.19 m for a 30 g vehicle, 1.03 m for a 5 kg one.
+double vehicle_clearance(double uav_mass);
+
+/// The spec's clearance: the given one, else vehicle_clearance(uav_mass).
+double clearance_of(const TeamSpec& spec);
 
 /// The attachment points r_i (payload frame): N points evenly spaced by arc length along
 /// the rim of the payload's top face (z_L = -height / 2, z down, so the payload hangs below

@@ -177,7 +177,7 @@ const std::vector<TeamKey> kTeamKeys = {
     {"cable_length", true, true, "l_i [m]"},
     {"payload_mass", true, true, "m_L [kg]"},
     {"payload_mass_ratio", true, true, "m_L / m_i"},
-    {"clearance", true, true, "the smallest UAV distance the funnels allow [m]"},
+    {"clearance", true, true, "the smallest UAV distance the funnels allow [m] (default 0.6 m (m_i / 1 kg)^(1/3))"},
     {"duration", true, true, "the simulated time [s]"},
 };
 
@@ -233,7 +233,7 @@ double team_default(const TeamSpec& spec, const std::string& key) {
   if (key == "cable_length") return spec.cable_length;
   if (key == "payload_mass") return spec.payload_mass;
   if (key == "payload_mass_ratio") return spec.payload_mass / spec.uav_mass;
-  if (key == "clearance") return spec.clearance;
+  if (key == "clearance") return clearance_of(spec);
   if (key == "duration") return spec.duration;
   return 1.0;  // uav_inertia: a scale of the generator's
 }
