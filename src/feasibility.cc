@@ -56,6 +56,45 @@ FeasibilityCheck funnel_check(const char* name, const std::string& who, double d
   return c;
 }
 
+/// The attitude loop against the sensing delay: its rate gain k = K_3i + K_4i rho_hat_Ji(0)
+/// / J_i,min fed back tau late (the sensing delay, half a sensing period, half a control
+/// period) needs k tau <= 1. A rate loop x' = -k x(t - tau) loses stability at k tau = pi/2;
+/// the corrected design's loop (attitude, rate, command filter) went non-finite from
+/// k tau ~ 1.1-1.3 in delay scans. margin: 1 - k tau of the worst vehicle.
+FeasibilityCheck attitude_delay_check(const Scenario& s) {
+  FeasibilityCheck c;
+  c.name = "attitude_delay";
+  c.margin = 1.0;
+  c.detail = "no sensing delay";
+  const ControllerParams& p = s.controller;
+  const int N = s.model.num_uavs();
+  auto sized = [N](const std::vector<double>& v) { return static_cast<int>(v.size()) == N; };
+  const double tau = s.sensing.delay + (s.sensing.rate > 0.0 ? 0.5 / s.sensing.rate : 0.0) +
+                     0.5 / s.simulation.control_rate;
+  if (p.variant != ControllerVariant::kCorrected || !s.sensing.enabled() || !sized(p.K_3i) ||
+      !sized(p.K_4i) || !sized(p.rho_hat_Ji0))
+    return c;
+  for (int i = 0; i < N; ++i) {
+    const size_t ui = static_cast<size_t>(i);
+    const double r = p.rho_hat_Ji0[ui] / principal_moments(s.model.quadrotors[ui].inertia).minCoeff();
+    const double k = p.K_3i[ui] + p.K_4i[ui] * r;
+    if (1.0 - k * tau >= c.margin && i > 0) continue;
+    c.margin = 1.0 - k * tau;
+    c.ok = c.margin >= 0.0;
+    c.detail = fmt::format(
+        "quadrotor {}: the attitude loop's rate gain {:.4g} 1/s (K_3i + K_4i rho_hat_Ji0 / J_i, "
+        "the inertia estimate starting at {:.3g} x the smallest principal moment) fed back "
+        "{:.3g} ms late gives k tau = {:.3g}{}",
+        i + 1, k, r, 1e3 * tau, k * tau,
+        c.ok ? " (at most 1)"
+             : fmt::format(", above 1: the loop would oscillate and diverge; give "
+                           "controller.rho_hat_Ji0 nearer the vehicle's inertia, a smaller K_4i, "
+                           "or a sensing.delay below {:.3g} ms",
+                           1e3 * (1.0 / k - (tau - s.sensing.delay))));
+  }
+  return c;
+}
+
 }  // namespace
 
 std::optional<std::string> Feasibility::reason() const {
@@ -140,6 +179,7 @@ Feasibility check_feasibility(const Scenario& s) {
     if (!worst_uav.ok) break;
   }
   add(std::move(worst_uav));
+  add(attitude_delay_check(s));
   return f;
 }
 

@@ -2,10 +2,16 @@
 // able to fail on the physics it names and pass on a flyable team.
 #include "cotrans/feasibility.h"
 
+#include <fstream>
+#include <iterator>
+
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "cotrans/formation.h"
+#include "cotrans/simulate.h"
+#include "io/scenario_yaml.h"
 
 namespace cotrans {
 namespace {
@@ -32,7 +38,8 @@ TEST(Feasibility, TheGeneratorsTeamIsFeasible) {
   const Feasibility f = check_feasibility(team(TeamSpec{}));
   EXPECT_TRUE(f.feasible) << f.reason().value_or("");
   EXPECT_FALSE(f.reason());
-  ASSERT_EQ(f.checks.size(), 4u);  // thrust, formation_thrust, payload_funnel, uav_funnel
+  ASSERT_EQ(f.checks.size(), 5u);  // thrust, formation_thrust, payload_funnel, uav_funnel,
+                                   // attitude_delay
   for (const FeasibilityCheck& c : f.checks) EXPECT_GT(c.margin, 0.0) << c.name << ": " << c.detail;
 }
 
@@ -82,6 +89,50 @@ TEST(Feasibility, AnInitialErrorOutsideItsFunnelIsInfeasible) {
   const Feasibility f = check_feasibility(s);
   EXPECT_FALSE(f.feasible);
   EXPECT_THAT(*f.reason(), HasSubstr("already outside"));
+}
+
+// scenarios/paper-windy.yaml for `duration` seconds with the vehicles' inertia estimates
+// starting at rho_hat_Ji0 and the sensing `delay` seconds late.
+Scenario windy(double rho_hat_Ji0, double delay, double duration) {
+  std::ifstream in(std::string(COTRANS_SOURCE_DIR) + "/scenarios/paper-windy.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto replace = [&text](const std::string& from, const std::string& to) {
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+  };
+  replace("\nduration: 40", fmt::format("\nduration: {}", duration));
+  replace("\n  K_2L: 12", fmt::format("\n  rho_hat_Ji0: {}\n  K_2L: 12", rho_hat_Ji0));
+  replace("\n  delay: 0.010", fmt::format("\n  delay: {}", delay));
+  Scenario s;
+  const auto e = io::load_scenario_string(text, "windy.yaml", s);
+  EXPECT_FALSE(e) << e->to_string();
+  return s;
+}
+
+TEST(Feasibility, AnAttitudeLoopTooFastForTheSensingDelayIsInfeasibleAndDiverges) {
+  // GIVEN paper-windy whose inertia estimates start at 0.3 kg m^2, 4.8 x the vehicles'
+  //       smallest moment (attitude rate gain k = 12 + 24 x 4.8 = 127.2 1/s), its sensing
+  //       5 ms or 20 ms late (plus half a 1 ms control period)
+  const Scenario prompt = windy(0.3, 0.005, 1.0), late = windy(0.3, 0.020, 1.0);
+  // WHEN checked
+  const Feasibility f_late = check_feasibility(late), f_prompt = check_feasibility(prompt);
+  // THEN 20 ms is infeasible (k tau = 127.2 x 0.0205 = 2.6), naming the vehicle and a delay
+  //      that passes (1 / k - 0.5 ms = 7.36 ms); 5 ms passes with margin 1 - 127.2 x 0.0055
+  EXPECT_FALSE(f_late.feasible);
+  ASSERT_TRUE(f_late.reason());
+  EXPECT_THAT(*f_late.reason(), HasSubstr("attitude_delay: quadrotor 1"));
+  EXPECT_THAT(*f_late.reason(), HasSubstr("sensing.delay below 7.36 ms"));
+  EXPECT_TRUE(f_prompt.feasible) << f_prompt.reason().value_or("");
+  const FeasibilityCheck* c = find(f_prompt, "attitude_delay");
+  ASSERT_NE(c, nullptr);
+  EXPECT_NEAR(c->margin, 1.0 - 127.2 * 0.0055, 1e-3);
+  // AND WHEN flown for 1 s, the late loop oscillates until the state is non-finite (at
+  //     ~0.2 s); the prompt one holds
+  EXPECT_TRUE(simulate(late, nullptr).numerical_failure.has_value());
+  const Summary held = simulate(prompt, nullptr);
+  EXPECT_FALSE(held.numerical_failure) << held.numerical_failure.value_or("");
+  EXPECT_TRUE(held.constraints_held);
 }
 
 TEST(NumericsCheck, AnElasticCableTooStiffForTheStepIsRefusedWithASafeStep) {

@@ -647,7 +647,8 @@ void SweepLoader::check_factor_on_base(const SweepPlan& plan, const SweepFactor&
     }
     Scenario sc;
     const std::string shown = c.value.is_null() ? fmt::format("{:.6g}", c.numbers[0]) : cell_of(c.value);
-    if (f.target == SweepFactor::Target::kThrustToWeight && !(c.numbers[0] > 0))
+    if (f.target == SweepFactor::Target::kThrustToWeight &&
+        !((c.value.is_null() ? c.numbers[0] : c.value.get<double>()) > 0))
       throw Failure{LoadError{file_, f.line, f.column, f.key, fmt::format("must be > 0 (typical value {})", shown), "draw ratios > 0"}};
     if (auto e = load_scenario_string(tree.dump(), plan.name + ".yaml", sc))
       throw Failure{LoadError{file_, f.line, f.column, f.key,

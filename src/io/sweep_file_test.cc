@@ -238,6 +238,25 @@ TEST(SweepFile, GivenAnInitBase_WhenTeamNIsDrawn_ThenTheGeneratorBuildsThatTeam)
   }
 }
 
+TEST(SweepFile, GivenAThrustToWeightGrid_WhenLoaded_ThenEachValueIsCheckedAndApplied) {
+  // GIVEN thrust_to_weight as a grid (its values are not drawn numbers)
+  SweepPlan p;
+  const auto e = load("count: 1\nfactors:\n  thrust_to_weight: {grid: [1.5, 3]}\n", p);
+  // WHEN loaded and resolved THEN it loads (a grid value was once read from the empty list of
+  //      drawn numbers), and member k's vehicles lift its ratio of their share of the weight
+  ASSERT_FALSE(e) << e->to_string();
+  for (long k = 0; k < 2; ++k) {
+    Scenario s;
+    ASSERT_FALSE(member_scenario(p, draw_member(p, k), s));
+    const double share = s.model.quadrotors[0].mass + s.model.payload.mass / s.model.num_uavs();
+    EXPECT_DOUBLE_EQ(s.model.quadrotors[0].max_thrust, (k == 0 ? 1.5 : 3.0) * share * s.model.gravity);
+  }
+  SweepPlan bad;
+  const auto neg = load("count: 1\nfactors:\n  thrust_to_weight: {grid: [-1, 2]}\n", bad);
+  ASSERT_TRUE(neg);
+  EXPECT_THAT(neg->to_string(), HasSubstr("must be > 0"));
+}
+
 TEST(SweepFile, GivenADrawOutsideTheValidRange_WhenResolved_ThenTheMemberIsInfeasibleWithTheKey) {
   SweepPlan p;
   ASSERT_FALSE(load("count: 40\nfactors:\n  payload.mass: {normal: [0.3, 1]}\n", p));
@@ -293,6 +312,24 @@ TEST(SweepMembers, GivenARefusedAndAHeldMember_WhenRun_ThenRowsAndSummaryCountTh
   ASSERT_EQ(s["by_factor"][0]["bins"].size(), 2u);  // one bin per grid value
   EXPECT_EQ(s["worst_members"][0]["member"], 1);    // the refused one first
   EXPECT_THAT(s["worst_members"][0]["command"].get<std::string>(), HasSubstr("--member 1"));
+}
+
+TEST(SweepMembers, GivenATeamTooWeakToLiftItsLoad_WhenRun_ThenItIsInfeasibleBeforeAnyFlight) {
+  // GIVEN generator teams whose vehicles lift 1.1 or 2 x their share of the weight (the
+  //       feasibility check asks for 1.2 x in total)
+  SweepPlan p;
+  const auto e = load_sweep_string("base: {init: {N: 4, duration: 0.5}}\ncount: 1\nfactors:\n"
+                                   "  thrust_to_weight: {grid: [1.1, 2]}\n",
+                                   "t.yaml", ".", builtins(), p);
+  ASSERT_FALSE(e) << e->to_string();
+  // WHEN run
+  const MemberRow weak = run_member(p, 0), strong = run_member(p, 1);
+  // THEN the weak one is infeasible with the check's reason and was not flown (no summary,
+  //      excluded from the success rate); the other flies and holds
+  EXPECT_EQ(weak.verdict, sweep::Verdict::kInfeasible);
+  EXPECT_THAT(weak.reason, HasSubstr("feasibility: thrust"));
+  EXPECT_FALSE(weak.summary);
+  EXPECT_EQ(strong.verdict, sweep::Verdict::kHeld) << strong.reason;
 }
 
 TEST(SweepMembers, GivenAFlownMember_WhenItsRowIsWritten_ThenTheTrueStateTailSitsBesideTheMeasured) {

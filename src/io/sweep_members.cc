@@ -12,6 +12,7 @@
 
 #include <fmt/format.h>
 
+#include "cotrans/feasibility.h"
 #include "cotrans/version.h"
 
 namespace cotrans::io {
@@ -51,6 +52,9 @@ MemberRow run_member(const SweepPlan& plan, long k) {
   } else if (auto refusal = preflight(sc)) {
     row.verdict = sweep::Verdict::kRefused;
     row.reason = *refusal;
+  } else if (auto unflyable = feasibility(sc)) {  // told apart before the flight
+    row.verdict = sweep::Verdict::kInfeasible;
+    row.reason = "feasibility: " + *unflyable;
   } else {
     const sweep::MemberOutcome o = sweep::outcome_of(simulate(sc, nullptr));
     row.verdict = o.verdict;

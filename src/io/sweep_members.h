@@ -34,7 +34,8 @@ struct MemberRow {
   double wall_time = 0.0;  ///< seconds: building the scenario, preflight, flight
 };
 
-/// Member k: its draw, its scenario (member_scenario), preflight(), then simulate() without
+/// Member k: its draw, its scenario (member_scenario), preflight() (refused), feasibility()
+/// (infeasible: told apart before the flight, include/cotrans/feasibility.h), then simulate() without
 /// a trajectory sink -- what `cotrans run --summary-only` does. Never throws for a bad draw:
 /// an infeasible draw, a refused start and a numerical failure are verdicts with a reason.
 MemberRow run_member(const SweepPlan& plan, long k);
