@@ -35,6 +35,11 @@ std::optional<LoadError> load(const std::string& body, SweepPlan& plan) {
   return load_sweep_string("base: " + kShort + "\n" + body, "s.yaml", ".", builtins(), plan);
 }
 
+// Loads a sweep whose base is the formation generator's `init` spec (YAML flow text).
+std::optional<LoadError> load_init(const std::string& init, const std::string& body, SweepPlan& plan) {
+  return load_sweep_string("base: {init: " + init + "}\n" + body, "t.yaml", ".", builtins(), plan);
+}
+
 TEST(SweepFile, GivenAGoodFile_WhenLoaded_ThenFactorsColumnsAndCountAreRead) {
   SweepPlan p;
   const auto e = load("count: 5\nseed: 9\nfactors:\n"
@@ -220,9 +225,8 @@ TEST(SweepFile, GivenOffsetAndThrustToWeight_WhenResolved_ThenTheTeamMovesAndThr
 
 TEST(SweepFile, GivenAnInitBase_WhenTeamNIsDrawn_ThenTheGeneratorBuildsThatTeam) {
   SweepPlan p;
-  const auto e = load_sweep_string("base: {init: {N: 4, duration: 2}}\ncount: 6\nfactors:\n"
-                                   "  team.N: {choice: [3, 5, 9]}\n  team.uav_mass: {loguniform: [0.1, 2]}\n",
-                                   "t.yaml", ".", builtins(), p);
+  const auto e = load_init("{N: 4, duration: 2}", "count: 6\nfactors:\n  team.N: {choice: [3, 5, 9]}\n"
+                           "  team.uav_mass: {loguniform: [0.1, 2]}\n", p);
   ASSERT_FALSE(e) << e->to_string();
   EXPECT_TRUE(p.init_base);
   for (long k = 0; k < p.count; ++k) {
@@ -318,9 +322,7 @@ TEST(SweepMembers, GivenATeamTooWeakToLiftItsLoad_WhenRun_ThenItIsInfeasibleBefo
   // GIVEN generator teams whose vehicles lift 1.1 or 2 x their share of the weight (the
   //       feasibility check asks for 1.2 x in total)
   SweepPlan p;
-  const auto e = load_sweep_string("base: {init: {N: 4, duration: 0.5}}\ncount: 1\nfactors:\n"
-                                   "  thrust_to_weight: {grid: [1.1, 2]}\n",
-                                   "t.yaml", ".", builtins(), p);
+  const auto e = load_init("{N: 4, duration: 0.5}", "count: 1\nfactors:\n  thrust_to_weight: {grid: [1.1, 2]}\n", p);
   ASSERT_FALSE(e) << e->to_string();
   // WHEN run
   const MemberRow weak = run_member(p, 0), strong = run_member(p, 1);
