@@ -143,6 +143,13 @@ class Scenario:
         constraint, ...), or None."""
         return _cotrans.preflight(self._data)
 
+    def feasibility(self):
+        """The feasibility check `cotrans run` prints and a sweep applies (thrust, the
+        formation's thrust, the funnels against the initial errors, the attitude loop against
+        the sensing delay): a dict {"feasible", "reason" (None when feasible), "checks": [{"name",
+        "ok", "margin", "detail"}]}."""
+        return _cotrans.feasibility(self._data)
+
     def __repr__(self):
         return f"<cotrans.Scenario {self.name!r}: {self.num_uavs} quadrotors, {self.duration:g} s>"
 

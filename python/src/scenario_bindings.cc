@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "bindings.h"
+#include "cotrans/feasibility.h"
 #include "cotrans/formation.h"
 #include "cotrans/simulate.h"
 #include "io/csv.h"
@@ -91,6 +92,29 @@ std::optional<std::string> run_preflight(const Scenario& sc) {
   return preflight(sc);
 }
 
+// check_feasibility as a dict: {feasible, reason, checks: [{name, ok, margin, detail}]}.
+py::dict run_feasibility(const Scenario& sc) {
+  Feasibility f;
+  {
+    py::gil_scoped_release release;
+    f = check_feasibility(sc);
+  }
+  py::list checks;
+  for (const FeasibilityCheck& c : f.checks) {
+    py::dict d;
+    d["name"] = c.name;
+    d["ok"] = c.ok;
+    d["margin"] = c.margin;
+    d["detail"] = c.detail;
+    checks.append(d);
+  }
+  py::dict out;
+  out["feasible"] = f.feasible;
+  out["reason"] = f.reason() ? py::cast(*f.reason()) : py::none();
+  out["checks"] = checks;
+  return out;
+}
+
 void bind_scenario_class(py::module_& m) {
   py::class_<Scenario>(m, "ScenarioData")
       .def_readonly("name", &Scenario::name)
@@ -126,6 +150,7 @@ void bind_scenarios(py::module_& m) {
   m.def("builtin_names", [] { return builtin_scenario_list(); });
   m.def("init_team", &init_team, py::arg("num_uavs"), py::arg("shape"), py::arg("spread"));
   m.def("preflight", &run_preflight, py::arg("scenario"));
+  m.def("feasibility", &run_feasibility, py::arg("scenario"));
 }
 
 }  // namespace cotrans::python

@@ -86,3 +86,25 @@ def test_given_bad_init_arguments_then_they_are_refused_by_name(kw, key):
     with pytest.raises(cotrans.ScenarioError) as e:
         cotrans.init(**kw)
     assert e.value.key == key
+
+
+def test_given_paper_windy_with_a_late_gyro_when_checked_then_the_attitude_delay_is_named(source):
+    # GIVEN paper-windy as shipped, and with its inertia estimates starting at 0.3 kg m^2
+    #       and its sensing 20 ms late (the attitude loop's rate gain x delay 2.6 > 1)
+    windy = cotrans.Scenario.load(source / "scenarios" / "paper-windy.yaml")
+    d = windy.to_dict()
+    d["controller"]["rho_hat_Ji0"] = 0.3
+    d["sensing"]["delay"] = 0.020
+    late = cotrans.Scenario.from_dict(d, name="late")
+    # WHEN checked
+    ok, bad = windy.feasibility(), late.feasibility()
+    # THEN the shipped one is feasible with every check passed and named; the late one is
+    #      not, for the attitude loop, with the same reason the C++ check gives
+    assert ok["feasible"] and ok["reason"] is None
+    assert [c["name"] for c in ok["checks"]] == [
+        "thrust", "formation_thrust", "payload_funnel", "uav_funnel", "attitude_delay"]
+    assert all(c["ok"] and c["margin"] > 0 for c in ok["checks"])
+    assert not bad["feasible"]
+    assert bad["reason"].startswith("attitude_delay: quadrotor 1")
+    delay = next(c for c in bad["checks"] if c["name"] == "attitude_delay")
+    assert not delay["ok"] and delay["margin"] == pytest.approx(1 - 127.2 * 0.0205, abs=1e-3)
