@@ -1,0 +1,16 @@
+# Probe (docs/robustness.md, "Beyond the shipped sweeps"): teams of N = 9-16 of the
+# generator's 1 kg vehicle, payload-to-vehicle mass ratio 0.5 to 3, with the vehicles'
+# inertias (x0.1 to x10), the payload's mass (x0.8 to x1.2) and inertia (x0.3 to x3) unknown
+# to the controller and the team starting up to 0.9 m off its reference. 100 members.
+#
+#   cotrans sweep sweeps/probes/teams-uncertain-9-16.yaml --jobs 2
+base: {init: {N: 4}}
+count: 100
+seed: 21
+factors:
+  team.N:                  {integer: [9, 16]}
+  team.payload_mass_ratio: {loguniform: [0.5, 3]}
+  team.uav_inertia:        {scale: {loguniform: [0.1, 10]}}
+  payload.mass:            {scale: {uniform: [0.8, 1.2]}}
+  payload.inertia:         {scale: {loguniform: [0.3, 3]}}
+  initial.offset:          {ball: 0.9}
