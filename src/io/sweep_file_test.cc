@@ -242,6 +242,24 @@ TEST(SweepFile, GivenAnInitBase_WhenTeamNIsDrawn_ThenTheGeneratorBuildsThatTeam)
   }
 }
 
+TEST(SweepFile, GivenEveryShippedSweep_WhenLoaded_ThenItLoadsAndItsFirstMemberResolves) {
+  // GIVEN every file under sweeps/ (the four sweeps and the probes)
+  int files = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(COTRANS_SOURCE_DIR) + "/sweeps")) {
+    if (e.path().extension() != ".yaml") continue;
+    ++files;
+    // WHEN loaded THEN it loads with at least 100 members, and member 0 becomes a scenario
+    SweepPlan p;
+    const auto err = load_sweep_file(e.path().string(), builtins(), p);
+    ASSERT_FALSE(err) << err->to_string();
+    EXPECT_GE(p.count, 100) << e.path();
+    Scenario s;
+    const auto why = member_scenario(p, draw_member(p, 0), s);
+    EXPECT_FALSE(why) << e.path() << ": " << why.value_or("");
+  }
+  EXPECT_GE(files, 9);
+}
+
 TEST(SweepFile, GivenAThrustToWeightGrid_WhenLoaded_ThenEachValueIsCheckedAndApplied) {
   // GIVEN thrust_to_weight as a grid (its values are not drawn numbers)
   SweepPlan p;
