@@ -2,7 +2,8 @@
 // formation e_di, p_di, T_di and the bounds Omega, all with exact derivatives) for the three
 // formation kinds and for the built-in paper scenario (what `cotrans run` flies), one
 // derivative of that scenario's formation filter (four per control period: the simulation's
-// RK4 step of the filter), and one expression evaluation of the payload path alone.
+// RK4 step of the filter), one expression evaluation of the payload path alone, and the
+// feasibility check a sweep runs before each flight.
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -10,6 +11,7 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_util.h"
+#include "cotrans/feasibility.h"
 #include "io/scenario_yaml.h"
 
 namespace cotrans::bench {
@@ -131,7 +133,25 @@ void paper_expression_bench(benchmark::State& st) {
   st.SetLabel(e->text());
 }
 
+// The feasibility check a sweep runs before each member's flight (check_feasibility: the
+// thrust, the formation surveyed along the whole reference every 0.05 s, the funnels against
+// the initial errors, the attitude loop against the sensing delay); on the paper scenario
+// (its 4th-order filter integrated by RK4 over the 40 s) and on the generator's team of N.
+void feasibility_bench(benchmark::State& st, const Scenario& s) {
+  for (auto _ : st) {
+    const Feasibility f = check_feasibility(s);
+    benchmark::DoNotOptimize(f.feasible);
+  }
+  st.SetItemsProcessed(st.iterations());
+}
+
 const bool registered = [] {
+  benchmark::RegisterBenchmark("Feasibility/paper", [](benchmark::State& s) {
+    feasibility_bench(s, paper_reference().scenario);
+  })->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("Feasibility/team", [](benchmark::State& s) {
+    feasibility_bench(s, cached_team(static_cast<int>(s.range(0))).scenario);
+  })->Arg(4)->Arg(16)->Unit(benchmark::kMillisecond);
   register_sweep("ReferenceSample/balanced", [](benchmark::State& s) {
     reference_sample_bench(s, FormationKind::kBalanced);
   });

@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "cotrans/feasibility.h"
 #include "cotrans/version.h"
 #include "io/sweep_file.h"
 #include "io/sweep_members.h"
@@ -72,14 +73,18 @@ json bench_one(const io::SweepPlan& plan, long members) {
     double c0 = bench::thread_cpu_seconds();
     io::run_member(plan, k);
     as_member += bench::thread_cpu_seconds() - c0;
-    // `cotrans run --summary-only` of the member's resolved scenario file
+    // `cotrans run --summary-only` of the member's resolved scenario file (which checks the
+    // feasibility to print it, as the member does to decide whether to fly)
     nlohmann::ordered_json tree;
     const io::MemberDraw d = io::draw_member(plan, k);
     if (io::member_tree(plan, d, tree)) continue;
     const std::string text = tree.dump();
     c0 = bench::thread_cpu_seconds();
     Scenario sc;
-    if (!io::load_scenario_string(text, "member.yaml", sc) && !preflight(sc)) simulate(sc, nullptr);
+    if (!io::load_scenario_string(text, "member.yaml", sc) && !preflight(sc)) {
+      const Feasibility printed = check_feasibility(sc);  // what `cotrans run` prints
+      simulate(sc, nullptr);
+    }
     as_run += bench::thread_cpu_seconds() - c0;
   }
   j["cpu_per_member"] = as_member / static_cast<double>(ks.size());
