@@ -235,15 +235,19 @@ TEST_F(Cli, ScenarioWithTwoDocumentsOrVehiclesAtOnePointIsRefusedWithItsLine) {
 }
 
 // Starts `cotrans ARGS` in dir, waits until a file whose name contains `marker` appears
-// (at most ~60 s), sends SIGTERM and returns the exit status the shell saw (143 = SIGTERM)
-// and what the command printed on stdout.
+// and, if `printed` is given, until stdout holds it (at most ~60 s), sends SIGTERM and
+// returns the exit status the shell saw (143 = SIGTERM) and what the command printed.
 std::pair<int, std::string> terminate_when(const fs::path& dir, const std::string& args,
-                                           const std::string& marker) {
+                                           const std::string& marker,
+                                           const std::string& printed = "") {
+  const std::string ready =
+      fmt::format("ls -aR | grep -q -- '{}'", marker) +
+      (printed.empty() ? std::string() : fmt::format(" && grep -q -- '{}' .stdout", printed));
   const std::string cmd = fmt::format(
       "cd '{}' && {{ '{}' {} > .stdout 2>/dev/null & p=$!; i=0; "
-      "while [ $i -lt 1200 ] && ! ls -aR | grep -q -- '{}'; do sleep 0.05; i=$((i+1)); done; "
+      "while [ $i -lt 1200 ] && ! {{ {}; }}; do sleep 0.05; i=$((i+1)); done; "
       "kill -TERM $p; wait $p; echo $? > .status; }}",
-      dir.string(), COTRANS_CLI, args, marker);
+      dir.string(), COTRANS_CLI, args, ready);
   (void)std::system(cmd.c_str());
   const std::string status = slurp(dir / ".status"), out = slurp(dir / ".stdout");
   fs::remove(dir / ".status");
@@ -256,7 +260,7 @@ TEST_F(Cli, SigtermLeavesNoTemporaryFilesOrFolders) {
   const fs::path in = write("in.csv", input_csv({0.0, 1e4}, 14.715));
   const auto [replay_status, replay_out] = terminate_when(
       dir_, fmt::format("replay '{}' --inputs in.csv --out states.csv --dt 1e-9", kHover),
-      "states.csv.tmp");
+      "states.csv.tmp", "rk4 steps");  // the file is opened just before the line is printed
   // THEN it had said the step count up front, died of the signal, and left only its input
   EXPECT_EQ(replay_status, 143);
   EXPECT_THAT(replay_out, HasSubstr("1e+13 rk4 steps"));
