@@ -74,6 +74,17 @@ std::string path_string(const std::vector<Segment>& segs, std::size_t upto) {
   return s;
 }
 
+// What `set` writes at its key: a mapping is merged into the base's mapping key by key
+// (`controller: {K_2L: 6}` changes K_2L and keeps every other gain the base gives), anything
+// else (a number, a list, a mapping where the base has none) replaces the node.
+void set_value(json& node, const json& value) {
+  if (!node.is_object() || !value.is_object()) {
+    node = value;
+    return;
+  }
+  for (const auto& [k, v] : value.items()) set_value(node[k], v);
+}
+
 // Calls fn on every node the path names. A last name segment missing from an existing mapping
 // is created (null) so that a key the base leaves at its default can be set; the loader then
 // judges it. Returns what is wrong with the path, or nothing.
@@ -321,7 +332,7 @@ void SweepLoader::load(const YAML::Node& root, SweepPlan& plan) {
       std::vector<Segment> segs;
       if (auto err = parse_path(key, segs)) fail(kv.first.Mark(), "set." + key, *err, "see docs/sweep.md, 'Key paths'");
       const json v = to_json(kv.second);
-      if (auto err = visit(probe, segs, 0, [&](json& n) -> std::optional<std::string> { n = v; return std::nullopt; }))
+      if (auto err = visit(probe, segs, 0, [&](json& n) -> std::optional<std::string> { set_value(n, v); return std::nullopt; }))
         fail(kv.first.Mark(), "set." + key, *err, "name a key of the scenario format (docs/scenario.md)");
       Scenario sc;
       if (auto e = load_scenario_string(probe.dump(), plan.name + ".yaml", sc))
@@ -813,7 +824,7 @@ std::optional<std::string> member_tree(const SweepPlan& plan, const MemberDraw& 
   for (const auto& [key, value] : plan.set) {
     std::vector<Segment> segs;
     if (auto err = parse_path(key, segs)) return err;
-    if (auto err = visit(tree, segs, 0, [&](json& n) -> std::optional<std::string> { n = value; return std::nullopt; }))
+    if (auto err = visit(tree, segs, 0, [&](json& n) -> std::optional<std::string> { set_value(n, value); return std::nullopt; }))
       return "set." + key + ": " + *err;
   }
   std::array<double, 3> offset{0, 0, 0};

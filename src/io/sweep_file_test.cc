@@ -260,6 +260,23 @@ TEST(SweepFile, GivenEveryShippedSweep_WhenLoaded_ThenItLoadsAndItsFirstMemberRe
   EXPECT_GE(files, 9);
 }
 
+TEST(SweepFile, GivenSetWithAMapping_WhenResolved_ThenItIsMergedIntoTheBasesBlock) {
+  // GIVEN paper-windy (which gives K_2L = 12) and a set of one controller key as a mapping
+  SweepPlan p;
+  const std::string windy = std::string(COTRANS_SOURCE_DIR) + "/scenarios/paper-windy.yaml";
+  const auto e = load_sweep_string("base: " + windy + "\ncount: 1\nset: {controller: {omega_lean: 0.5}}\n"
+                                   "factors:\n  wind.speed: {uniform: [0, 1]}\n",
+                                   "s.yaml", ".", builtins(), p);
+  ASSERT_FALSE(e) << e->to_string();
+  // WHEN member 0 is resolved
+  Scenario s;
+  ASSERT_FALSE(member_scenario(p, draw_member(p, 0), s));
+  // THEN the key is set and the base's other gains stay (a replaced block would have lost
+  //      K_2L = 12 to the default 3 m_L = 6)
+  EXPECT_DOUBLE_EQ(s.controller.omega_lean, 0.5);
+  EXPECT_DOUBLE_EQ(s.controller.K_2L, 12.0);
+}
+
 TEST(SweepFile, GivenAThrustToWeightGrid_WhenLoaded_ThenEachValueIsCheckedAndApplied) {
   // GIVEN thrust_to_weight as a grid (its values are not drawn numbers)
   SweepPlan p;
