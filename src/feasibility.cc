@@ -56,42 +56,57 @@ FeasibilityCheck funnel_check(const char* name, const std::string& who, double d
   return c;
 }
 
-/// The attitude loop against the sensing delay: its rate gain k = K_3i + K_4i rho_hat_Ji(0)
-/// / J_i,min fed back tau late (the sensing delay, half a sensing period, half a control
-/// period) needs k tau <= 1. A rate loop x' = -k x(t - tau) loses stability at k tau = pi/2;
-/// the corrected design's loop (attitude, rate, command filter) went non-finite from
-/// k tau ~ 1.1-1.3 in delay scans. margin: 1 - k tau of the worst vehicle.
-FeasibilityCheck attitude_delay_check(const Scenario& s) {
-  FeasibilityCheck c;
-  c.name = "attitude_delay";
-  c.margin = 1.0;
-  c.detail = "no sensing delay";
+/// Vehicle i's attitude loop: its rate gain k = K_3i + K_4i rho_hat_Ji(0) / J_i,min (J_i,min
+/// the plant's smallest principal moment, which the simulator knows and the controller does
+/// not) and the ratio r = rho_hat_Ji(0) / J_i,min. Nothing for the printed variant or for
+/// gains not sized for the team (resolve_controller_params reports those).
+struct AttitudeGain {
+  double k = 0.0, r = 0.0;
+};
+std::optional<AttitudeGain> attitude_rate_gain(const Scenario& s, int i) {
   const ControllerParams& p = s.controller;
-  const int N = s.model.num_uavs();
-  auto sized = [N](const std::vector<double>& v) { return static_cast<int>(v.size()) == N; };
-  const double tau = s.sensing.delay + (s.sensing.rate > 0.0 ? 0.5 / s.sensing.rate : 0.0) +
-                     0.5 / s.simulation.control_rate;
-  if (p.variant != ControllerVariant::kCorrected || !s.sensing.enabled() || !sized(p.K_3i) ||
-      !sized(p.K_4i) || !sized(p.rho_hat_Ji0))
+  const std::size_t N = static_cast<std::size_t>(s.model.num_uavs()), ui = static_cast<std::size_t>(i);
+  if (p.variant != ControllerVariant::kCorrected || p.K_3i.size() != N || p.K_4i.size() != N ||
+      p.rho_hat_Ji0.size() != N)
+    return std::nullopt;
+  const double r = p.rho_hat_Ji0[ui] / principal_moments(s.model.quadrotors[ui].inertia).minCoeff();
+  return AttitudeGain{p.K_3i[ui] + p.K_4i[ui] * r, r};
+}
+
+/// The attitude loop against the age tau of its feedback (the sensing delay, half a sensing
+/// period, half a control period): k tau <= 1 for the fastest vehicle. A rate loop
+/// x' = -k x(t - tau) alone loses stability at k tau = pi/2; the corrected design's loop went
+/// non-finite from k tau = 1.0-1.5 after a violent start and 2.0-2.6 after a calm one in delay
+/// scans (docs/paper-notes.md, "Feasibility and numerics checks"). margin: 1 - k tau.
+FeasibilityCheck attitude_delay_check(const Scenario& s) {
+  FeasibilityCheck c{"attitude_delay", true, 1.0, "no sensing: the feedback is not late"};
+  if (!s.sensing.enabled()) return c;
+  int worst = -1;
+  AttitudeGain g;
+  for (int i = 0; i < s.model.num_uavs(); ++i)
+    if (const auto gi = attitude_rate_gain(s, i); gi && gi->k > g.k) {
+      g = *gi;
+      worst = i;
+    }
+  if (worst < 0) {
+    c.detail = "not checked: the printed variant";
     return c;
-  for (int i = 0; i < N; ++i) {
-    const size_t ui = static_cast<size_t>(i);
-    const double r = p.rho_hat_Ji0[ui] / principal_moments(s.model.quadrotors[ui].inertia).minCoeff();
-    const double k = p.K_3i[ui] + p.K_4i[ui] * r;
-    if (1.0 - k * tau >= c.margin && i > 0) continue;
-    c.margin = 1.0 - k * tau;
-    c.ok = c.margin >= 0.0;
-    c.detail = fmt::format(
-        "quadrotor {}: the attitude loop's rate gain {:.4g} 1/s (K_3i + K_4i rho_hat_Ji0 / J_i, "
-        "the inertia estimate starting at {:.3g} x the smallest principal moment) fed back "
-        "{:.3g} ms late gives k tau = {:.3g}{}",
-        i + 1, k, r, 1e3 * tau, k * tau,
-        c.ok ? " (at most 1)"
-             : fmt::format(", above 1: the loop would oscillate and diverge; give "
-                           "controller.rho_hat_Ji0 nearer the vehicle's inertia, a smaller K_4i, "
-                           "or a sensing.delay below {:.3g} ms",
-                           1e3 * (1.0 / k - (tau - s.sensing.delay))));
   }
+  const double hold = (s.sensing.rate > 0.0 ? 0.5 / s.sensing.rate : 0.0) +
+                      0.5 / s.simulation.control_rate;  // sample-and-hold ages
+  const double tau = s.sensing.delay + hold;
+  c.margin = 1.0 - g.k * tau;
+  c.ok = c.margin >= 0.0;
+  c.detail = fmt::format(
+      "quadrotor {}: the attitude loop's rate gain {:.4g} 1/s (K_3i + K_4i rho_hat_Ji0 / J_i, "
+      "the inertia estimate starting at {:.3g} x the smallest principal moment) fed back "
+      "{:.3g} ms late gives k tau = {:.3g}{}",
+      worst + 1, g.k, g.r, 1e3 * tau, g.k * tau,
+      c.ok ? " (at most 1)"
+           : fmt::format(", above 1: the loop would oscillate and diverge; give "
+                         "controller.rho_hat_Ji0 nearer the vehicle's inertia, a smaller K_4i, "
+                         "or a sensing.delay below {:.3g} ms",
+                         1e3 * (1.0 / g.k - hold)));
   return c;
 }
 
@@ -192,13 +207,12 @@ std::optional<std::string> numerics_check(const Scenario& s) {
   const ControllerParams& p = s.controller;
   const bool corrected = p.variant == ControllerVariant::kCorrected;
   auto sized = [N](const std::vector<double>& v) { return static_cast<int>(v.size()) == N; };
-  if (corrected && sized(p.K_3i) && sized(p.K_4i) && sized(p.rho_hat_Ji0) && sized(p.omega_fi) &&
-      sized(p.zeta_fi) && sized(p.lambda_Ji)) {
+  if (corrected && sized(p.omega_fi) && sized(p.zeta_fi) && sized(p.lambda_Ji)) {
     for (int i = 0; i < N; ++i) {
       const size_t ui = static_cast<size_t>(i);
-      const Vec3 J = principal_moments(m.quadrotors[ui].inertia);
-      const double r = p.rho_hat_Ji0[ui] / J.minCoeff();
-      const double k_att = p.K_3i[ui] + p.K_4i[ui] * r;
+      const auto att = attitude_rate_gain(s, i);
+      if (!att) break;
+      const double r = att->r, k_att = att->k;
       const double k_f = 2.0 * p.zeta_fi[ui] * p.omega_fi[ui];
       const double k_reg = p.lambda_Ji[ui];
       const double k = std::max({k_att, k_f, k_reg});
