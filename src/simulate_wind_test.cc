@@ -128,12 +128,6 @@ TEST(SimulateWind, ContinuousModeHoldsTheWindOverThePeriod) {
   for (const auto& row : sink.rows()) ASSERT_TRUE(std::isfinite(row[sink.col("wind_z")]));
 }
 
-}  // namespace
-}  // namespace cotrans
-
-namespace cotrans {
-namespace {
-
 TEST(SimulateWind, AVehicleTumblingInAStrongWindEndsInACrossingNotANonFiniteState) {
   // GIVEN scenarios/paper-windy.yaml in an 8.6 m/s mean wind (member 46 of
   //       sweeps/paper-disturbed.yaml: its wind, turbulence and disturbance seed), where
