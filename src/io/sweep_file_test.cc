@@ -190,19 +190,6 @@ TEST(SweepFile, GivenWindAndNoiseKeys_WhenResolved_ThenTheMeanWindTurnsAndEveryS
   }
 }
 
-TEST(SweepFile, EveryShippedSweepLoads) {
-  int n = 0;
-  for (const auto& f : std::filesystem::directory_iterator(std::string(COTRANS_SOURCE_DIR) + "/sweeps")) {
-    if (f.path().extension() != ".yaml") continue;
-    ++n;
-    SweepPlan p;
-    const auto e = load_sweep_file(f.path().string(), builtins(), p);
-    EXPECT_FALSE(e) << e->to_string();
-    EXPECT_GE(p.count, 1000) << f.path();
-  }
-  EXPECT_GE(n, 3);
-}
-
 TEST(SweepFile, GivenOffsetAndThrustToWeight_WhenResolved_ThenTheTeamMovesAndThrustFollowsTheMasses) {
   SweepPlan p;
   ASSERT_FALSE(load("count: 3\nfactors:\n  initial.offset: {ball: 0.5}\n  thrust_to_weight: {uniform: [2, 3]}\n"
@@ -242,21 +229,26 @@ TEST(SweepFile, GivenAnInitBase_WhenTeamNIsDrawn_ThenTheGeneratorBuildsThatTeam)
   }
 }
 
-TEST(SweepFile, GivenEveryShippedSweep_WhenLoaded_ThenItLoadsAndItsFirstMemberResolves) {
-  // GIVEN every file under sweeps/ (the four sweeps and the probes)
-  int files = 0;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(COTRANS_SOURCE_DIR) + "/sweeps")) {
+TEST(SweepFile, EveryShippedSweepLoads) {
+  // GIVEN every file under sweeps/: the shipped sweeps and, in sweeps/probes/, the probes
+  int sweeps = 0, files = 0;
+  const std::filesystem::path root = std::string(COTRANS_SOURCE_DIR) + "/sweeps";
+  for (const auto& e : std::filesystem::recursive_directory_iterator(root)) {
     if (e.path().extension() != ".yaml") continue;
     ++files;
-    // WHEN loaded THEN it loads with at least 100 members, and member 0 becomes a scenario
+    const bool shipped = e.path().parent_path() == root;
+    sweeps += shipped;
+    // WHEN loaded THEN it loads, a shipped sweep with 1000 members or more and a probe with
+    //      100 or more, and its member 0 becomes a scenario
     SweepPlan p;
     const auto err = load_sweep_file(e.path().string(), builtins(), p);
     ASSERT_FALSE(err) << err->to_string();
-    EXPECT_GE(p.count, 100) << e.path();
+    EXPECT_GE(p.count, shipped ? 1000 : 100) << e.path();
     Scenario s;
     const auto why = member_scenario(p, draw_member(p, 0), s);
     EXPECT_FALSE(why) << e.path() << ": " << why.value_or("");
   }
+  EXPECT_GE(sweeps, 3);
   EXPECT_GE(files, 9);
 }
 
