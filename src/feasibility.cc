@@ -74,39 +74,63 @@ std::optional<AttitudeGain> attitude_rate_gain(const Scenario& s, int i) {
 }
 
 /// The attitude loop against the age tau of its feedback (the sensing delay, half a sensing
-/// period, half a control period): k tau <= 1 for the fastest vehicle. A rate loop
-/// x' = -k x(t - tau) alone loses stability at k tau = pi/2; the corrected design's loop went
-/// non-finite from k tau = 1.0-1.5 after a violent start and 2.0-2.6 after a calm one in delay
-/// scans (docs/paper-notes.md, "Feasibility and numerics checks"). margin: 1 - k tau.
+/// period, half a control period), for the fastest vehicle: at the start, k tau <= 2 with
+/// the initial inertia estimate; settled, (K_3i + K_4i) tau <= 1.2 with C10's estimate at
+/// the vehicle's inertia, where it converges (biased low by a delay: a slower loop). A rate
+/// loop x' = -k x(t - tau) alone loses stability at k tau = pi/2. Delay scans of
+/// paper-windy's violent start (docs/paper-notes.md, "Feasibility and numerics checks"):
+/// held at a start k tau of 2.12 and 2.61, crossed from 2.55; settled, held at 1.10,
+/// crossed from 1.46. With C10 off the start bound is 1: C6's gradient went non-finite from
+/// k tau = 1.0-1.5. margin: 1 - the larger of the two ratios.
+constexpr double kStartBound = 2.0, kSettledBound = 1.2;
+
 FeasibilityCheck attitude_delay_check(const Scenario& s) {
   FeasibilityCheck c{"attitude_delay", true, 1.0, "no sensing: the feedback is not late"};
   if (!s.sensing.enabled()) return c;
+  const bool C10 = s.controller.corrections.composite_inertia_adaptation;
+  const double start_bound = C10 ? kStartBound : 1.0;
   int worst = -1;
   AttitudeGain g;
-  for (int i = 0; i < s.model.num_uavs(); ++i)
-    if (const auto gi = attitude_rate_gain(s, i); gi && gi->k > g.k) {
+  double settled = 0.0, ratio = -1.0;  // the worst vehicle's settled gain and k tau / bound
+  const double hold = (s.sensing.rate > 0.0 ? 0.5 / s.sensing.rate : 0.0) +
+                      0.5 / s.simulation.control_rate;  // sample-and-hold ages
+  const double tau = s.sensing.delay + hold;
+  for (int i = 0; i < s.model.num_uavs(); ++i) {
+    const auto gi = attitude_rate_gain(s, i);
+    if (!gi) continue;
+    const auto ui = static_cast<std::size_t>(i);
+    const double k_settled = s.controller.K_3i[ui] + s.controller.K_4i[ui];
+    const double r = std::max(gi->k * tau / start_bound, k_settled * tau / kSettledBound);
+    if (r > ratio) {
+      ratio = r;
       g = *gi;
+      settled = k_settled;
       worst = i;
     }
+  }
   if (worst < 0) {
     c.detail = "not checked: the printed variant";
     return c;
   }
-  const double hold = (s.sensing.rate > 0.0 ? 0.5 / s.sensing.rate : 0.0) +
-                      0.5 / s.simulation.control_rate;  // sample-and-hold ages
-  const double tau = s.sensing.delay + hold;
-  c.margin = 1.0 - g.k * tau;
+  c.margin = 1.0 - ratio;
   c.ok = c.margin >= 0.0;
+  // The largest delay that passes both bounds.
+  const double delay_ok = std::min(start_bound / g.k, kSettledBound / settled) - hold;
+  const std::string fix =
+      delay_ok > 0.0 ? fmt::format("or a sensing.delay below {:.3g} ms", 1e3 * delay_ok)
+                     : std::string("(no delay passes at these gains)");
   c.detail = fmt::format(
-      "quadrotor {}: the attitude loop's rate gain {:.4g} 1/s (K_3i + K_4i rho_hat_Ji0 / J_i, "
-      "the inertia estimate starting at {:.3g} x the smallest principal moment) fed back "
-      "{:.3g} ms late gives k tau = {:.3g}{}",
-      worst + 1, g.k, g.r, 1e3 * tau, g.k * tau,
-      c.ok ? " (at most 1)"
-           : fmt::format(", above 1: the loop would oscillate and diverge; give "
-                         "controller.rho_hat_Ji0 nearer the vehicle's inertia, a smaller K_4i, "
-                         "or a sensing.delay below {:.3g} ms",
-                         1e3 * (1.0 / g.k - hold)));
+      "quadrotor {}: the attitude loop's rate gain k = K_3i + K_4i rho_hat_Ji0 / J_i = {:.4g} "
+      "1/s at the start (the inertia estimate at {:.3g} x the smallest principal moment) and "
+      "K_3i + K_4i = {:.4g} 1/s settled, fed back {:.3g} ms late: k tau = {:.3g} (at most "
+      "{:.3g}) and {:.3g} (at most {:.3g}){}",
+      worst + 1, g.k, g.r, settled, 1e3 * tau, g.k * tau, start_bound, settled * tau,
+      kSettledBound,
+      c.ok ? ""
+           : fmt::format(": the loop would oscillate and diverge; give "
+                         "controller.rho_hat_Ji0 nearer the vehicle's inertia, smaller K_3i "
+                         "and K_4i, {}",
+                         fix));
   return c;
 }
 

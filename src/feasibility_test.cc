@@ -110,29 +110,49 @@ Scenario windy(double rho_hat_Ji0, double delay, double duration) {
   return s;
 }
 
-TEST(Feasibility, AnAttitudeLoopTooFastForTheSensingDelayIsInfeasibleAndDiverges) {
+TEST(Feasibility, AnAttitudeLoopTooFastForTheSensingDelayIsInfeasibleAndLosesItsFunnels) {
   // GIVEN paper-windy whose inertia estimates start at 0.3 kg m^2, 4.8 x the vehicles'
-  //       smallest moment (attitude rate gain k = 12 + 24 x 4.8 = 127.2 1/s), its sensing
-  //       5 ms or 20 ms late (plus half a 1 ms control period)
-  const Scenario prompt = windy(0.3, 0.005, 1.0), late = windy(0.3, 0.020, 1.0);
+  //       smallest moment (attitude rate gain k = 12 + 24 x 4.8 = 127.2 1/s at the start,
+  //       K_3i + K_4i = 36 1/s settled), its sensing 10 ms or 40 ms late (plus half a 1 ms
+  //       control period)
+  const Scenario prompt = windy(0.3, 0.010, 2.0), late = windy(0.3, 0.040, 2.0);
   // WHEN checked
   const Feasibility f_late = check_feasibility(late), f_prompt = check_feasibility(prompt);
-  // THEN 20 ms is infeasible (k tau = 127.2 x 0.0205 = 2.6), naming the vehicle and a delay
-  //      that passes (1 / k - 0.5 ms = 7.36 ms); 5 ms passes with margin 1 - 127.2 x 0.0055
+  // THEN 40 ms is infeasible (k tau = 127.2 x 0.0405 = 5.2 > 2), naming the vehicle and a
+  //      delay that passes (2 / k - 0.5 ms = 15.2 ms); 10 ms passes with margin
+  //      1 - 127.2 x 0.0105 / 2
   EXPECT_FALSE(f_late.feasible);
   ASSERT_TRUE(f_late.reason());
   EXPECT_THAT(*f_late.reason(), HasSubstr("attitude_delay: quadrotor 1"));
-  EXPECT_THAT(*f_late.reason(), HasSubstr("sensing.delay below 7.36 ms"));
+  EXPECT_THAT(*f_late.reason(), HasSubstr("sensing.delay below 15.2 ms"));
   EXPECT_TRUE(f_prompt.feasible) << f_prompt.reason().value_or("");
   const FeasibilityCheck* c = find(f_prompt, "attitude_delay");
   ASSERT_NE(c, nullptr);
-  EXPECT_NEAR(c->margin, 1.0 - 127.2 * 0.0055, 1e-3);
-  // AND WHEN flown for 1 s, the late loop oscillates until the state is non-finite (at
-  //     ~0.2 s); the prompt one holds
-  EXPECT_TRUE(simulate(late, nullptr).numerical_failure.has_value());
+  EXPECT_NEAR(c->margin, 1.0 - 127.2 * 0.0105 / 2.0, 1e-3);
+  // AND WHEN flown for 2 s, the late loop oscillates until a vehicle leaves its funnel (at
+  //     ~0.5 s), with every state finite; the prompt one holds
+  const Summary lost = simulate(late, nullptr);
+  EXPECT_FALSE(lost.numerical_failure) << lost.numerical_failure.value_or("");
+  EXPECT_FALSE(lost.constraints_held);
   const Summary held = simulate(prompt, nullptr);
   EXPECT_FALSE(held.numerical_failure) << held.numerical_failure.value_or("");
   EXPECT_TRUE(held.constraints_held);
+}
+
+TEST(Feasibility, ASettledAttitudeLoopTooFastForTheSensingDelayIsInfeasible) {
+  // GIVEN paper-windy with its own inertia estimates (0.05 kg m^2, 0.8 x the smallest
+  //       moment: k = 31.2 1/s at the start) and its sensing 50 ms late, so that the start
+  //       passes (k tau = 1.58 <= 2) but the settled loop (K_3i + K_4i = 36 1/s) does not
+  //       (36 x 0.0505 = 1.82 > 1.2)
+  const Scenario late = windy(0.05, 0.050, 6.0);
+  // WHEN checked
+  const Feasibility f = check_feasibility(late);
+  // THEN it is infeasible, with a delay that passes both bounds (1.2 / 36 - 0.5 ms)
+  EXPECT_FALSE(f.feasible);
+  ASSERT_TRUE(f.reason());
+  EXPECT_THAT(*f.reason(), HasSubstr("sensing.delay below 32.8 ms"));
+  // AND WHEN flown for 6 s, it loses a funnel (docs/paper-notes.md: at 3.3 s)
+  EXPECT_FALSE(simulate(late, nullptr).constraints_held);
 }
 
 TEST(NumericsCheck, AnElasticCableTooStiffForTheStepIsRefusedWithASafeStep) {

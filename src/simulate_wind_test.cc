@@ -132,26 +132,26 @@ TEST(SimulateWind, AVehicleTumblingInAStrongWindEndsInACrossingNotANonFiniteStat
   // GIVEN scenarios/paper-windy.yaml in an 8.6 m/s mean wind (member 46 of
   //       sweeps/paper-disturbed.yaml: its wind, turbulence and disturbance seed), where
   //       vehicle 4 loses its attitude with its cable slack in the first 3 s
-  //       (docs/paper-notes.md, C10, "C6's gradient normalised")
-  Scenario normalised = testing::load_shipped_scenario("paper-windy.yaml");
-  normalised.environment.wind.mean = {"-1.864874332371069", "8.410121053273667", "0"};
-  ASSERT_TRUE(normalised.environment.wind.turbulence.has_value());
-  normalised.environment.wind.turbulence->wind_speed_6m = 0.44739816553598466;
-  normalised.disturbance_seed = 7025376946128050;
-  normalised.duration = 6.0;
-  ASSERT_FALSE(finalize_scenario(normalised));
-  // AND the same with C6's inertia gradient unnormalised (a0_Ji very large)
-  Scenario unnormalised = normalised;
-  unnormalised.controller.a0_Ji.assign(unnormalised.controller.a0_Ji.size(), 1e9);
+  //       (docs/paper-notes.md, C10, "The gradient under a delay")
+  Scenario with_C10 = testing::load_shipped_scenario("paper-windy.yaml");
+  with_C10.environment.wind.mean = {"-1.864874332371069", "8.410121053273667", "0"};
+  ASSERT_TRUE(with_C10.environment.wind.turbulence.has_value());
+  with_C10.environment.wind.turbulence->wind_speed_6m = 0.44739816553598466;
+  with_C10.disturbance_seed = 7025376946128050;
+  with_C10.duration = 6.0;
+  ASSERT_FALSE(finalize_scenario(with_C10));
+  // AND the same with C6's gradient law for the inertia estimates in place of C10's
+  Scenario with_C6 = with_C10;
+  with_C6.controller.corrections.composite_inertia_adaptation = false;
   // WHEN both are flown
-  const Summary with = simulate(normalised, nullptr, {});
-  const Summary without = simulate(unnormalised, nullptr, {});
-  // THEN the normalised law reports the lost flight as a crossing of a funnel, with every
-  //      state finite ...
+  const Summary with = simulate(with_C10, nullptr, {});
+  const Summary without = simulate(with_C6, nullptr, {});
+  // THEN with C10 the lost flight is reported as a crossing of a funnel, with every state
+  //      finite ...
   EXPECT_FALSE(with.numerical_failure.has_value()) << *with.numerical_failure;
   EXPECT_FALSE(with.constraints_held);
-  // ... AND the unnormalised gradient carried the estimate, and the attitude loop's gain,
-  //     until the state was non-finite: the normalisation is what keeps it finite
+  // ... AND C6's gradient carried the estimate, and the attitude loop's gain, until the
+  //     state was non-finite (at 2.4 s): C10's law is what keeps it finite
   ASSERT_TRUE(without.numerical_failure.has_value());
   EXPECT_NE(without.numerical_failure->find("non-finite"), std::string::npos)
       << *without.numerical_failure;

@@ -46,11 +46,13 @@ struct Feasibility {
 ///     a = sum F_Mi / (m_L + sum m_i) - g for the payload, F_Mi / (m_i + m_L / N) - g for
 ///     vehicle i, times 0.5 for attitude and control authority) keeps d0 - a t^2 / 2 below
 ///     Omega(t) until the error is gone: a funnel that closes faster fails;
-///  4. attitude_delay (corrected variant with sensing): the attitude loop's rate gain
-///     k = K_3i + K_4i rho_hat_Ji(0) / J_i,min (the plant's smallest principal moment) times
-///     the feedback's age tau (sensing.delay, half a sensing period, half a control period)
-///     stays <= 1: an inertia estimate far above the vehicle's makes the loop fast, and a
-///     loop that fast oscillates and diverges on late measurements.
+///  4. attitude_delay (corrected variant with sensing): against the feedback's age tau
+///     (sensing.delay, half a sensing period, half a control period), the attitude loop's
+///     rate gain at the start, k = K_3i + K_4i rho_hat_Ji(0) / J_i,min (the plant's smallest
+///     principal moment), keeps k tau <= 2 (<= 1 with C10 off), and settled, with C10's
+///     estimate at the inertia, (K_3i + K_4i) tau <= 1.2: an inertia estimate far above the
+///     vehicle's makes the loop fast, and a loop too fast for late measurements oscillates
+///     and loses its funnels.
 Feasibility check_feasibility(const Scenario& scenario);
 
 /// Shorthand: nothing when feasible, else the reason.

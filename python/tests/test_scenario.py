@@ -90,11 +90,11 @@ def test_given_bad_init_arguments_then_they_are_refused_by_name(kw, key):
 
 def test_given_paper_windy_with_a_late_gyro_when_checked_then_the_attitude_delay_is_named(source):
     # GIVEN paper-windy as shipped, and with its inertia estimates starting at 0.3 kg m^2
-    #       and its sensing 20 ms late (the attitude loop's rate gain x delay 2.6 > 1)
+    #       and its sensing 30 ms late (the attitude loop's start rate gain x delay 3.9 > 2)
     windy = cotrans.Scenario.load(source / "scenarios" / "paper-windy.yaml")
     d = windy.to_dict()
     d["controller"]["rho_hat_Ji0"] = 0.3
-    d["sensing"]["delay"] = 0.020
+    d["sensing"]["delay"] = 0.030
     late = cotrans.Scenario.from_dict(d, name="late")
     # WHEN checked
     ok, bad = windy.feasibility(), late.feasibility()
@@ -107,4 +107,4 @@ def test_given_paper_windy_with_a_late_gyro_when_checked_then_the_attitude_delay
     assert not bad["feasible"]
     assert bad["reason"].startswith("attitude_delay: quadrotor 1")
     delay = next(c for c in bad["checks"] if c["name"] == "attitude_delay")
-    assert not delay["ok"] and delay["margin"] == pytest.approx(1 - 127.2 * 0.0205, abs=1e-3)
+    assert not delay["ok"] and delay["margin"] == pytest.approx(1 - 127.2 * 0.0305 / 2, abs=1e-3)

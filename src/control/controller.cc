@@ -117,9 +117,6 @@ const VectorKey kVectorCorrected[] = {
     {"gamma_Ji", &ControllerParams::gamma_Ji, true, kNotUsed, 5.0},
     {"lambda_Ji", &ControllerParams::lambda_Ji, true, kNotUsed, 20.0},
     {"y0_Ji", &ControllerParams::y0_Ji, true, kNotUsed, 1.0},
-    // C10: C6's gradient normalised by 1 + |a_r|^2 / a0^2; Section V's attitude loop stays
-    // below 20 rad/s^2 after its first second, a tumble asks 10^2-10^3 (docs/paper-notes.md, C10).
-    {"a0_Ji", &ControllerParams::a0_Ji, true, kNotUsed, 30.0},
     {"omega_Ii", &ControllerParams::omega_Ii, true, kNotUsed, kDerived},
     {"omega_sw_i", &ControllerParams::omega_sw_i, true, kNotUsed, kDerived},
 };
@@ -278,11 +275,9 @@ void derive_payload_inertia_prior(Derivation& d) {
 /// former n_rhoJi = 0.15 at the prior 0.05, n_rhoJL = 0.25 at 0.5).
 void derive_inertia_gradient_gains(Derivation& d) {
   ControllerParams& p = d.p;
-  // The vehicles' gradient gain is a tenth of that (0.3 prior, Section V 0.015): with the
-  // sensing 10 ms late and a 5 m/s wind, the gradient law at 3 prior carried an estimate
-  // from 0.09 to 0.97 kg m^2 within 0.7 s (the bursting of a gradient law under a delay it
-  // does not model) and the attitude loop diverged; C10's prediction-error term moves the
-  // estimate towards the truth at a scale-free rate, so the gradient's speed is not needed.
+  // The vehicles' gradient gain is a tenth of that (0.3 prior, Section V 0.015). It acts
+  // only with C10 off: C10 replaces the gradient, which under a sensing delay raised the
+  // estimate and the attitude loop's gain until the loop diverged (docs/paper-notes.md, C10).
   d.vector(p.n_rhoJi, "n_rhoJi",
            [&](int i) { return 0.3 * p.rho_hat_Ji0[static_cast<std::size_t>(i)]; });
   // The payload's gradient law has no regressor to correct it (the tensions are not

@@ -122,7 +122,7 @@ AttitudeCE attitude_ce(const EulerKinematics& kin, const Vec3& Theta, const Vec3
   return r;
 }
 
-/// C10: the prediction-error part of a composite adaptation of rho_hat_Ji (an estimate of
+/// C10: the prediction-error adaptation of rho_hat_Ji (an estimate of
 /// the isotropic inertia j of J_i w' + w x J_i w = tau_i). Both sides low-passed by
 /// lambda / (s + lambda) (filter states in the estimate vector, so no measurement is
 /// differentiated): y = lambda (w - w_f) is the filtered angular acceleration and
@@ -131,7 +131,8 @@ AttitudeCE attitude_ce(const EulerKinematics& kin, const Vec3& Theta, const Vec3
 ///   rho_dot = -gamma (rho y - tau_f)^T y / (|y|^2 + y0^2) = -gamma (rho - j) |y|^2 / (|y|^2 + y0^2),
 /// moves rho towards j whenever the attitude loop is excited, at a rate independent of the
 /// vehicle's scale, and stops (no drift) when it is not. Writes the filters' derivatives
-/// into estimate_dot; returns the rate to add to C6's gradient law.
+/// into estimate_dot; returns rho_dot (C10's law in place of C6's gradient; named composite
+/// for its first form, which added it to that gradient).
 double composite_inertia_rate(const ControllerParams& prm, int i, int N, const Vec3& w,
                               const Vec3& tau, double rho, const Eigen::VectorXd& est,
                               Eigen::VectorXd& estimate_dot) {
@@ -758,8 +759,9 @@ AttitudeCommand attitude_command_filter(const StepContext& c, int i, const Thrus
 }
 
 /// Steps 8-9 with C6 for vehicle i: the certainty-equivalence torque towards the filtered
-/// command (replaces (56)-(59)) and the projected law of rho_hat_Ji (replaces (60); C10's
-/// prediction-error term and rate bound, else C6's leak); (61) only decays. Returns tau_i.
+/// command (replaces (56)-(59)) and the projected law of rho_hat_Ji (replaces (60): C10's
+/// prediction-error law and rate bound, else C6's gradient and leak); (61) only decays.
+/// Returns tau_i.
 Vec3 ce_uav_attitude(const StepContext& c, int i, const AttitudeCommand& cmd) {
   const ControllerParams& prm = c.prm;
   const Eigen::VectorXd& est = c.est;
@@ -771,20 +773,22 @@ Vec3 ce_uav_attitude(const StepContext& c, int i, const AttitudeCommand& cmd) {
                                    cmd.Theta_dot_c, cmd.Theta_ddot_c, prm.K_3i[i],
                                    prm.K_4i[i], rho_hat_Ji);
   const Vec3 tau_i = a.tau;                                          // C6, replaces (58)
-  double rho_dot = prm.n_rhoJi[i] * a.rho_dot_gradient;              // C6, replaces (60)
+  double rho_dot = 0.0;
   if (c.C10) {
-    // C10: C6's gradient normalised by m^2 = 1 + |a_r|^2 / a0^2, so a tumble's reference
-    // acceleration cannot carry the estimate (and with it the loop's gain) away.
-    rho_dot /= 1.0 + a.a_r.squaredNorm() / (prm.a0_Ji[i] * prm.a0_Ji[i]);
-    rho_dot += composite_inertia_rate(prm, i, c.N, c.ms.w_i.col(i), tau_i, rho_hat_Ji, est,
-                                      out.estimate_dot);             // C10
-    // C10: the relative rate |rho_dot| / rho bounded by 2 gamma_Ji, so that neither a
-    // burst of the gradient nor of the regressor moves the estimate by more than a few
-    // per cent per control period (it converges in log space at up to that rate).
+    // C10 replaces C6's gradient by the prediction-error law alone. The gradient -n s^T a_r
+    // rests on the sign of a correlation that a sensing delay corrupts: in a delayed,
+    // lightly damped attitude loop it raised the estimate, and with it the loop's gain,
+    // until the loop diverged (docs/paper-notes.md, C10, "The gradient under a delay").
+    rho_dot = composite_inertia_rate(prm, i, c.N, c.ms.w_i.col(i), tau_i, rho_hat_Ji, est,
+                                     out.estimate_dot);
+    // C10: the relative rate |rho_dot| / rho bounded by 2 gamma_Ji, so that no burst of the
+    // regressor moves the estimate by more than a few per cent per control period (it
+    // converges in log space at up to that rate).
     const double cap = 2.0 * prm.gamma_Ji[i] * rho_hat_Ji;
     rho_dot = std::clamp(rho_dot, -cap, cap);
   } else {
-    rho_dot -= prm.sigma_rhoJi[i] * (rho_raw - prm.rho_hat_Ji0[i]);  // C6's leak
+    rho_dot = prm.n_rhoJi[i] * a.rho_dot_gradient                    // C6, replaces (60)
+              - prm.sigma_rhoJi[i] * (rho_raw - prm.rho_hat_Ji0[i]);  // C6's leak
   }
   out.estimate_dot[est::uav(i, est::kRhoJi)] =
       project(rho_raw, rho_dot, prm.rho_Ji_min[i], prm.rho_Ji_max[i]);

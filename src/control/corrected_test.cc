@@ -541,14 +541,12 @@ namespace cotrans {
 namespace {
 
 TEST(CorrectedStep, CompositeAdaptationMovesTheInertiaEstimateTowardsTheTruth) {
-  // GIVEN a random state, C6's gradient switched off (n_rhoJi = 0, so the rate is C10's
-  //       alone), and C10's filters set so that the filtered angular acceleration
+  // GIVEN a random state, and C10's filters set so that the filtered angular acceleration
   //       y = lambda (w - w_f) and the filtered torque tau_f = j y of a vehicle of isotropic
   //       inertia j = 0.02 kg m^2
   std::mt19937 rng(31);
   const testing::Scenario sc = testing::random_scenario(rng);
   ControllerParams p = default_params(ControllerVariant::kCorrected, sc.N);
-  p.n_rhoJi.assign(static_cast<std::size_t>(sc.N), 1e-300);
   p.rho_Ji_min.assign(static_cast<std::size_t>(sc.N), 1e-4);  // both test values inside
   p.rho_Ji_max.assign(static_cast<std::size_t>(sc.N), 10.0);
   p = resolved(p, sc.model);
@@ -600,16 +598,16 @@ TEST(CorrectedStep, CompositeAdaptationMovesTheInertiaEstimateTowardsTheTruth) {
 namespace cotrans {
 namespace {
 
-TEST(CorrectedStep, CompositeAdaptationNormalisesTheGradientByTheReferenceAcceleration) {
-  // GIVEN a random state with C10's prediction-error term silent (its filtered angular
-  //       acceleration y = lambda (w - w_f) is zero) and its rate bound out of reach
+TEST(CorrectedStep, WithC10OnlyThePredictionErrorMovesTheInertiaEstimate) {
+  // GIVEN a random state with C10's prediction error silent (its filtered angular
+  //       acceleration y = lambda (w - w_f) is zero) and the estimates at their priors
   const CorrectedCase c = corrected_case(37, 0.2);
   const testing::Scenario& sc = c.sc;
   const Measurement& meas = c.meas;
-  auto gradient_rates = [&](double a0) {
+  auto inertia_rates = [&](bool C10, double n) {
     ControllerParams p = default_params(ControllerVariant::kCorrected, sc.N);
-    p.gamma_Ji.assign(static_cast<std::size_t>(sc.N), 1e9);
-    p.a0_Ji.assign(static_cast<std::size_t>(sc.N), a0);
+    p.corrections.composite_inertia_adaptation = C10;
+    p.n_rhoJi.assign(static_cast<std::size_t>(sc.N), n);
     p = resolved(p, sc.model);
     Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
     for (int i = 0; i < sc.N; ++i)
@@ -622,18 +620,19 @@ TEST(CorrectedStep, CompositeAdaptationNormalisesTheGradientByTheReferenceAccele
     for (int i = 0; i < sc.N; ++i) r[i] = out.estimate_dot[est::uav(i, est::kRhoJi)];
     return r;
   };
-  // WHEN C6's gradient is taken unnormalised (a0 -> infinity) and with a0 = 1 rad/s^2,
-  //      which gives each vehicle's |a_r|^2 = g_inf / g_1 - 1
-  const Eigen::VectorXd g_inf = gradient_rates(1e150), g_1 = gradient_rates(1.0);
+  // WHEN stepped with C6's gradient gain n and 2 n, with C10 and without it
+  const double n = 0.05;
+  const Eigen::VectorXd off_n = inertia_rates(false, n), off_2n = inertia_rates(false, 2.0 * n);
+  const Eigen::VectorXd on_n = inertia_rates(true, n), on_2n = inertia_rates(true, 2.0 * n);
   for (int i = 0; i < sc.N; ++i) {
-    ASSERT_GT(std::abs(g_inf[i]), 1e-12) << "vehicle " << i << " is not excited";
-    const double a_r_sq = g_inf[i] / g_1[i] - 1.0;
-    // THEN the normalisation only shrinks the rate, never turns it ...
-    EXPECT_GT(a_r_sq, 0.0) << "vehicle " << i;
-    // ... AND a0 = |a_r| halves it, a0 = 3 |a_r| takes a tenth off it: 1 / (1 + |a_r|^2 / a0^2)
-    const double a_r = std::sqrt(a_r_sq);
-    EXPECT_NEAR(gradient_rates(a_r)[i], 0.5 * g_inf[i], 1e-9 * std::abs(g_inf[i])) << i;
-    EXPECT_NEAR(gradient_rates(3.0 * a_r)[i], 0.9 * g_inf[i], 1e-9 * std::abs(g_inf[i])) << i;
+    // THEN without C10 the estimate follows C6's gradient -n s^T a_r (its leak is zero at
+    //      the prior): the rate is nonzero and proportional to n ...
+    ASSERT_GT(std::abs(off_n[i]), 1e-12) << "vehicle " << i << " is not excited";
+    EXPECT_NEAR(off_2n[i], 2.0 * off_n[i], 1e-9 * std::abs(off_n[i])) << i;
+    // ... AND with C10 the gradient plays no part: with nothing to predict, it stays put
+    //     whatever n is (docs/paper-notes.md, C10, "The gradient under a delay")
+    EXPECT_EQ(on_n[i], 0.0) << i;
+    EXPECT_EQ(on_2n[i], 0.0) << i;
   }
 }
 

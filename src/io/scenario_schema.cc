@@ -438,6 +438,20 @@ const SchemaTable& event() {
   return t;
 }
 
+std::string_view retired(std::string_view path) {
+  struct Retired {
+    std::string_view path, why;
+  };
+  static constexpr Retired kRetired[] = {
+      {"controller.a0_Ji",
+       "C10's prediction-error law replaced C6's gradient, which a0_Ji normalised "
+       "(docs/paper-notes.md, C10)"},
+  };
+  for (const Retired& r : kRetired)
+    if (r.path == path) return r.why;
+  return {};
+}
+
 std::vector<std::string> keys(const SchemaTable& table) {
   std::vector<std::string> out;
   out.reserve(table.size());

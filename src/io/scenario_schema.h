@@ -106,6 +106,10 @@ const SchemaTable& event();
 /// The keys of a table, in order.
 std::vector<std::string> keys(const SchemaTable& table);
 
+/// Why a key that an earlier version wrote (a resolved scenario lists every key) is no
+/// longer one, by its path ("controller.a0_Ji"); empty for any other path.
+std::string_view retired(std::string_view path);
+
 /// The entry for `key` (it must be in the table).
 const SchemaField& field(const SchemaTable& table, std::string_view key);
 

@@ -137,6 +137,8 @@ class Loader {
       const std::string name = k.Scalar();
       const std::string p = child(path, name);
       if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
+        if (const std::string_view why = schema::retired(p); !why.empty())
+          fail(p, k.Mark(), fmt::format("is no longer a key: {}", why), "remove the line");
         std::string list;
         for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
         fail(p, k.Mark(),

@@ -218,6 +218,8 @@ std::vector<BadCase> bad_cases() {
        "0.1*t +", "does not parse"},
       {"UnknownControllerKey", edit("  K_1L: 3.55", "  K_1l: 3.55"), "controller.K_1l", "K_1l",
        "did you mean 'K_1L'"},
+      {"RetiredControllerKey", edit("  K_1L: 3.55", "  a0_Ji: 30"), "controller.a0_Ji", "a0_Ji",
+       "no longer a key: C10's prediction-error law replaced C6's gradient"},
       {"ControllerListWrongSize", edit("  K_1L: 3.55", "  K_2i: [1, 2]"), "controller.K_2i", "K_2i",
        "expects one value or 3"},
       {"ControllerNonPositiveGain", edit("  K_1L: 3.55", "  K_1L: -3.55"), "controller.K_1L", "K_1L",

@@ -52,7 +52,7 @@ struct Corrections {
   bool speed_caps = true;                    ///< C7: smooth speed and braking cap on the feedback of (18), (38)
   bool certainty_equivalence_payload_torque = true;  ///< C8: certainty-equivalence payload torque (27)-(31)
   bool swing_damping = true;                 ///< C9: swing damping from the measured cable directions in (38)
-  bool composite_inertia_adaptation = true;  ///< C10: composite (prediction-error) adaptation of rho_hat_Ji
+  bool composite_inertia_adaptation = true;  ///< C10: prediction-error adaptation of rho_hat_Ji, in place of C6's gradient
   bool filtered_path_feedforward = true;     ///< C11: path velocity and acceleration fed forward through a filter in (18), (21), (38), (42)
   bool steady_force_estimates = true;        ///< C12: adaptive steady-force estimates on payload and vehicles in (21), (42)
   bool funnel_projection = true;             ///< C13: measured errors outside a funnel projected onto its inner edge in (15)
@@ -147,7 +147,6 @@ struct ControllerParams {
   std::vector<double> gamma_Ji;      ///< C10: prediction-error adaptation rate [1/s]
   std::vector<double> lambda_Ji;     ///< C10: regressor filter bandwidth [rad/s]
   std::vector<double> y0_Ji;         ///< C10: excitation floor of the normalisation [rad/s^2]
-  std::vector<double> a0_Ji;         ///< C10: a_r that halves C6's gradient [rad/s^2]
   /// C11: the payload path's velocity and acceleration are fed forward (18), (21), (38), (42)
   /// through a critically damped second-order filter, so reference content faster than the
   /// team's loops is not turned into tension swings (the errors keep the true reference).

@@ -33,8 +33,8 @@
 //     (entering (35) as M_dL = -tau_L: the cables' moment on the payload is -M_dL by (2)).
 //  C9 (38), not in the paper: swing damping alpha_pi += k_sw g (n_i - e_di) from the
 //     measured cable direction (and its exact rate), which damps the payload's pendulum mode.
-//  C10 (60), not in the paper: a prediction-error term in the rho_hat_Ji update, and C6's
-//     gradient normalised by 1 + |a_r|^2 / a0_Ji^2.
+//  C10 (60), not in the paper: the rho_hat_Ji update is a prediction-error law on the
+//     filtered rigid-body equation, in place of C6's gradient.
 //  C11 (18), (21), (38), (42), not in the paper: the path's velocity and acceleration fed
 //     forward through a critically damped filter at omega_ffL (state in the estimate
 //     vector); the errors and constraints keep the true reference.
