@@ -90,12 +90,12 @@ TEST(RobustClosedLoop, CrazyflieSizeTeamHoldsWithItsOwnScale) {
 }
 
 TEST(RobustClosedLoop, HeavyLiftTeamHoldsWithInertiasTenTimesTheGeneratorsUnknown) {
-  // GIVEN four 5 kg vehicles (inertia 10 x Section V's scaled by mass^(5/3), unknown to the
+  // GIVEN four 5 kg vehicles (inertia 10 x Section V's scaled by mass^2, unknown to the
   //       controller), thrust-to-weight 2.5 of the vehicle with its payload share, 4 m
   //       cables and a 10 kg payload
   TeamSpec spec;
   spec.uav_mass = 5.0;
-  spec.uav_inertia = Vec3(0.109, 0.103, 0.0625) * std::pow(5.0, 5.0 / 3.0);
+  spec.uav_inertia = Vec3(0.109, 0.103, 0.0625) * 25.0;
   spec.payload_mass = 10.0;
   spec.max_thrust = 2.5 * (5.0 + 10.0 / 4) * 9.81;
   spec.cable_length = 4.0;
@@ -108,8 +108,8 @@ TEST(RobustClosedLoop, HeavyLiftTeamHoldsWithInertiasTenTimesTheGeneratorsUnknow
   //      1/20 of the true moments) to within a factor of 3 of them.
   for (int i = 1; i <= 4; ++i) {
     const double rho = last(sink, "rho_hat_J" + std::to_string(i));
-    EXPECT_GT(rho, 0.3 * 10.0 * 0.0625 * std::pow(5.0, 5.0 / 3.0)) << "vehicle " << i;
-    EXPECT_LT(rho, 3.0 * 10.0 * 0.109 * std::pow(5.0, 5.0 / 3.0)) << "vehicle " << i;
+    EXPECT_GT(rho, 0.3 * 10.0 * 0.0625 * 25.0) << "vehicle " << i;
+    EXPECT_LT(rho, 3.0 * 10.0 * 0.109 * 25.0) << "vehicle " << i;
   }
 }
 

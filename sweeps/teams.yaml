@@ -1,7 +1,7 @@
 # Random teams from the formation generator (`cotrans init`): N = 3 to 16 vehicles from
 # Crazyflie size (30 g) to heavy lift (5 kg), payload-to-vehicle mass ratios 0.2 to 3, cables
 # 0.3 to 4 m, thrust-to-weight 1.7 to 4, vehicle inertias x0.1 to x10 of the generator's
-# (which scales Section V's 1 kg vehicle by (m_i / 1 kg)^(5/3), docs/sweep.md). Everything
+# (which scales Section V's 1 kg vehicle by (m_i / 1 kg)^2, docs/sweep.md). Everything
 # else is what `cotrans init N` writes: the corrected design with its default gains, the
 # balanced formation, funnels chosen for the team, the team starting on its reference.
 # 1000 members.

@@ -77,8 +77,7 @@ struct TeamSpec {
 
 /// The clearance of two vehicles of mass m_i [kg]: 0.6 m for Section V's 1 kg vehicle (two
 /// ~0.25 m vehicle radii and 0.1 m), scaled with the vehicle's size by geometric similarity,
-/// 0.6 m (m_i / 1 kg)^(1/3), as the generator scales the inertia by (m_i / 1 kg)^(5/3):
-/// 0.19 m for a 30 g vehicle, 1.03 m for a 5 kg one.
+/// 0.6 m (m_i / 1 kg)^(1/3): 0.19 m for a 30 g vehicle, 1.03 m for a 5 kg one.
 double vehicle_clearance(double uav_mass);
 
 /// The spec's clearance: the given one, else vehicle_clearance(uav_mass).

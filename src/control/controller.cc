@@ -234,15 +234,16 @@ class Derivation {
 constexpr double kPriorRange = 30.0;  // projection interval [prior / 30, 30 prior]
 
 /// C6: rho_hat_Ji0 and its projection interval. A quadrotor's roll/pitch inertia ~ m a^2 / 3
-/// with its arm a; without the arm, Section V's prior scaled as a body of the same density
-/// (J ~ m^(5/3)).
+/// with its arm a; without the arm, Section V's prior 0.05 kg m^2 scaled by (m / 1 kg)^2, as
+/// real vehicles scale (a Crazyflie's 27 g and 1.4e-5 kg m^2 to a 1.5 kg Iris's 0.029 kg m^2
+/// is m^1.9; docs/paper-notes.md, "Scale-free defaults").
 void derive_vehicle_inertia_priors(Derivation& d) {
   ControllerParams& p = d.p;
   const ControllerModel& model = d.model;
   auto J_i_prior = [&](int i) {
     const double m = model.m_i[i];
     const double a = model.rotor_arm.size() == d.N ? model.rotor_arm[i] : 0.0;
-    return a > 0.0 ? m * a * a / 3.0 : 0.05 * std::pow(m, 5.0 / 3.0);
+    return a > 0.0 ? m * a * a / 3.0 : 0.05 * m * m;
   };
   d.vector(p.rho_hat_Ji0, "rho_hat_Ji0", J_i_prior);
   d.vector(p.rho_Ji_min, "rho_Ji_min",

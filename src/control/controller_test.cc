@@ -346,9 +346,9 @@ TEST(ControllerParams, CorrectedScaleFreeDefaultsComeFromTheTeamAndGivenValuesWi
   EXPECT_NEAR(b.k_sw_i[0], 0.5, 0.01);
   EXPECT_NEAR(b.rho_hat_JL0, 0.25, 0.01);
   EXPECT_NEAR(b.rho_Ji_max[0] / b.rho_Ji_min[0], 900.0, 1e-9);
-  // AND the small team's scale with its physics: inertia prior by (m)^(5/3), caps by its
+  // AND the small team's scale with its physics: inertia prior by m^2, caps by its
   //     thrust margin (0.6 / 0.0375 - 9.81 = 6.19 m/s^2), swing damping by sqrt(l / g)
-  EXPECT_NEAR(s.rho_hat_Ji0[0], 0.05 * std::pow(0.03, 5.0 / 3.0), 1e-15);
+  EXPECT_NEAR(s.rho_hat_Ji0[0], 0.05 * 0.03 * 0.03, 1e-15);
   EXPECT_NEAR(s.a_max_i[0], 0.3 * (0.6 / 0.0375 - 9.81), 1e-9);
   EXPECT_NEAR(s.k_sw_i[0], std::sqrt(0.5 / 9.81), 1e-12);
   EXPECT_NEAR(s.rho_hat_JL0, 0.03 / 2.0 * b.rho_hat_JL0, 1e-12);

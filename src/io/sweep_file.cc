@@ -182,7 +182,7 @@ const std::vector<TeamKey> kTeamKeys = {
     {"N", true, false, "the number of quadrotors (whole number >= 3)"},
     {"shape", false, false, "the payload shape, box or prism"},
     {"spread", true, true, "formation.spread (>= 0)"},
-    {"uav_mass", true, true, "m_i [kg]; scales the generator's vehicle inertia by (m_i / 1 kg)^(5/3)"},
+    {"uav_mass", true, true, "m_i [kg]; scales the generator's vehicle inertia by (m_i / 1 kg)^2"},
     {"uav_inertia", true, true, "J_i diagonal [kg m^2] (a scale multiplies the generator's)"},
     {"max_thrust", true, true, "F_Mi [N]"},
     {"cable_length", true, true, "l_i [m]"},
@@ -222,7 +222,9 @@ std::optional<std::string> build_team(const TeamSpec& base, const json& values, 
   if (values.contains("uav_mass")) {
     const double m = num("uav_mass");
     if (!(m > 0)) return fmt::format("team.uav_mass must be > 0 (got {})", m);
-    spec.uav_inertia = defaults.uav_inertia * std::pow(m / defaults.uav_mass, 5.0 / 3.0);
+    // As real vehicles scale (docs/paper-notes.md, "Scale-free defaults"), and as the
+    // controller's mass-only prior does: so the prior's error does not depend on the size.
+    spec.uav_inertia = defaults.uav_inertia * std::pow(m / defaults.uav_mass, 2);
     spec.uav_mass = m;
   }
   if (values.contains("uav_inertia")) {

@@ -223,8 +223,11 @@ TEST(SweepFile, GivenAnInitBase_WhenTeamNIsDrawn_ThenTheGeneratorBuildsThatTeam)
     EXPECT_EQ(s.model.num_uavs(), d.factors[0].value.get<int>());
     const double m = d.factors[1].numbers[0];
     EXPECT_DOUBLE_EQ(s.model.quadrotors[0].mass, m);
-    // geometric similarity: J scales as m^(5/3) from Section V's 1 kg vehicle
-    EXPECT_NEAR(s.model.quadrotors[0].inertia(0, 0), 0.109 * std::pow(m, 5.0 / 3.0), 1e-12);
+    // J scales as m^2 from Section V's 1 kg vehicle, as real vehicles' inertias do
+    EXPECT_NEAR(s.model.quadrotors[0].inertia(0, 0), 0.109 * m * m, 1e-12);
+    // AND the controller's mass-only prior scales alike: its error does not depend on the
+    //     vehicle's size (0.05 against Section V's smallest moment 0.0625)
+    EXPECT_NEAR(s.controller.rho_hat_Ji0[0] / s.model.quadrotors[0].inertia(2, 2), 0.8, 1e-12);
     EXPECT_EQ(s.duration, 2.0);
   }
 }

@@ -236,8 +236,8 @@ struct ControllerModel {
 /// defaults"): each parameter left NaN is set from the team's physics and its key appended
 /// to params.derived; a finite value (given) is kept. Called by resolve_controller_params.
 ///  - inertia priors: rho_hat_Ji0 = m_i a_i^2 / 3 with the rotor arm a_i when known, else
-///    0.05 kg m^2 (m_i / 1 kg)^(5/3) (Section V's prior, scaled as a body of the same
-///    density); rho_hat_JL0 = the isotropic part trace(J)/3 of J_L_prior when given, else
+///    0.05 kg m^2 (m_i / 1 kg)^2 (Section V's prior, scaled as real vehicles' inertias
+///    scale with their mass); rho_hat_JL0 = the isotropic part trace(J)/3 of J_L_prior when given, else
 ///    m_L mean_i |r_i - r_c|^2 / 3 (a uniform solid whose surface carries the attachment
 ///    points); projection intervals [prior / 30, 30 prior];
 ///  - acceleration caps from the thrust margin a_i = F_Mi / (m_i + m_L / N) - g:
