@@ -127,7 +127,7 @@ FeasibilityCheck attitude_delay_check(const Scenario& s) {
       worst + 1, g.k, g.r, settled, 1e3 * tau, g.k * tau, start_bound, settled * tau,
       kSettledBound,
       c.ok ? ""
-           : fmt::format(": the loop would oscillate and diverge; give "
+           : fmt::format(": the loop would oscillate and lose its funnels; give "
                          "controller.rho_hat_Ji0 nearer the vehicle's inertia, smaller K_3i "
                          "and K_4i, {}",
                          fix));
