@@ -53,13 +53,15 @@ if(COTRANS_NATIVE)
   endif()
 endif()
 
-# Git commit for provenance in summary.json.
-execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-  OUTPUT_VARIABLE COTRANS_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT COTRANS_GIT_COMMIT)
-  set(COTRANS_GIT_COMMIT "unknown")
-endif()
-configure_file(cmake/version.h.in ${CMAKE_BINARY_DIR}/generated/cotrans/version.h @ONLY)
+# Git commit for provenance in summary.json: written at configure time, and again at every
+# build (cotrans_version), so that an incremental build reports the commit it was built from.
+set(COTRANS_VERSION_ARGS -DSRC=${CMAKE_SOURCE_DIR} -DIN=${CMAKE_SOURCE_DIR}/cmake/version.h.in
+  -DOUT=${CMAKE_BINARY_DIR}/generated/cotrans/version.h -DPROJECT_VERSION=${PROJECT_VERSION})
+execute_process(COMMAND ${CMAKE_COMMAND} ${COTRANS_VERSION_ARGS} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake)
+add_custom_target(cotrans_version
+  COMMAND ${CMAKE_COMMAND} ${COTRANS_VERSION_ARGS} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/cotrans/version.h
+  COMMENT "cotrans: the git commit for provenance" VERBATIM)
 
 include(GNUInstallDirs)
 
@@ -94,6 +96,7 @@ target_link_libraries(cotrans_core PUBLIC Eigen3::Eigen Boost::headers
 
 add_library(cotrans_io ${COTRANS_IO_SOURCES})
 add_library(cotrans::io ALIAS cotrans_io)
+add_dependencies(cotrans_io cotrans_version)  # its provenance includes version.h
 set_target_properties(cotrans_io PROPERTIES OUTPUT_NAME cotrans_io EXPORT_NAME io
   POSITION_INDEPENDENT_CODE ON)
 # Its headers include each other as "io/x.h": installed under include/cotrans/io/.
