@@ -9,6 +9,8 @@ execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY "${SRC}"
 if(NOT COTRANS_GIT_COMMIT)
   set(COTRANS_GIT_COMMIT "unknown")
 else()
+  execute_process(COMMAND git update-index -q --refresh WORKING_DIRECTORY "${SRC}"
+    OUTPUT_QUIET ERROR_QUIET)  # a file touched but unchanged is not a change
   execute_process(COMMAND git diff-index --quiet HEAD -- WORKING_DIRECTORY "${SRC}"
     RESULT_VARIABLE dirty ERROR_QUIET)
   if(dirty)
