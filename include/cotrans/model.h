@@ -48,8 +48,10 @@ struct CableSettings {
   /// Rigid: Baumgarte stabilisation of the length constraint, g'' + 2 b g' + b^2 g = 0 [1/s].
   double baumgarte_rate = 20.0;
   /// Rigid: a taut cable becomes slack once it is shorter than l_i by this much [m]
-  /// (hysteresis band; slack -> taut happens at exactly l_i, located as an event).
-  double slack_threshold = 1e-6;
+  /// (hysteresis band; slack -> taut happens at exactly l_i, located as an event). 10 um:
+  /// below it, a 1 ms step of noisy thrust (2 m/s^2 across a cable is 1 um) made cables
+  /// chatter slack and taut at 250 Hz (docs/paper-notes.md, "Taut -> slack").
+  double slack_threshold = 1e-5;
   /// Elastic: tension k (L - l) + c dL/dt while L > l, never negative.
   double stiffness = 1e5;  ///< k [N/m]
   double damping = 50.0;   ///< c [N s/m]
