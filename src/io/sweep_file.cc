@@ -314,7 +314,7 @@ long SweepLoader::whole(const YAML::Node& n, const std::string& key, long lo, co
 void SweepLoader::load(const YAML::Node& root, SweepPlan& plan) {
   if (!root.IsDefined() || root.IsNull())
     fail(YAML::Mark::null_mark(), "", "the file is empty", "write a sweep (see docs/sweep.md or sweeps/)");
-  check_keys(root, "", {"description", "base", "count", "seed", "set", "factors"});
+  check_keys(root, "", {"description", "base", "count", "seed", "set", "told", "factors"});
   if (!root["base"].IsDefined())
     fail(root.Mark(), "", "missing key 'base'",
          "add 'base: PATH' (relative to this file), 'base: {builtin: paper}' or 'base: {init: {N: 4}}'");
@@ -342,6 +342,15 @@ void SweepLoader::load(const YAML::Node& root, SweepPlan& plan) {
       plan.set.emplace_back(key, v);
       plan.base_tree = probe;
     }
+  }
+  if (root["told"].IsDefined()) {
+    const YAML::Node& t = root["told"];
+    const std::string v = t.IsScalar() ? t.Scalar() : std::string();
+    if (v != "base" && v != "drawn")
+      fail(t.Mark(), "told", fmt::format("must be 'base' or 'drawn' (got {})", t.IsScalar() ? v : "a list"),
+           "write 'told: base' (the controller keeps the base's masses, lengths, thrust limits and "
+           "attachments) or 'told: drawn' (it is told each member's)");
+    plan.told = v == "base" ? SweepPlan::Told::kBase : SweepPlan::Told::kDrawn;
   }
   {  // A scenario format with a disturbance_seed key gets one per member.
     json probe = plan.base_tree;
@@ -728,7 +737,10 @@ std::optional<LoadError> load_sweep_string(const std::string& text, const std::s
     return LoadError{source_name, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.mark.column >= 0 ? e.mark.column + 1 : 0,
                      "", "YAML error: " + e.msg, "check the indentation (spaces, no tabs), colons and brackets"};
   }
-  out.fingerprint = fnv1a(out.base_tree.dump(), fnv1a(text));
+  // The told rule is part of what a member flies: folders made before it existed (when the
+  // controller was told every drawn value) do not resume under it.
+  const char* told = out.told == SweepPlan::Told::kBase ? "told: base" : "told: drawn";
+  out.fingerprint = fnv1a(told, fnv1a(out.base_tree.dump(), fnv1a(text)));
   return std::nullopt;
 }
 
@@ -810,6 +822,26 @@ json team_values(const SweepPlan& plan, const MemberDraw& draw, const json& init
   return values;
 }
 
+// One key of every vehicle, as a per-vehicle list.
+json per_vehicle(const json& tree, const char* key) {
+  json a = json::array();
+  for (const json& q : tree.at("quadrotors")) a.push_back(q.at(key));
+  return a;
+}
+
+// controller.known takes the tree's own masses, cable lengths, thrust limits and attachments,
+// each unless the tree already gives it; returns whether max_thrust was taken here.
+bool pin_told_values(json& tree) {
+  json& known = tree["controller"]["known"];
+  if (known.is_null()) known = json::object();
+  if (!known.contains("payload_mass")) known["payload_mass"] = tree.at("payload").at("mass");
+  for (const char* key : {"mass", "cable_length", "attachment"})
+    if (!known.contains(key)) known[key] = per_vehicle(tree, key);
+  if (known.contains("max_thrust")) return false;
+  known["max_thrust"] = per_vehicle(tree, "max_thrust");
+  return true;
+}
+
 }  // namespace
 
 std::optional<std::string> member_tree(const SweepPlan& plan, const MemberDraw& draw, json& tree) {
@@ -829,6 +861,8 @@ std::optional<std::string> member_tree(const SweepPlan& plan, const MemberDraw& 
     if (auto err = visit(tree, segs, 0, [&](json& n) -> std::optional<std::string> { set_value(n, value); return std::nullopt; }))
       return "set." + key + ": " + *err;
   }
+  // docs/sweep.md, "The controller is not told": the factors below change the plant only.
+  const bool thrust_pinned = plan.told == SweepPlan::Told::kBase && pin_told_values(tree);
   std::array<double, 3> offset{0, 0, 0};
   std::optional<double> ttw, wind_speed, wind_direction, noise;
   bool seed_drawn = false;
@@ -872,6 +906,8 @@ std::optional<std::string> member_tree(const SweepPlan& plan, const MemberDraw& 
     const double g = tree["gravity"].get<double>(), mL = tree["payload"]["mass"].get<double>();
     const double N = static_cast<double>(tree["quadrotors"].size());
     for (auto& q : tree["quadrotors"]) q["max_thrust"] = *ttw * (q["mass"].get<double>() + mL / N) * g;
+    // A thrust-to-weight draw builds the team's vehicles, as `team.*` does: they are told it.
+    if (thrust_pinned) tree["controller"]["known"]["max_thrust"] = per_vehicle(tree, "max_thrust");
   }
   if (plan.disturbance_seed && !seed_drawn) tree["disturbance_seed"] = draw.disturbance_seed;
   return std::nullopt;

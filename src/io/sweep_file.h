@@ -61,6 +61,11 @@ struct SweepPlan {
   std::vector<std::pair<std::string, nlohmann::ordered_json>> set;  ///< fixed values
   std::vector<SweepFactor> factors;
   bool disturbance_seed = false;  ///< the scenario format has a disturbance_seed key: drawn
+  /// `told`: what the controller is told of the masses, cable lengths, thrust limits and
+  /// attachments (controller.known). kBase: the base's (the team's, with an `init` base), so
+  /// a factor on them changes the plant only; kDrawn: each member's drawn values.
+  enum class Told { kBase, kDrawn };
+  Told told = Told::kBase;
   std::vector<std::string> base_warnings;
   std::uint64_t fingerprint = 0;  ///< of the sweep file's text and the resolved base
 

@@ -99,7 +99,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"count: 3\nfactors:\n  wind.sped: {uniform: [0, 8]}\n", "wind.sped", 4, "did you mean 'speed'"},
         BadCase{"count: 3\nfactors:\n  wind.speed: {scale: {uniform: [0, 2]}}\n", "wind.speed", 4, "value itself"},
         BadCase{"count: 3\nfactors:\n  wind.speed: {uniform: [-2, -1]}\n", "wind.speed", 4, ">= 0"},
-        BadCase{"count: 3\nfactors:\n  noise_scale: {uniform: [0, 3]}\n", "noise_scale", 4, "no sensing"}));
+        BadCase{"count: 3\nfactors:\n  noise_scale: {uniform: [0, 3]}\n", "noise_scale", 4, "no sensing"},
+        BadCase{"told: plant\ncount: 3\nfactors:\n  payload.mass: {uniform: [1, 2]}\n", "told", 2, "'base' or 'drawn'"}));
 
 TEST(SweepFile, GivenAFactorPathOnTheDefaults_WhenResolved_ThenEveryVehicleTakesIt) {
   // GIVEN test-short.yaml, whose cable lengths come from quadrotor_defaults
@@ -207,6 +208,51 @@ TEST(SweepFile, GivenOffsetAndThrustToWeight_WhenResolved_ThenTheTeamMovesAndThr
     EXPECT_EQ(s.constraints.payload.start, base.constraints.payload.start);
     const double r = d.factors[1].numbers[0], mL = d.factors[2].numbers[0];
     for (const auto& q : s.model.quadrotors) EXPECT_NEAR(q.max_thrust, r * (q.mass + mL / 4) * 9.81, 1e-12);
+  }
+}
+
+TEST(SweepFile, GivenMassesLengthsAndThrustDrawn_WhenResolved_ThenTheControllerKeepsTheBasesAndIsToldTheThrust) {
+  // GIVEN a sweep that draws the plant's masses and cable lengths, and the team's thrust
+  const std::string factors = "count: 3\nfactors:\n  payload.mass: {scale: {uniform: [0.8, 1.2]}}\n"
+                              "  quadrotors[*].mass: {scale: {uniform: [0.8, 1.2]}}\n"
+                              "  quadrotors[*].cable_length: {uniform: [1, 2]}\n"
+                              "  thrust_to_weight: {uniform: [2, 3]}\n";
+  Scenario base;
+  ASSERT_FALSE(load_scenario_file(kShort, base));
+  SweepPlan told_base, told_drawn, told_set;
+  ASSERT_FALSE(load(factors, told_base));
+  ASSERT_FALSE(load("told: drawn\n" + factors, told_drawn));
+  ASSERT_FALSE(load("set: {controller.known: {payload_mass: 3}}\n" + factors, told_set));
+  for (long k = 0; k < 3; ++k) {
+    Scenario s, drawn, set;
+    ASSERT_FALSE(member_scenario(told_base, draw_member(told_base, k), s));
+    ASSERT_FALSE(member_scenario(told_drawn, draw_member(told_drawn, k), drawn));
+    ASSERT_FALSE(member_scenario(told_set, draw_member(told_set, k), set));
+    // WHEN the plant moved off the base
+    const double f = draw_member(told_base, k).factors[0].numbers[0];
+    ASSERT_DOUBLE_EQ(s.model.payload.mass, f * base.model.payload.mass);
+    // THEN the controller is told the base's masses, lengths and attachments
+    ASSERT_TRUE(s.known.payload_mass);
+    EXPECT_EQ(*s.known.payload_mass, base.model.payload.mass);
+    ASSERT_EQ(s.known.mass.size(), 4u);
+    ASSERT_EQ(s.known.attachment.size(), 4u);
+    for (int i = 0; i < 4; ++i) {
+      const QuadrotorModel& q = s.model.quadrotors[static_cast<std::size_t>(i)];
+      const QuadrotorModel& b = base.model.quadrotors[static_cast<std::size_t>(i)];
+      EXPECT_EQ(s.known.mass[static_cast<std::size_t>(i)], b.mass);
+      EXPECT_NE(q.mass, b.mass);
+      EXPECT_EQ(s.known.cable_length[static_cast<std::size_t>(i)], b.cable_length);
+      EXPECT_NE(q.cable_length, b.cable_length);
+      EXPECT_EQ(s.known.attachment[static_cast<std::size_t>(i)], b.attachment);
+      // AND the thrust its vehicles were built with, as a team key would be
+      EXPECT_EQ(s.known.max_thrust[static_cast<std::size_t>(i)], q.max_thrust);
+    }
+    // AND `told: drawn` tells it each member's own values, the plant's
+    EXPECT_TRUE(drawn.known.empty());
+    EXPECT_EQ(drawn.model.payload.mass, s.model.payload.mass);
+    // AND a told value the sweep sets is kept, the others still pinned to the base
+    EXPECT_EQ(*set.known.payload_mass, 3.0);
+    EXPECT_EQ(set.known.mass, s.known.mass);
   }
 }
 
@@ -341,6 +387,7 @@ TEST(SweepMembers, GivenARefusedAndAHeldMember_WhenRun_ThenRowsAndSummaryCountTh
   const json s = sweep_summary(p, t, SweepRunInfo{"cotrans sweep s.yaml", "out", 1.0, 2, 1, true});
   EXPECT_EQ(s["counts"]["held"], 1);
   EXPECT_EQ(s["counts"]["refused"], 1);
+  EXPECT_EQ(s["sweep"]["told"], "base");  // the default: the controller keeps the base's values
   EXPECT_EQ(s["success"]["n"], 2);
   EXPECT_DOUBLE_EQ(s["success"]["rate"].get<double>(), 0.5);
   ASSERT_EQ(s["by_factor"][0]["bins"].size(), 2u);  // one bin per grid value
