@@ -312,6 +312,19 @@ TEST_F(Cli, RunPrintsTheTrueStateTailAndFunnelProjectionsOnlyWhenThereAreSome) {
   EXPECT_THAT(clipped.out, HasSubstr("funnel projection (C13): measured errors projected at "));
 }
 
+TEST_F(Cli, RunPrintsWhatTheControllerIsToldOnlyWhereItIsNotThePlants) {
+  // GIVEN the hover example, and the same team whose controller is told a 2.4 kg payload
+  const std::string told = slurp(kHover) + "\ncontroller: {known: {payload_mass: 2.4}}\n";
+  // WHEN both are run
+  const Result plain = run(fmt::format("run '{}' --summary-only --out a", kHover));
+  const Result wrong = run(fmt::format("run '{}' --summary-only --out b", write("told.yaml", told).string()));
+  ASSERT_EQ(plain.status, 0) << plain.err;
+  ASSERT_EQ(wrong.status, 0) << wrong.err;
+  // THEN only the second names the told mass against the plant's, and nothing else
+  EXPECT_THAT(plain.out, ::testing::Not(HasSubstr("told (controller.known)")));
+  EXPECT_THAT(wrong.out, HasSubstr("told (controller.known): m_L 2.4 kg (plant 2)\n"));
+}
+
 TEST_F(Cli, ReplayRoundTripOnTheHoverExample) {
   // GIVEN the shipped hover example and its inputs (hover until 1 s, then a step to 16 N)
   const fs::path out = dir_ / "sub" / "states.csv";

@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "cotrans/control/simulator_bridge.h"
 #include "cotrans/feasibility.h"
 #include "cotrans/simulate.h"
 #include "io/csv.h"
@@ -49,6 +50,32 @@ class CsvSink final : public TrajectorySink {
   std::optional<io::CsvWriter> writer_;
 };
 
+// "told m_L 2 kg (plant 2.33)": one told quantity against the plant's, when they differ.
+std::string told_line(const char* name, const Eigen::MatrixXd& told, const Eigen::MatrixXd& plant,
+                      const char* unit) {
+  if (told == plant) return {};
+  auto list = [](const Eigen::MatrixXd& x) {
+    std::string s;
+    for (Eigen::Index k = 0; k < x.size(); ++k) s += fmt::format("{}{:.4g}", k ? " " : "", x.data()[k]);
+    return x.size() > 1 ? "[" + s + "]" : s;
+  };
+  return fmt::format("{} {} {} (plant {})", name, list(told), unit, list(plant));
+}
+
+// What the controller is told of the team (controller.known), where it is not the plant's.
+void print_told(const Scenario& sc) {
+  if (sc.known.empty()) return;
+  const ControllerModel told = known_parameters(sc.model, sc.known), plant = known_parameters(sc.model);
+  std::string line;
+  for (const std::string& part :
+       {told_line("m_L", Eigen::MatrixXd::Constant(1, 1, told.m_L), Eigen::MatrixXd::Constant(1, 1, plant.m_L), "kg"),
+        told_line("m_i", told.m_i, plant.m_i, "kg"), told_line("l_i", told.l_i, plant.l_i, "m"),
+        told_line("F_Mi", told.F_Mi, plant.F_Mi, "N"), told_line("r_i", told.r_i, plant.r_i, "m")})
+    if (!part.empty()) line += (line.empty() ? "" : "; ") + part;
+  std::printf("  told (controller.known): %s\n",
+              line.empty() ? "the plant's own masses, lengths, thrust limits and attachments" : line.c_str());
+}
+
 // What was assumed: the feasibility verdict, the step and rates, the gains' origin.
 void print_assumptions(const Scenario& sc, const Feasibility& feas) {
   if (feas.feasible) {
@@ -71,6 +98,7 @@ void print_assumptions(const Scenario& sc, const Feasibility& feas) {
                 "variant's fixed default)\n",
                 keys.empty() ? "none" : keys.c_str());
   }
+  print_told(sc);
 }
 
 void print_summary(const Summary& s, const Scenario& sc, const std::string& dir) {
