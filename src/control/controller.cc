@@ -119,6 +119,7 @@ const VectorKey kVectorCorrected[] = {
     {"y0_Ji", &ControllerParams::y0_Ji, true, kNotUsed, 1.0},
     {"omega_Ii", &ControllerParams::omega_Ii, true, kNotUsed, kDerived},
     {"omega_sw_i", &ControllerParams::omega_sw_i, true, kNotUsed, kDerived},
+    {"omega_slot_i", &ControllerParams::omega_slot_i, true, kNotUsed, kDerived},
 };
 /// Switches of the corrections, 1 = on, 0 = the printed equation (Corrections holds their
 /// default: on).
@@ -139,6 +140,7 @@ constexpr SwitchKey kSwitches[] = {
     {"use_C14", &Corrections::leaning_formation},
     {"use_C15", &Corrections::swing_washout},
     {"use_C16", &Corrections::along_cable_allocation},
+    {"use_C17", &Corrections::swing_moves_slot},
 };
 constexpr ScalarKey kScalarEstimates[] = {
     {"delta_hat_1L0", &ControllerParams::delta_hat_1L0, false, 0.0, 0.0},
@@ -350,6 +352,8 @@ void derive_rates(Derivation& d) {
   // (a steady force), faster ones are swing (the damping keeps a phase lead of atan(1/2)
   // = 27 deg at the pendulum frequency).
   d.vector(p.omega_sw_i, "omega_sw_i", [&](int i) { return 0.5 * std::sqrt(g / model.l_i[i]); });
+  // C17: the slot offset leaks back at a quarter of C15's corner.
+  d.vector(p.omega_slot_i, "omega_slot_i", [&](int i) { return 0.125 * std::sqrt(g / model.l_i[i]); });
 }
 
 }  // namespace
@@ -584,6 +588,9 @@ std::vector<std::string> estimate_names(const ControllerParams& params, int num_
     for (int i = 1; i <= num_uavs; ++i)
       for (const char* a : {"x", "y", "z"})
         names.push_back(std::string("n") + a + "_mean_" + std::to_string(i));
+    for (int i = 1; i <= num_uavs; ++i)
+      for (const char* a : {"x", "y", "z"})
+        names.push_back(std::string("q") + a + "_slot_" + std::to_string(i));
   }
   return names;
 }

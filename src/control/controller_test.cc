@@ -276,13 +276,13 @@ TEST(ControllerParams, EachVariantsDefaultsAreCompleteAndItsOwn) {
 }
 
 TEST(ControllerParams, CorrectionSwitchesAreBooleansUnderTheirScenarioKeys) {
-  // GIVEN the corrected defaults (every correction on)
+  // GIVEN the corrected defaults (every correction on but the option C17)
   ControllerParams p = default_params(ControllerVariant::kCorrected, 4);
   std::string err;
   // WHEN use_C7 and use_C14 are set to 0 by key
   ASSERT_TRUE(set_controller_param(p, "use_C7", {0.0}, 4, &err)) << err;
   ASSERT_TRUE(set_controller_param(p, "use_C14", {0.0}, 4, &err)) << err;
-  // THEN exactly those switches are off, and the keys read back as 0 / 1 in order C1..C16
+  // THEN exactly those switches are off, and the keys read back as 0 / 1 in order C1..C17
   EXPECT_FALSE(p.corrections.speed_caps);
   EXPECT_FALSE(p.corrections.leaning_formation);
   EXPECT_TRUE(p.corrections.swing_damping);
@@ -294,10 +294,10 @@ TEST(ControllerParams, CorrectionSwitchesAreBooleansUnderTheirScenarioKeys) {
       values.push_back(v.at(0));
     }
   });
-  ASSERT_EQ(keys.size(), 16u);
-  for (int k = 0; k < 16; ++k) {
+  ASSERT_EQ(keys.size(), 17u);
+  for (int k = 0; k < 17; ++k) {
     EXPECT_EQ(keys[k], "use_C" + std::to_string(k + 1));
-    EXPECT_EQ(values[k], k == 6 || k == 13 ? 0.0 : 1.0) << keys[k];
+    EXPECT_EQ(values[k], k == 6 || k == 13 || k == 16 ? 0.0 : 1.0) << keys[k];
   }
   // AND a value other than 0 or 1 is refused, naming the key
   EXPECT_FALSE(set_controller_param(p, "use_C3", {0.5}, 4, &err));

@@ -1,5 +1,5 @@
 // The corrected design (docs/paper-notes.md, "Corrected design"): Section IV's structure with the
-// corrections C1-C16 listed in include/cotrans/control/corrected.h and justified in
+// corrections C1-C17 listed in include/cotrans/control/corrected.h and justified in
 // docs/paper-notes.md, "Corrected design". Every line that keeps a printed equation cites it; every
 // line that replaces one names the correction. With a correction off (Corrections; scenario key
 // use_Ck: 0) the printed equation runs instead (the printed pieces are shared with printed.cc
@@ -380,10 +380,9 @@ void desired_cable_tensions(const StepContext& c, const Vec3& F_dL, const Vec3& 
 /// at -k_sw times the swing velocity, which damps the pendulum mode of the payload
 /// on its cables (zeta ~ k_sw sqrt(g / l_i) / 2). C15: the difference less its low-pass
 /// m_i (m_i' = omega_sw (n_i - e_di - m_i), state in the estimate vector), so a steady
-/// difference decays instead of driving the vehicle at a steady speed. Adds the term and
-/// its exact rate; writes m_i's law (at rest with C15 off).
-void add_swing_damping(const StepContext& c, const Mat3& R_L, int i, Vec3& alpha,
-                       Vec3& alpha_dot) {
+/// difference decays instead of driving the vehicle at a steady speed. Gives the command s
+/// and its exact rate; writes m_i's law (at rest with C15 off).
+void swing_damping(const StepContext& c, const Mat3& R_L, int i, Vec3& s_out, Vec3& s_dot_out) {
   const Measurement& ms = c.ms;
   const Vec3 r_i = c.mdl.r_i.col(i);
   const Vec3 c_i = ms.p_L + R_L * r_i - ms.p_i.col(i);
@@ -405,8 +404,32 @@ void add_swing_damping(const StepContext& c, const Mat3& R_L, int i, Vec3& alpha
   } else {
     c.out.estimate_dot.segment<3>(k).setZero();
   }
-  alpha += swing * k_sw_g;                                           // C9
-  alpha_dot += swing_dot * k_sw_g;
+  s_out = swing * k_sw_g;                                            // C9
+  s_dot_out = swing_dot * k_sw_g;
+}
+
+/// C9's command s (and its rate) added to vehicle i's kinematic law alpha = gain e + ff. As
+/// printed by C9: alpha += s. With C17 it moves the slot the vehicle tracks instead, by a
+/// leaky state q (q_dot = s - omega_slot q): alpha += q_dot - gain q, so that the tracking
+/// law does not pull the vehicle back from the swing's command.
+void add_swing_damping(const StepContext& c, const Mat3& R_L, int i, const Dual& gain,
+                       Vec3& alpha, Vec3& alpha_dot) {
+  Vec3 s, s_dot;
+  swing_damping(c, R_L, i, s, s_dot);
+  const int k = est::swing_slot(i, 0, c.N);
+  if (!c.prm.corrections.swing_moves_slot) {
+    c.out.estimate_dot.segment<3>(k).setZero();
+    alpha += s;
+    alpha_dot += s_dot;
+    return;
+  }
+  const double w = c.prm.omega_slot_i[i];                            // C17
+  const Vec3 q = c.est.segment<3>(k);
+  const Vec3 q_dot = s - w * q;
+  const Vec3 q_ddot = s_dot - w * q_dot;
+  c.out.estimate_dot.segment<3>(k) = q_dot;
+  alpha += q_dot - q * gain.v;
+  alpha_dot += q_ddot - q_dot * gain.v - q * gain.d;
 }
 
 /// Step 6 with C4, own tracking: alpha_pi = p_dot_di + e_i g_i (the whole p_dot_di fed
@@ -449,10 +472,12 @@ void own_tracking_laws(const StepContext& c, const PathFeedforward& ff, const Ma
     const Vec3 p_ddot_di_ff = P_di.col(2) - ref.p_dL.col(2) + ff.a_ff;
     Vec3 alpha = e_i * gain.v + p_dot_di_ff;                         // C4, replaces (38)
     Vec3 alpha_dot = e_dot_i * gain.v + e_i * gain.d + p_ddot_di_ff;
-    if (c.C9)
-      add_swing_damping(c, R_L, i, alpha, alpha_dot);                // C9, C15
-    else
+    if (c.C9) {
+      add_swing_damping(c, R_L, i, gain, alpha, alpha_dot);          // C9, C15, C17
+    } else {
       c.out.estimate_dot.segment<3>(est::swing_mean(i, 0, c.N)).setZero();
+      c.out.estimate_dot.segment<3>(est::swing_slot(i, 0, c.N)).setZero();
+    }
     out.alpha_pi.col(i) = alpha;
     out.alpha_dot_pi.col(i) = alpha_dot;
     // Own part of E_i (37): eta (d eta / d d) e / d, the gradient of eta_ei^2 / 2.

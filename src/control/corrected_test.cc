@@ -131,33 +131,36 @@ TEST(CorrectedStep, SwitchingOneCorrectionOffChangesTheCommands) {
 }
 
 TEST(CorrectedStep, ExactDerivativesMatchFiniteDifferences) {
-  // GIVEN random smooth trajectories and the corrected defaults (C4, C7, C9 all on)
+  // GIVEN random smooth trajectories and the corrected defaults (C4, C7, C9 all on), and C17
   for (int trial = 0; trial < 10; ++trial) {
     std::mt19937 rng(300 + trial);
     testing::Scenario sc = testing::random_scenario(rng);
     // the test trajectory holds attitudes constant: make the measured rates agree (C9
     // differentiates the attachment points with w_L)
     sc.w_L.setZero();
-    const ControllerParams p =
-        resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+    ControllerParams p = resolved(default_params(ControllerVariant::kCorrected, sc.N), sc.model);
+    // (odd trials with C17, its slot offsets started away from zero)
+    p.corrections.swing_moves_slot = trial % 2 == 1;
     ReferenceSample ref(sc.N);
     Measurement meas(sc.N);
     sc.fill(0.0, ref, meas);
-    const Eigen::VectorXd x0 = initial_estimates(p, sc.model, meas);
+    Eigen::VectorXd x0 = initial_estimates(p, sc.model, meas);
+    const int sm = est::swing_mean(0, 0, sc.N), ss = est::swing_slot(0, 0, sc.N);
+    if (p.corrections.swing_moves_slot)
+      for (int k = 0; k < 3 * sc.N; ++k) x0[ss + k] = 0.02 * std::sin(1.0 + k);
     ControllerWorkspace ws(sc.model);
     ControllerOutput o(p, sc.N), op(p, sc.N), om(p, sc.N);
     const double t = 0.3, h = 1e-5;
-    // C15's washout state moves along at its rate at t
-    const int sm = est::swing_mean(0, 0, sc.N);
-    Eigen::VectorXd mean_rate = Eigen::VectorXd::Zero(3 * sc.N);
+    // C15's washout and C17's slot states move along at their rates at t
+    Eigen::VectorXd state_rate = Eigen::VectorXd::Zero(6 * sc.N);
     auto at = [&](double tt, ControllerOutput& out) {
       sc.fill(tt, ref, meas);
       Eigen::VectorXd x = x0;
-      x.segment(sm, 3 * sc.N) += (tt - t) * mean_rate;
+      x.segment(sm, 6 * sc.N) += (tt - t) * state_rate;
       controller_step(p, sc.model, ref, meas, x, ws, out);
     };
     at(t, o);
-    mean_rate = o.estimate_dot.segment(sm, 3 * sc.N);
+    state_rate = o.estimate_dot.segment(sm, 6 * sc.N);
     // WHEN alpha_pL and alpha_pi are differentiated along time by central differences
     at(t, o);
     at(t + h, op);
@@ -481,6 +484,48 @@ TEST(CorrectedStep, SwingWashoutRemovesASteadyCableDifferenceFromTheDamping) {
     EXPECT_EQ(without.estimate_dot.segment<3>(k).norm(), 0.0);
     EXPECT_EQ(none.estimate_dot.segment<3>(k).norm(), 0.0);
     EXPECT_GT(diff.norm(), 1e-3);
+  }
+}
+
+TEST(CorrectedStep, SwingCommandMovesTheTrackedSlotWithC17) {
+  // GIVEN the displaced payload (every cable off its desired direction), with C17 on
+  auto [sc, plain, ref, meas] = displaced_payload(13, Vec3(0.2, -0.1, 0.0));
+  ControllerParams on = plain;
+  on.corrections.swing_moves_slot = true;
+  const Eigen::VectorXd x0 = initial_estimates(on, sc.model, meas);
+  // AND the same state with every slot offset at q, and at 2 q
+  Eigen::VectorXd x1 = x0, x2 = x0;
+  std::vector<Vec3> q(static_cast<std::size_t>(sc.N));
+  for (int i = 0; i < sc.N; ++i) {
+    q[static_cast<std::size_t>(i)] = Vec3(0.03, -0.02, 0.01) * (1.0 + 0.1 * i);
+    x1.segment<3>(est::swing_slot(i, 0, sc.N)) = q[static_cast<std::size_t>(i)];
+    x2.segment<3>(est::swing_slot(i, 0, sc.N)) = 2.0 * q[static_cast<std::size_t>(i)];
+  }
+  ControllerWorkspace ws(sc.model);
+  ControllerOutput c9(on, sc.N), fresh(on, sc.N), one(on, sc.N), two(on, sc.N);
+  // WHEN stepped with C9 alone, and with C17 from rest, at q and at 2 q
+  controller_step(plain, sc.model, ref, meas, x0, ws, c9);
+  controller_step(on, sc.model, ref, meas, x0, ws, fresh);
+  controller_step(on, sc.model, ref, meas, x1, ws, one);
+  controller_step(on, sc.model, ref, meas, x2, ws, two);
+  for (int i = 0; i < sc.N; ++i) {
+    const Eigen::Index k = est::swing_slot(i, 0, sc.N);
+    const Vec3 s = on.k_sw_i[i] * sc.model.g * (meas.n_i.col(i) - ref.e_di[i].col(0));
+    const Vec3& qi = q[static_cast<std::size_t>(i)];
+    // THEN from rest the command is C9's own, and the slot moves at C9's command
+    EXPECT_LT((fresh.alpha_pi.col(i) - c9.alpha_pi.col(i)).norm(), 1e-12);
+    EXPECT_LT((fresh.estimate_dot.segment<3>(k) - s).norm(), 1e-12);
+    // AND an offset slot leaks back at omega_slot_i
+    EXPECT_LT((one.estimate_dot.segment<3>(k) - (s - on.omega_slot_i[i] * qi)).norm(), 1e-12);
+    // AND the vehicle is sent towards its moved slot, linearly in the offset: the tracking
+    //     law pulls it to p_di + q, not back to p_di
+    const Vec3 d1 = one.alpha_pi.col(i) - fresh.alpha_pi.col(i);
+    const Vec3 d2 = two.alpha_pi.col(i) - fresh.alpha_pi.col(i);
+    EXPECT_LT((d2 - 2.0 * d1).norm(), 1e-12);
+    EXPECT_GT(d1.dot(qi), 0.0);
+    EXPECT_LT(d1.cross(qi).norm(), 1e-12 * (1.0 + d1.norm()));
+    // AND with C17 off the slot state rests
+    EXPECT_EQ(c9.estimate_dot.segment<3>(k).norm(), 0.0);
   }
 }
 

@@ -39,8 +39,9 @@ enum class ControllerVariant {
 
 /// The corrections of the corrected design (docs/paper-notes.md, "Corrected design"; listed
 /// with the equation each replaces in corrected.h), one switch each: true (the default) runs
-/// the correction, false the printed equation it replaces (the ablation study). The
-/// scenario keys use_C1 ... use_C16 (values 1 = on, 0 = off) map onto them one to one; the
+/// the correction, false the printed equation it replaces (the ablation study). C17 is an
+/// option, off by default (it trades wind for still air: docs/paper-notes.md, C17). The
+/// scenario keys use_C1 ... use_C17 (values 1 = on, 0 = off) map onto them one to one; the
 /// printed variant ignores them.
 struct Corrections {
   bool certainty_equivalence_thrust = true;  ///< C1: certainty-equivalence thrust u_i = rho_hat_mi u_bar_i, u_i3 > 0, atan2
@@ -59,6 +60,7 @@ struct Corrections {
   bool leaning_formation = true;             ///< C14: the balanced formation leans into C12's payload estimate (needs C12)
   bool swing_washout = true;                 ///< C15: C9 acts on the swing only: a steady cable lean washed out of (38) (needs C9)
   bool along_cable_allocation = true;        ///< C16: (35)'s correction of C5 asks each cable for force along its formation direction first (needs C5)
+  bool swing_moves_slot = false;             ///< C17: C9's command moves the vehicle's tracked slot (a leaky state) instead of opposing its tracking law (needs C9)
 };
 
 /// Every gain of Section IV under its Section IV name. Per-vehicle gains are vectors of
@@ -169,6 +171,7 @@ struct ControllerParams {
   /// washout), so a steady difference (a cable held off its formation direction by a force
   /// the lean has not yet taken up) is not turned into a steady drift of the vehicle.
   std::vector<double> omega_sw_i;    ///< C15: corner of the washout [rad/s]
+  std::vector<double> omega_slot_i;  ///< C17: leak of the slot offset back to the formation [1/s]
   /// C16: C5's correction P^+ (w - P t_ref) is allocated with a force across a cable's
   /// formation direction e_di costing beta_across times one along it, so the payload's
   /// feedback is carried by tension differences (delivered at once) rather than by forces
@@ -307,7 +310,9 @@ inline constexpr int lean(int k, int num_uavs) { return disturbance_i(num_uavs, 
 /// Then C15's washout state (docs/paper-notes.md, C15): swing_mean(i, a) the low-passed
 /// n_i - e_di of vehicle i (a = x, y, z; world frame, dimensionless).
 inline constexpr int swing_mean(int i, int a, int num_uavs) { return lean(6, num_uavs) + 3 * i + a; }
-inline constexpr int size_corrected(int num_uavs) { return swing_mean(num_uavs, 0, num_uavs); }
+/// Then C17's slot offsets: swing_slot(i, a) vehicle i's tracked slot less p_di.
+inline constexpr int swing_slot(int i, int a, int num_uavs) { return swing_mean(num_uavs, 0, num_uavs) + 3 * i + a; }
+inline constexpr int size_corrected(int num_uavs) { return swing_slot(num_uavs, 0, num_uavs); }
 }  // namespace est
 /// Names for logging, in layout order: delta_hat_1L, rho_hat_JL, zeta_hat_L, delta_hat_2L,
 /// then per vehicle (1-based) delta_hat_1, rho_hat_m1, rho_hat_J1, zeta_hat_1, ...

@@ -49,6 +49,9 @@
 //  C16 (35) via C5, not in the paper: C5's correction allocated with a force across a
 //     formation cable costing beta_across times one along it, so the payload's feedback
 //     becomes tension differences, which the vehicles deliver at once.
+//  C17 (38) via C9, not in the paper, an option (off by default): C9's command moves the slot
+//     the vehicle tracks (a state leaking back at omega_slot_i) instead of adding a velocity
+//     that the tracking law e_i g_i pulls back from.
 //  The C7 caps also bound the velocity feedback K_2 z_2 of (21), (42) at a_max.
 #include <Eigen/Core>
 
@@ -58,7 +61,7 @@ namespace cotrans {
 
 /// The corrected law. Same contract as controller_step; estimates in the
 /// est::size_corrected layout (the printed estimates, the command filters, C11's filter,
-/// C12's estimates, C14's filter, C15's washout).
+/// C12's estimates, C14's filter, C15's washout, C17's slot offsets).
 void corrected_step(const ControllerParams& params, const ControllerModel& model,
                     const ReferenceSample& ref, const Measurement& meas,
                     const Eigen::VectorXd& estimates, ControllerWorkspace& ws,
