@@ -245,5 +245,43 @@ TEST(RobustClosedLoop, SteadyWindIsCarriedByTheForceEstimatesAndALeaningFormatio
   EXPECT_FALSE(r_upright.constraints_held);
 }
 
+/// Largest horizontal payload error |(x_L - x_dL, y_L - y_dL)| logged over [t0, t1].
+double horizontal_payload_error(const MemorySink& sink, double t0, double t1) {
+  const auto t = static_cast<std::size_t>(sink.col("t"));
+  const auto x = static_cast<std::size_t>(sink.col("xL")), y = static_cast<std::size_t>(sink.col("yL"));
+  const auto xd = static_cast<std::size_t>(sink.col("xdL")), yd = static_cast<std::size_t>(sink.col("ydL"));
+  double worst = 0.0;
+  for (const auto& r : sink.rows())
+    if (r[t] >= t0 && r[t] <= t1) worst = std::max(worst, std::hypot(r[x] - r[xd], r[y] - r[yd]));
+  return worst;
+}
+
+TEST(RobustClosedLoop, WidePayloadsSwingIsDampedWhenC9MovesTheSlotC17) {
+  // GIVEN the generator's 16-vehicle team: a prism payload of circumradius 2.7 m whose cable
+  //       lines all meet in one point 5.3 m below it, so that no tension acts on its swing
+  //       about that point (docs/paper-notes.md, C17), started 0.6 m off in x
+  TeamSpec spec;
+  spec.num_uavs = 16;
+  spec.duration = 20.0;
+  scale_payload_to_team(spec);  // N > 8: cotrans init's prism, 1.5 m between neighbours
+  Scenario c9 = generate_ok(spec);
+  c9.initial.payload_position.x() += 0.6;
+  ASSERT_FALSE(finalize_scenario(c9));
+  Scenario c17 = c9;
+  c17.controller.corrections.swing_moves_slot = true;  // use_C17: 1
+  // WHEN flown with C9's command as a velocity (the default) and as a moving slot (C17)
+  MemorySink sink_c9, sink_c17;
+  const Summary r9 = simulate(c9, &sink_c9, {});
+  const Summary r17 = fly("wide payload, C17", c17, sink_c17);
+  const double late9 = horizontal_payload_error(sink_c9, 12.0, 20.0);
+  const double late17 = horizontal_payload_error(sink_c17, 12.0, 20.0);
+  std::cout << "[wide-swing] largest horizontal payload error over 12-20 s: C9 " << late9
+            << " m, C17 " << late17 << " m; C9 held " << r9.constraints_held << "\n";
+  // THEN with C17 the swing has died out where with C9 alone it still rings: the tracking
+  //      law no longer pulls the vehicles back from the swing's command
+  EXPECT_LT(late17, 0.5 * late9);
+  EXPECT_LT(r17.payload.worst_ratio, 1.0);
+}
+
 }  // namespace
 }  // namespace cotrans
