@@ -2,7 +2,8 @@
 """Ablation study of the corrected design (docs/paper-notes.md) on the default scenario.
 
 Runs `cotrans run` on scenarios/paper.yaml with every correction on, then once per
-correction Ck with `use_Ck: 0` under `controller:`, then the reference-side choices
+correction Ck with `use_Ck: 0` under `controller:` (an option, off by default, once with
+`use_Ck: 1`), then the reference-side choices
 (Section V's look-ahead formation instead of the balanced one; the formation filter off)
 and finally the printed variant (scenarios/paper-printed.yaml). Reads each run's
 summary.json and trajectory.csv (docs/outputs.md) and writes docs/ablation.md: a table,
@@ -47,6 +48,17 @@ def corrections(repo):
         text = f.read()
     block = re.search(r"struct Corrections \{(.*?)\n\};", text, re.S)
     fields = re.findall(r"\bbool \w+\s*=\s*true;\s*///<\s*(C(\d+):.*)", block.group(1) if block else "")
+    descr = {int(k): d.strip() for d, k in fields}
+    return sorted(descr), descr
+
+
+def options(repo):
+    """The options among them: `bool name = false;  ///< Ck: ...`, off by default and
+    switched on by use_Ck: 1 (one row "with Ck" each)."""
+    with open(os.path.join(repo, "include/cotrans/control/controller.h")) as f:
+        text = f.read()
+    block = re.search(r"struct Corrections \{(.*?)\n\};", text, re.S)
+    fields = re.findall(r"\bbool \w+\s*=\s*false;\s*///<\s*(C(\d+):.*)", block.group(1) if block else "")
     descr = {int(k): d.strip() for d, k in fields}
     return sorted(descr), descr
 
@@ -119,9 +131,13 @@ def variants(repo, scenario, printed):
     with open(scenario) as f:
         base = f.read()
     ks, descr = corrections(repo)
-    rows = [("all corrections on", "every correction on (the default scenario as is)", base)]
+    rows = [("all corrections on", "every correction on (the default scenario as is; options off)", base)]
     for k in ks:
         rows.append(("without C%d" % k, descr[k], edit_scenario(base, {"use_C%d" % k: 0})))
+    oks, odescr = options(repo)
+    for k in oks:
+        rows.append(("with C%d" % k, odescr[k] + " (an option, off by default)",
+                     edit_scenario(base, {"use_C%d" % k: 1})))
     rows.append(("look-ahead formation",
                  "Section V's rule instead of the balanced formation: formation: "
                  "{rule: lookahead, phi: 0.35, lookahead: 2} (no filter)",
