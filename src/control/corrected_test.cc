@@ -571,12 +571,20 @@ TEST(CorrectedStep, MakesNoHeapAllocation) {
   const Eigen::VectorXd x = initial_estimates(p, sc.model, meas);
   ControllerWorkspace ws(sc.model);
   ControllerOutput out(p, sc.N);
+  // AND the same with the option C17 on
+  ControllerParams p17 = p;
+  p17.corrections.swing_moves_slot = true;
+  ControllerOutput out17(p17, sc.N);
   // WHEN stepped
   const long n = testing::count_allocations(
       [&] { controller_step(p, sc.model, ref, meas, x, ws, out); });
+  const long n17 = testing::count_allocations(
+      [&] { controller_step(p17, sc.model, ref, meas, x, ws, out17); });
   // THEN nothing was allocated
   EXPECT_EQ(n, 0);
+  EXPECT_EQ(n17, 0);
   EXPECT_TRUE(out.ok) << out.failure;
+  EXPECT_TRUE(out17.ok) << out17.failure;
 }
 
 }  // namespace
