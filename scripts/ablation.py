@@ -41,25 +41,27 @@ TAIL_OBJECTIVE = 0.1  # m: the design aims at last-10-s max d_eL, d_ei below thi
 
 
 # ----------------------------------------------------------------------------- scenario edits
-def corrections(repo):
-    """The corrections C1..Cn declared in controller.h's struct Corrections, in order: one
-    `bool name = true;  ///< Ck: description` each, switched off by the key use_Ck."""
+def _switches(repo, default):
+    """{k: description} of the fields `bool name = DEFAULT;  ///< Ck: description` of
+    controller.h's struct Corrections."""
     with open(os.path.join(repo, "include/cotrans/control/controller.h")) as f:
         text = f.read()
     block = re.search(r"struct Corrections \{(.*?)\n\};", text, re.S)
-    fields = re.findall(r"\bbool \w+\s*=\s*true;\s*///<\s*(C(\d+):.*)", block.group(1) if block else "")
-    descr = {int(k): d.strip() for d, k in fields}
+    pattern = r"\bbool \w+\s*=\s*%s;\s*///<\s*(C(\d+):.*)" % default
+    return {int(k): d.strip() for d, k in re.findall(pattern, block.group(1) if block else "")}
+
+
+def corrections(repo):
+    """The corrections C1..Cn declared in controller.h's struct Corrections, in order: one
+    `bool name = true;  ///< Ck: description` each, switched off by the key use_Ck."""
+    descr = _switches(repo, "true")
     return sorted(descr), descr
 
 
 def options(repo):
     """The options among them: `bool name = false;  ///< Ck: ...`, off by default and
     switched on by use_Ck: 1 (one row "with Ck" each)."""
-    with open(os.path.join(repo, "include/cotrans/control/controller.h")) as f:
-        text = f.read()
-    block = re.search(r"struct Corrections \{(.*?)\n\};", text, re.S)
-    fields = re.findall(r"\bbool \w+\s*=\s*false;\s*///<\s*(C(\d+):.*)", block.group(1) if block else "")
-    descr = {int(k): d.strip() for d, k in fields}
+    descr = _switches(repo, "false")
     return sorted(descr), descr
 
 
