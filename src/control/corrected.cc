@@ -408,12 +408,13 @@ void swing_damping(const StepContext& c, const Mat3& R_L, int i, Vec3& s_out, Ve
   s_dot_out = swing_dot * k_sw_g;
 }
 
-/// C9's command s (and its rate) added to vehicle i's kinematic law alpha = gain e + ff. As
-/// printed by C9: alpha += s. With C17 it moves the slot the vehicle tracks instead, by a
-/// leaky state q (q_dot = s - omega_slot q): alpha += q_dot - gain q, so that the tracking
-/// law does not pull the vehicle back from the swing's command.
+/// C9's command s (and its rate) added to vehicle i's kinematic law alpha = e g + ff. As C9
+/// has it: alpha += s. With C17 it moves the slot the vehicle tracks instead, by a state q,
+///   q_dot = s - omega_slot q (1 + |q|^2 / c^2),  c = slot_fraction Omega_dHi,
+/// whose leak grows past c, so the slot stays well inside the funnel (12): alpha += q_dot -
+/// g q, so that the tracking law tracks p_di + q instead of pulling the vehicle back.
 void add_swing_damping(const StepContext& c, const Mat3& R_L, int i, const Dual& gain,
-                       Vec3& alpha, Vec3& alpha_dot) {
+                       const Dual& Omega, Vec3& alpha, Vec3& alpha_dot) {
   Vec3 s, s_dot;
   swing_damping(c, R_L, i, s, s_dot);
   const int k = est::swing_slot(i, 0, c.N);
@@ -424,9 +425,12 @@ void add_swing_damping(const StepContext& c, const Mat3& R_L, int i, const Dual&
     return;
   }
   const double w = c.prm.omega_slot_i[i];                            // C17
+  const Dual inv_c = reciprocal(scaled(kSlotFraction, Omega));
   const Vec3 q = c.est.segment<3>(k);
-  const Vec3 q_dot = s - w * q;
-  const Vec3 q_ddot = s_dot - w * q_dot;
+  const double q2 = q.squaredNorm(), r = 1.0 + q2 * inv_c.v * inv_c.v;
+  const Vec3 q_dot = s - w * r * q;
+  const double r_dot = 2.0 * (q.dot(q_dot) * inv_c.v * inv_c.v + q2 * inv_c.v * inv_c.d);
+  const Vec3 q_ddot = s_dot - w * (r * q_dot + r_dot * q);
   c.out.estimate_dot.segment<3>(k) = q_dot;
   alpha += q_dot - q * gain.v;
   alpha_dot += q_ddot - q_dot * gain.v - q * gain.d;
@@ -473,7 +477,7 @@ void own_tracking_laws(const StepContext& c, const PathFeedforward& ff, const Ma
     Vec3 alpha = e_i * gain.v + p_dot_di_ff;                         // C4, replaces (38)
     Vec3 alpha_dot = e_dot_i * gain.v + e_i * gain.d + p_ddot_di_ff;
     if (c.C9) {
-      add_swing_damping(c, R_L, i, gain, alpha, alpha_dot);          // C9, C15, C17
+      add_swing_damping(c, R_L, i, gain, Omega_dHi, alpha, alpha_dot);  // C9, C15, C17
     } else {
       c.out.estimate_dot.segment<3>(est::swing_mean(i, 0, c.N)).setZero();
       c.out.estimate_dot.segment<3>(est::swing_slot(i, 0, c.N)).setZero();

@@ -147,7 +147,7 @@ TEST(CorrectedStep, ExactDerivativesMatchFiniteDifferences) {
     Eigen::VectorXd x0 = initial_estimates(p, sc.model, meas);
     const int sm = est::swing_mean(0, 0, sc.N), ss = est::swing_slot(0, 0, sc.N);
     if (p.corrections.swing_moves_slot)
-      for (int k = 0; k < 3 * sc.N; ++k) x0[ss + k] = 0.02 * std::sin(1.0 + k);
+      for (int k = 0; k < 3 * sc.N; ++k) x0[ss + k] = 0.3 * std::sin(1.0 + k);
     ControllerWorkspace ws(sc.model);
     ControllerOutput o(p, sc.N), op(p, sc.N), om(p, sc.N);
     const double t = 0.3, h = 1e-5;
@@ -515,12 +515,14 @@ TEST(CorrectedStep, SwingCommandMovesTheTrackedSlotWithC17) {
     // THEN from rest the command is C9's own, and the slot moves at C9's command
     EXPECT_LT((fresh.alpha_pi.col(i) - c9.alpha_pi.col(i)).norm(), 1e-12);
     EXPECT_LT((fresh.estimate_dot.segment<3>(k) - s).norm(), 1e-12);
-    // AND an offset slot leaks back at omega_slot_i
-    EXPECT_LT((one.estimate_dot.segment<3>(k) - (s - on.omega_slot_i[i] * qi)).norm(), 1e-12);
-    // AND the vehicle is sent towards its moved slot, linearly in the offset: the tracking
-    //     law pulls it to p_di + q, not back to p_di
-    const Vec3 d1 = one.alpha_pi.col(i) - fresh.alpha_pi.col(i);
-    const Vec3 d2 = two.alpha_pi.col(i) - fresh.alpha_pi.col(i);
+    // AND an offset slot leaks back at omega_slot_i, faster past half the funnel
+    const double c = kSlotFraction * ref.Omega_dHi(0);
+    const double r1 = 1.0 + qi.squaredNorm() / (c * c), r2 = 1.0 + 4.0 * qi.squaredNorm() / (c * c);
+    EXPECT_LT((one.estimate_dot.segment<3>(k) - (s - on.omega_slot_i[i] * r1 * qi)).norm(), 1e-12);
+    // AND beyond the leak, the vehicle is sent towards its moved slot, linearly in the
+    //     offset: the tracking law pulls it to p_di + q, not back to p_di
+    const Vec3 d1 = one.alpha_pi.col(i) - fresh.alpha_pi.col(i) + on.omega_slot_i[i] * r1 * qi;
+    const Vec3 d2 = two.alpha_pi.col(i) - fresh.alpha_pi.col(i) + on.omega_slot_i[i] * r2 * 2.0 * qi;
     EXPECT_LT((d2 - 2.0 * d1).norm(), 1e-12);
     EXPECT_GT(d1.dot(qi), 0.0);
     EXPECT_LT(d1.cross(qi).norm(), 1e-12 * (1.0 + d1.norm()));

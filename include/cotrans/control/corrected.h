@@ -50,14 +50,18 @@
 //     formation cable costing beta_across times one along it, so the payload's feedback
 //     becomes tension differences, which the vehicles deliver at once.
 //  C17 (38) via C9, not in the paper, an option (off by default): C9's command moves the slot
-//     the vehicle tracks (a state leaking back at omega_slot_i) instead of adding a velocity
-//     that the tracking law e_i g_i pulls back from.
+//     the vehicle tracks (a state leaking back at omega_slot_i, faster past kSlotFraction of
+//     the funnel) instead of adding a velocity that the tracking law e_i g_i pulls back from.
 //  The C7 caps also bound the velocity feedback K_2 z_2 of (21), (42) at a_max.
 #include <Eigen/Core>
 
 #include "cotrans/control/controller.h"
 
 namespace cotrans {
+
+/// C17: the slot offset's leak grows past this fraction of the UAV funnel's radius Omega_dHi,
+/// so the slot a vehicle tracks stays inside its funnel (12).
+inline constexpr double kSlotFraction = 0.5;
 
 /// The corrected law. Same contract as controller_step; estimates in the
 /// est::size_corrected layout (the printed estimates, the command filters, C11's filter,
