@@ -411,8 +411,9 @@ void swing_damping(const StepContext& c, const Mat3& R_L, int i, Vec3& s_out, Ve
 /// C9's command s (and its rate) added to vehicle i's kinematic law alpha = e g + ff. As C9
 /// has it: alpha += s. With C17 it moves the slot the vehicle tracks instead, by a state q,
 ///   q_dot = s - omega_slot q (1 + |q|^2 / c^2),  c = slot_fraction Omega_dHi,
-/// whose leak grows past c, so the slot stays well inside the funnel (12): alpha += q_dot -
-/// g q, so that the tracking law tracks p_di + q instead of pulling the vehicle back.
+/// whose leak grows past c, which holds the slot back near the funnel's centre (softly: a
+/// steady s holds it where omega_slot |q| (1 + |q|^2 / c^2) = |s|): alpha += q_dot - g q,
+/// so that the tracking law tracks p_di + q instead of pulling the vehicle back.
 void add_swing_damping(const StepContext& c, const Mat3& R_L, int i, const Dual& gain,
                        const Dual& Omega, Vec3& alpha, Vec3& alpha_dot) {
   Vec3 s, s_dot;

@@ -60,7 +60,7 @@
 namespace cotrans {
 
 /// C17: the slot offset's leak grows past this fraction of the UAV funnel's radius Omega_dHi,
-/// so the slot a vehicle tracks stays inside its funnel (12).
+/// which holds the slot a vehicle tracks back towards the funnel's centre (12).
 inline constexpr double kSlotFraction = 0.5;
 
 /// The corrected law. Same contract as controller_step; estimates in the
