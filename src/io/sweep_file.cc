@@ -346,11 +346,11 @@ void SweepLoader::load(const YAML::Node& root, SweepPlan& plan) {
   if (root["told"].IsDefined()) {
     const YAML::Node& t = root["told"];
     const std::string v = t.IsScalar() ? t.Scalar() : std::string();
-    if (v != "base" && v != "drawn")
+    if (v != told_name(SweepPlan::Told::kBase) && v != told_name(SweepPlan::Told::kDrawn))
       fail(t.Mark(), "told", fmt::format("must be 'base' or 'drawn' (got {})", t.IsScalar() ? v : "a list"),
            "write 'told: base' (the controller keeps the base's masses, lengths, thrust limits and "
            "attachments) or 'told: drawn' (it is told each member's)");
-    plan.told = v == "base" ? SweepPlan::Told::kBase : SweepPlan::Told::kDrawn;
+    plan.told = v == told_name(SweepPlan::Told::kBase) ? SweepPlan::Told::kBase : SweepPlan::Told::kDrawn;
   }
   {  // A scenario format with a disturbance_seed key gets one per member.
     json probe = plan.base_tree;
@@ -739,8 +739,7 @@ std::optional<LoadError> load_sweep_string(const std::string& text, const std::s
   }
   // The told rule is part of what a member flies: folders made before it existed (when the
   // controller was told every drawn value) do not resume under it.
-  const char* told = out.told == SweepPlan::Told::kBase ? "told: base" : "told: drawn";
-  out.fingerprint = fnv1a(told, fnv1a(out.base_tree.dump(), fnv1a(text)));
+  out.fingerprint = fnv1a(std::string("told: ") + told_name(out.told), fnv1a(out.base_tree.dump(), fnv1a(text)));
   return std::nullopt;
 }
 

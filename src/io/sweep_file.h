@@ -67,10 +67,13 @@ struct SweepPlan {
   enum class Told { kBase, kDrawn };
   Told told = Told::kBase;
   std::vector<std::string> base_warnings;
-  std::uint64_t fingerprint = 0;  ///< of the sweep file's text and the resolved base
+  std::uint64_t fingerprint = 0;  ///< of the sweep file's text, the resolved base and `told`
 
   std::vector<std::string> factor_columns() const;
 };
+
+/// `told`'s value as the sweep file writes it: "base" or "drawn".
+inline const char* told_name(SweepPlan::Told t) { return t == SweepPlan::Told::kBase ? "base" : "drawn"; }
 
 /// `builtin: NAME` bases: the YAML text of a built-in scenario, or nothing.
 using BuiltinScenarios = std::function<std::optional<std::string>(const std::string& name)>;

@@ -363,7 +363,7 @@ json sweep_summary(const SweepPlan& plan, const MembersTable& table, const Sweep
   j["tool"] = json{{"version", kVersion}, {"git_commit", kGitCommit}};
   j["sweep"] = json{{"file", plan.file}, {"name", plan.name}, {"seed", plan.seed}, {"count", plan.count},
                     {"mode", plan.grid ? "grid" : "monte_carlo"}, {"base", plan.base_label},
-                    {"told", plan.told == SweepPlan::Told::kBase ? "base" : "drawn"},
+                    {"told", told_name(plan.told)},
                     {"fingerprint", fmt::format("{:016x}", plan.fingerprint)}};
   if (plan.grid) j["sweep"]["repeat"] = plan.repeat;
   j["command"] = run.command;
