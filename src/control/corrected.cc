@@ -410,7 +410,7 @@ void swing_damping(const StepContext& c, const Mat3& R_L, int i, Vec3& s_out, Ve
 
 /// C9's command s (and its rate) added to vehicle i's kinematic law alpha = e g + ff. As C9
 /// has it: alpha += s. With C17 it moves the slot the vehicle tracks instead, by a state q,
-///   q_dot = s - omega_slot q (1 + |q|^2 / c^2),  c = slot_fraction Omega_dHi,
+///   q_dot = s - omega_slot q (1 + |q|^2 / c^2),  c = kSlotFraction Omega_dHi,
 /// whose leak grows past c, which holds the slot back near the funnel's centre (softly: a
 /// steady s holds it where omega_slot |q| (1 + |q|^2 / c^2) = |s|): alpha += q_dot - g q,
 /// so that the tracking law tracks p_di + q instead of pulling the vehicle back.
@@ -425,7 +425,7 @@ void add_swing_damping(const StepContext& c, const Mat3& R_L, int i, const Dual&
     alpha_dot += s_dot;
     return;
   }
-  const double w = c.prm.omega_slot_i[i];                            // C17
+  const double w = c.prm.omega_slot_i[i];                            // C17, in (38)'s alpha_pi
   const Dual inv_c = reciprocal(scaled(kSlotFraction, Omega));
   const Vec3 q = c.est.segment<3>(k);
   const double q2 = q.squaredNorm(), r = 1.0 + q2 * inv_c.v * inv_c.v;
